@@ -1,0 +1,61 @@
+# Magic Mirror. `make run` and `make test` each do everything from a clean clone.
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+MODELS_STAMP := $(VENV)/.models
+WEB := clients/web
+WEB_STAMP := $(WEB)/node_modules/.installed
+WEB_DIST := $(WEB)/dist/index.html
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+
+.PHONY: setup models web proto run test test-fast bench train lint clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $@
+
+models: $(MODELS_STAMP)
+
+$(MODELS_STAMP): $(STAMP) magicmirror/assets/fetch.py
+	$(PY) -m magicmirror.cli.main models fetch
+	touch $@
+
+proto: setup
+	$(PY) -m magicmirror.infra.protogen
+
+web:
+	@if [ -f $(WEB)/package.json ]; then $(MAKE) --no-print-directory $(WEB_DIST); fi
+
+$(WEB_STAMP): $(WEB)/package.json
+	cd $(WEB) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+$(WEB_DIST): $(WEB_STAMP) $(shell find $(WEB)/src $(WEB)/index.html -type f 2>/dev/null)
+	cd $(WEB) && npm run build --silent
+
+run: models web
+	$(PY) -m services.launcher
+
+test: models web
+	$(PY) -m pytest
+
+test-fast: models
+	$(PY) -m pytest -m "not slow and not integration and not e2e"
+
+bench: models
+	$(PY) -m bench.run_all
+
+train: models
+	$(PY) -m magicmirror.cli.main train --face-model builtin
+
+lint: setup
+	$(VENV)/bin/ruff check magicmirror services tests bench
+
+clean:
+	rm -rf $(VENV) $(WEB)/node_modules $(WEB)/dist

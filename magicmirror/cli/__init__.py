@@ -1,0 +1,1 @@
+"""The `magicmirror` command: one module per subcommand, each with `register(subparsers)`."""

@@ -1,0 +1,42 @@
+"""Entry point: builds the argument parser from the subcommand modules and maps user errors to exit 2."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from magicmirror.errors import MagicMirrorError
+
+# Each module defines register(subparsers) and sets `func` on its parser.
+SUBCOMMANDS = ("models", "landmarks", "avatar", "track", "translate", "train", "serve")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="magicmirror", description=__doc__)
+    subparsers = parser.add_subparsers(dest="command", required=True)
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"magicmirror.cli.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"magicmirror.cli.{name}":
+                continue  # subcommand not built yet
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MagicMirrorError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
