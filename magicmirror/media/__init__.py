@@ -1,1 +1,9 @@
-"""media."""
+"""Image and video input: decoding user files into (h, w, 3) uint8 RGB arrays, with clear errors.
+
+Exports decode_image, read_image, is_image (images.py); VideoInfo, open_video, iter_frames (video.py).
+"""
+
+from magicmirror.media.images import DEFAULT_MAX_PIXELS, decode_image, is_image, read_image
+from magicmirror.media.video import VideoInfo, iter_frames, open_video
+
+__all__ = ["DEFAULT_MAX_PIXELS", "VideoInfo", "decode_image", "is_image", "iter_frames", "open_video", "read_image"]
