@@ -43,6 +43,7 @@ run: models web
 	$(PY) -m services.launcher
 
 test: models web
+	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi
 	$(PY) -m pytest
 
 test-fast: models

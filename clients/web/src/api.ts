@@ -1,0 +1,153 @@
+// REST client for the gateway's /v1 API. Every failure becomes an ApiError whose message is
+// meant for the user ("Photo 3: no face found", "Server unreachable").
+
+export interface Job {
+  job_id: string;
+  kind: string;
+  state: "queued" | "running" | "done" | "failed";
+  stage: string;
+  progress: number;
+  error: string | null;
+  avatar_id?: string | null;
+}
+
+export interface Avatar {
+  avatar_id: string;
+  state: string;
+  face_model?: string;
+  assets: string[];
+  blendshape_names?: string[];
+  created_at?: string;
+}
+
+export interface PhotoCheck {
+  face_found: boolean;
+  faces: number;
+  yaw_deg: number | null;
+  pitch_deg: number | null;
+  message: string;
+}
+
+export class ApiError extends Error {
+  constructor(message: string, readonly status: number) {
+    super(message);
+  }
+}
+
+export async function errorMessage(res: Response): Promise<string> {
+  try {
+    const body = await res.json();
+    const detail = body?.detail ?? body?.error ?? body?.message;
+    if (typeof detail === "string") return detail;
+    if (Array.isArray(detail)) return detail.map((d) => d.msg ?? String(d)).join("; ");
+  } catch {
+    /* not JSON */
+  }
+  if (res.status === 401) return "The API key was refused: check it and try again.";
+  if (res.status === 404) return "Not found (it may have been deleted).";
+  return `The server answered ${res.status}.`;
+}
+
+export class Api {
+  constructor(
+    private key: string,
+    readonly base = "",
+    private fetchImpl: typeof fetch = (...a) => fetch(...a),
+  ) {}
+
+  setKey(key: string) {
+    this.key = key;
+  }
+
+  get apiKey() {
+    return this.key;
+  }
+
+  private async request(path: string, init: RequestInit = {}): Promise<Response> {
+    const headers = new Headers(init.headers);
+    headers.set("X-API-Key", this.key);
+    let res: Response;
+    try {
+      res = await this.fetchImpl(this.base + path, { ...init, headers });
+    } catch {
+      throw new ApiError("Server unreachable: check your connection; retrying may help.", 0);
+    }
+    if (!res.ok) throw new ApiError(await errorMessage(res), res.status);
+    return res;
+  }
+
+  async json<T>(path: string, init: RequestInit = {}): Promise<T> {
+    return (await this.request(path, init)).json() as Promise<T>;
+  }
+
+  listAvatars() {
+    return this.json<{ avatars: Avatar[] } | Avatar[]>("/v1/avatars").then((r) =>
+      Array.isArray(r) ? r : r.avatars,
+    );
+  }
+
+  getAvatar(id: string) {
+    return this.json<Avatar>(`/v1/avatars/${encodeURIComponent(id)}`);
+  }
+
+  deleteAvatar(id: string) {
+    return this.request(`/v1/avatars/${encodeURIComponent(id)}`, { method: "DELETE" });
+  }
+
+  createAvatar(photos: File[], options: { style: string; seed?: number; reference?: File | null }) {
+    const form = new FormData();
+    photos.forEach((p) => form.append("photos", p, p.name));
+    if (options.reference) {
+      form.append("style", "reference");
+      form.append("reference", options.reference, options.reference.name);
+    } else {
+      form.append("style", options.style);
+    }
+    if (options.seed !== undefined) form.append("seed", String(options.seed));
+    return this.json<{ avatar_id: string; job_id: string }>("/v1/avatars", { method: "POST", body: form });
+  }
+
+  checkPhoto(photo: File) {
+    const form = new FormData();
+    form.append("photo", photo, photo.name);
+    return this.json<PhotoCheck>("/v1/photos/check", { method: "POST", body: form });
+  }
+
+  getJob(id: string) {
+    return this.json<Job>(`/v1/jobs/${encodeURIComponent(id)}`);
+  }
+
+  submitVideo(avatarId: string, video: File) {
+    const form = new FormData();
+    form.append("video", video, video.name);
+    return this.json<{ job_id: string }>(`/v1/avatars/${encodeURIComponent(avatarId)}/videos`, {
+      method: "POST",
+      body: form,
+    });
+  }
+
+  async asset(path: string): Promise<Blob> {
+    return (await this.request(path)).blob();
+  }
+
+  assetUrl(avatarId: string, name: string) {
+    return `${this.base}/v1/avatars/${encodeURIComponent(avatarId)}/assets/${encodeURIComponent(name)}`;
+  }
+
+  liveUrl(avatarId: string, location: { protocol: string; host: string }) {
+    const scheme = location.protocol === "https:" ? "wss:" : "ws:";
+    const host = this.base ? new URL(this.base).host : location.host;
+    return `${scheme}//${host}/v1/avatars/${encodeURIComponent(avatarId)}/live?key=${encodeURIComponent(this.key)}`;
+  }
+
+  /** Polls a job until done or failed, reporting each change; rejects with the job's error. */
+  async waitForJob(id: string, onUpdate: (job: Job) => void, intervalMs = 500): Promise<Job> {
+    for (;;) {
+      const job = await this.getJob(id);
+      onUpdate(job);
+      if (job.state === "done") return job;
+      if (job.state === "failed") throw new ApiError(job.error ?? "The job failed.", 422);
+      await new Promise((r) => setTimeout(r, intervalMs));
+    }
+  }
+}

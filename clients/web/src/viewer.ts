@@ -1,0 +1,117 @@
+// The 3D view: loads the avatar's GLB, then per frame applies pose and vertices (or morph weights).
+import * as THREE from "three";
+import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
+import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+
+const CM_TO_M = 0.01;
+
+export class Viewer {
+  private renderer: THREE.WebGLRenderer;
+  private scene = new THREE.Scene();
+  private camera: THREE.PerspectiveCamera;
+  private controls: OrbitControls;
+  private head = new THREE.Group();
+  private mesh: THREE.Mesh | null = null;
+  /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
+  private sourceVertex: Int32Array | null = null;
+  renders = 0;
+
+  constructor(private canvas: HTMLCanvasElement) {
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
+    this.camera = new THREE.PerspectiveCamera(30, 4 / 3, 0.01, 10);
+    this.camera.position.set(0, 0, 0.6);
+    this.controls = new OrbitControls(this.camera, canvas);
+    this.scene.background = new THREE.Color(0x202428);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 2.0));
+    const key = new THREE.DirectionalLight(0xffffff, 1.5);
+    key.position.set(0.3, 0.4, 1);
+    this.scene.add(key, this.head);
+    new ResizeObserver(() => this.resize()).observe(canvas);
+    this.resize();
+    this.renderer.setAnimationLoop(() => this.render());
+  }
+
+  private resize() {
+    const w = this.canvas.clientWidth || 320, h = this.canvas.clientHeight || 240;
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+
+  private render() {
+    this.controls.update();
+    this.renderer.render(this.scene, this.camera);
+    this.renders++;
+  }
+
+  async load(url: string, headers: Record<string, string>) {
+    const loader = new GLTFLoader();
+    loader.setRequestHeader(headers);
+    const gltf = await loader.loadAsync(url);
+    this.head.clear();
+    let found: THREE.Mesh | null = null;
+    gltf.scene.traverse((o) => {
+      if (!found && (o as THREE.Mesh).isMesh) found = o as THREE.Mesh;
+    });
+    if (!found) throw new Error("The avatar file has no mesh.");
+    const mesh = found as THREE.Mesh;
+    mesh.removeFromParent();
+    mesh.position.set(0, 0, 0);
+    mesh.geometry.morphAttributes = {};
+    (mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
+    const extras = (mesh.userData ?? {}) as { sourceVertex?: number[] };
+    this.sourceVertex = extras.sourceVertex ? Int32Array.from(extras.sourceVertex) : null;
+    const pos = mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
+    pos.setUsage(THREE.DynamicDrawUsage);
+    mesh.geometry.computeBoundingSphere();
+    this.mesh = mesh;
+    this.head.add(mesh);
+    const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
+    this.camera.position.set(0, 0, r * 4.5);
+    this.controls.target.set(0, 0, 0);
+  }
+
+  /** vertices: model-frame cm (n*3). rotation: row-major model->camera (OpenCV), used for head turn. */
+  update(vertices: Float32Array | null, rotation: number[] | null) {
+    if (!this.mesh) return;
+    if (vertices) {
+      const pos = this.mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
+      const arr = pos.array as Float32Array;
+      const count = pos.count;
+      const map = this.sourceVertex;
+      for (let i = 0; i < count; i++) {
+        const s = map ? map[i] : i;
+        if (s * 3 + 2 >= vertices.length) continue;
+        arr[i * 3] = vertices[s * 3] * CM_TO_M;
+        arr[i * 3 + 1] = vertices[s * 3 + 1] * CM_TO_M;
+        arr[i * 3 + 2] = vertices[s * 3 + 2] * CM_TO_M;
+      }
+      pos.needsUpdate = true;
+      this.mesh.geometry.computeVertexNormals();
+    }
+    if (rotation && rotation.length === 9) {
+      // Camera frame is OpenCV (y down, z forward); three.js looks down -z with y up: flip y and z.
+      const m = new THREE.Matrix4().set(
+        rotation[0], rotation[1], rotation[2], 0,
+        -rotation[3], -rotation[4], -rotation[5], 0,
+        -rotation[6], -rotation[7], -rotation[8], 0,
+        0, 0, 0, 1,
+      );
+      // Mirror horizontally so the avatar moves like the (mirrored) webcam picture.
+      const mirror = new THREE.Matrix4().makeScale(-1, 1, 1);
+      m.premultiply(mirror).multiply(mirror);
+      this.head.quaternion.setFromRotationMatrix(m);
+    }
+  }
+
+  snapshotPixels(): Uint8Array {
+    const gl = this.renderer.getContext();
+    const px = new Uint8Array(4 * 64 * 64);
+    gl.readPixels(
+      Math.floor(gl.drawingBufferWidth / 2) - 32, Math.floor(gl.drawingBufferHeight / 2) - 32,
+      64, 64, gl.RGBA, gl.UNSIGNED_BYTE, px,
+    );
+    return px;
+  }
+}
