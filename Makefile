@@ -10,7 +10,7 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 WEB_DIST := $(WEB)/dist/index.html
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup models web proto run test test-fast bench train lint clean
+.PHONY: setup models web browser proto run test test-fast bench train lint clean
 
 setup: $(STAMP)
 
@@ -42,7 +42,13 @@ $(WEB_DIST): $(WEB_STAMP) $(shell find $(WEB)/src $(WEB)/index.html -type f 2>/d
 run: models web
 	$(PY) -m services.launcher
 
-test: models web
+# Debian's Chromium for the end-to-end tests; they skip with the reason when it cannot be installed.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
+	  echo "note: chromium could not be installed; browser tests will be skipped"
+
+test: models web browser
 	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi
 	$(PY) -m pytest
 
