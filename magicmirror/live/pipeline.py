@@ -1,0 +1,177 @@
+"""One live session's processing: a short loop over named steps, with its state and counters.
+
+TrackingPipeline: BusInput entries -> (stream, payload) outputs. Per read of the input stream it
+applies the controls, keeps the newest frame (magicmirror.live.dropping), skips it too if it is
+older than `max_age_ms`, and runs decode -> landmarks -> track -> [translate] -> encode.
+TranslationPipeline does the translate step alone, for the split deployment.
+Neither touches Redis: magicmirror.live.runtime moves the bytes.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel.blendshapes import BlendshapeModel
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live import steps
+from magicmirror.live.dropping import DropCounter, select_newest
+from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
+
+Output = tuple[str, bytes]  # (stream name: "out" or "tracked", payload)
+
+
+class SessionFailed(Exception):
+    """Too many consecutive failures: the session ends with this reason."""
+
+
+@dataclass
+class Controls:
+    mode: int = pb.MODE_CARICATURE
+    strength: float = 1.0
+
+    def apply(self, control: pb.LiveControl) -> None:
+        if control.mode != pb.MODE_UNSPECIFIED:
+            self.mode = control.mode
+        if control.strength > 0 or control.mode == pb.MODE_UNSPECIFIED:
+            self.strength = control.strength
+
+
+@dataclass
+class FailureCap:
+    """Counts consecutive failed frames; `limit` in a row ends the session."""
+
+    limit: int = 30
+    in_a_row: int = 0
+
+    def ok(self) -> None:
+        self.in_a_row = 0
+
+    def failed(self, reason: str) -> None:
+        self.in_a_row += 1
+        if self.in_a_row >= self.limit:
+            raise SessionFailed(f"{self.in_a_row} frames in a row failed; last: {reason}")
+
+
+def now_ms() -> float:
+    return time.time() * 1000.0
+
+
+class TrackingPipeline:
+    """decode -> landmarks -> track -> [translate] -> encode, for one session.
+
+    model: the avatar's BlendshapeModel; face_tracker: perception.VideoFaceTracker; tracker:
+    tracking.Tracker; translate: callable (n, 3) regular vertices, strength -> (n, 3) caricature
+    vertices with the session's smoothing, or None when a translation service does it (split)
+    or no translator exists (results then say mode REGULAR); encoding: VertexEncoding.
+    """
+
+    def __init__(self, model: BlendshapeModel, face_tracker, tracker,
+                 translate: Callable[[np.ndarray, float], np.ndarray] | None, encoding: int,
+                 split: bool = False, max_age_ms: float = 250.0, max_pixels: int = 1920 * 1920,
+                 drops: DropCounter | None = None) -> None:
+        self.model, self.face_tracker, self.tracker = model, face_tracker, tracker
+        self.translate, self.encoding, self.split = translate, encoding, split
+        self.max_age_ms, self.max_pixels = max_age_ms, max_pixels
+        self.state = tracker.new_state()
+        self.controls = Controls()
+        self.drops = drops or DropCounter()
+        self.failures = FailureCap()
+        self.results = 0
+
+    def handle(self, payloads: list[bytes]) -> list[Output]:
+        # After a takeover the new owner re-reads entries its predecessor already handled.
+        entries = [e for e in map(pb.BusInput.FromString, payloads) if e.index > self.drops.last_index]
+        batch = select_newest(entries)
+        for control in batch.controls:
+            self.controls.apply(control)
+        frame = batch.frame
+        if frame is not None and now_ms() - frame.received_ts_ms > self.max_age_ms:
+            frame = None  # stale: a result for it would arrive too late to be useful
+        self.drops.account([e.index for e in entries], len(batch.controls), int(frame is not None))
+        if frame is None:
+            return []
+        return [self._process(frame)]
+
+    def _process(self, entry: pb.BusInput) -> Output:
+        frame = entry.message.frame
+        picked = now_ms()
+        t0 = time.perf_counter()
+        try:
+            rgb = steps.decode_frame(frame, self.max_pixels)
+        except InputError as exc:
+            self.failures.failed(str(exc))
+            return "out", error_message(pb.Error.BAD_IMAGE, str(exc), seq=frame.seq)
+        t1 = time.perf_counter()
+        landmarks = steps.find_landmarks(self.face_tracker, rgb)
+        t2 = time.perf_counter()
+        camera = default_camera(frame.width, frame.height)
+        frame_result, self.state = steps.track_frame(self.tracker, self.state, landmarks, camera)
+        t3 = time.perf_counter()
+        vertices = None if frame_result.lost else steps.regular_vertices(self.model, frame_result.weights)
+        mode = pb.MODE_REGULAR
+        if vertices is not None and not self.split and self.translate is not None \
+                and self.controls.mode == pb.MODE_CARICATURE:
+            vertices = self.translate(vertices, self.controls.strength)
+            mode = pb.MODE_CARICATURE
+        t4 = time.perf_counter()
+        result = pb.LiveResult(seq=frame.seq, capture_ts_ms=frame.capture_ts_ms, mode=mode,
+                               strength=self.controls.strength, dropped=self.drops.dropped)
+        encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
+        steps.fill_result(result, frame_result, vertices, encoding)
+        tm = result.timings
+        tm.decode_ms, tm.landmarks_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
+        tm.track_ms, tm.translate_ms = (t3 - t1) * 1e3, (t4 - t3) * 1e3
+        tm.queue_ms = picked - entry.received_ts_ms
+        tm.total_ms = now_ms() - entry.received_ts_ms
+        self.failures.ok()
+        self.results += 1
+        if self.split:
+            tracked = pb.BusTracked(result=result, received_ts_ms=entry.received_ts_ms,
+                                    mode=self.controls.mode, strength=self.controls.strength)
+            return "tracked", tracked.SerializeToString()
+        return "out", pb.ServerMessage(result=result).SerializeToString()
+
+
+class TranslationPipeline:
+    """The translate step alone (split deployment): BusTracked entries -> ServerMessage results.
+
+    Keeps only the newest tracked result of each read (the older ones are counted as dropped on
+    top of what tracking dropped)."""
+
+    def __init__(self, translate: Callable[[np.ndarray, float], np.ndarray], encoding: int,
+                 max_age_ms: float = 250.0) -> None:
+        self.translate, self.encoding, self.max_age_ms = translate, encoding, max_age_ms
+        self.skipped = 0
+        self.failures = FailureCap()
+
+    def handle(self, payloads: list[bytes]) -> list[Output]:
+        self.skipped += len(payloads) - 1
+        tracked = pb.BusTracked.FromString(payloads[-1])
+        if now_ms() - tracked.received_ts_ms > self.max_age_ms:
+            self.skipped += 1
+            return []
+        result = tracked.result
+        t0 = time.perf_counter()
+        if not result.lost:
+            vertices = decode_vertices(result.vertices, result.vertex_encoding)
+            if tracked.mode == pb.MODE_CARICATURE:
+                vertices = self.translate(vertices, tracked.strength)
+                result.mode = pb.MODE_CARICATURE
+            result.vertices = encode_vertices(vertices, self.encoding)
+            result.vertex_encoding = self.encoding
+        result.dropped += self.skipped
+        result.timings.translate_ms = (time.perf_counter() - t0) * 1e3
+        result.timings.total_ms = now_ms() - tracked.received_ts_ms
+        self.failures.ok()
+        return [("out", pb.ServerMessage(result=result).SerializeToString())]
+
+
+def default_camera(width: int, height: int) -> np.ndarray:
+    """(3, 3) intrinsics of an unknown webcam: focal = image width px, centred principal point."""
+    f = float(width)
+    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])

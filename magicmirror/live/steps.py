@@ -1,0 +1,59 @@
+"""The per-frame named steps of a live session: decode -> landmarks -> track -> translate -> encode.
+
+Each step is a small function over arrays and library objects (no Redis, no sockets), so it can
+be timed and tested alone; magicmirror.live.pipeline strings them together per session.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel.blendshapes import BlendshapeModel
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live.wire import encode_vertices
+from magicmirror.media.images import decode_image
+
+
+def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
+    """The frame's JPEG/WebP bytes -> (h, w, 3) uint8 RGB; InputError if they do not decode or
+    the decoded size differs from the frame's declared width x height."""
+    rgb = decode_image(frame.image, max_pixels=max_pixels, name=f"frame {frame.seq}")
+    h, w = rgb.shape[:2]
+    if (w, h) != (frame.width, frame.height):
+        raise InputError(f"frame {frame.seq}: image is {w}x{h} but the frame says "
+                         f"{frame.width}x{frame.height}")
+    return rgb
+
+
+def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
+    """Video-mode landmarks: (468, 3) float32 image px (docs/conventions.md), None if no face.
+
+    face_tracker: magicmirror.perception.VideoFaceTracker (keeps the previous frame's ROI)."""
+    face = face_tracker.process(rgb)
+    return None if face is None else face.landmarks
+
+
+def track_frame(tracker, state, landmarks: np.ndarray | None, camera: np.ndarray):
+    """Pose and blendshape weights for one frame: (FrameResult, new TrackerState).
+
+    tracker: magicmirror.tracking.Tracker for the avatar's model; camera (3, 3) intrinsics."""
+    return tracker.track(state, landmarks, None, camera)
+
+
+def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:
+    """(k,) weights -> (n, 3) float32 model-frame vertices F(w), cm."""
+    return model.evaluate(weights.astype(np.float32)).astype(np.float32, copy=False)
+
+
+def fill_result(result: pb.LiveResult, frame_result, vertices: np.ndarray | None,
+                encoding: int) -> None:
+    """Write pose, weights and encoded vertices of a tracked frame into `result` (encode step)."""
+    if frame_result.lost or vertices is None:
+        result.lost = True
+        return
+    result.rotation.extend(np.asarray(frame_result.R, dtype=np.float32).ravel().tolist())
+    result.translation.extend(np.asarray(frame_result.t, dtype=np.float32).ravel().tolist())
+    result.weights.extend(np.asarray(frame_result.weights, dtype=np.float32).tolist())
+    result.vertices = encode_vertices(vertices, encoding)
+    result.vertex_encoding = encoding
