@@ -97,10 +97,13 @@ def load_session(r: redis.Redis, sid: str) -> SessionInfo | None:
     return SessionInfo.from_redis(sid, r.hgetall(session_key(sid)))
 
 
-def load_checkpoint(r: redis.Redis, sid: str) -> tuple[int, int]:
-    """(last entry index seen, frames dropped) as the previous owner left them."""
-    last, dropped = r.hmget(session_key(sid), "last_index", "dropped")
-    return int(last or 0), int(dropped or 0)
+CHECKPOINT = ("last_index", "dropped", "mode", "strength")
+
+
+def load_checkpoint(r: redis.Redis, sid: str) -> dict[str, float]:
+    """What the previous owner left (pipeline.checkpoint()): {name: value} for those present."""
+    values = r.hmget(session_key(sid), list(CHECKPOINT))
+    return {k: float(v) for k, v in zip(CHECKPOINT, values, strict=True) if v is not None}
 
 
 def xadd_capped(r: redis.Redis | redis.client.Pipeline, stream: str, payload: bytes) -> object:

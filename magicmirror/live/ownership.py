@@ -45,11 +45,11 @@ class Leases:
     """Claim, renew and release sessions' leases for one instance (`owner`) and role."""
 
     def __init__(self, r: redis.Redis, owner: str, role: str = "tracking",
-                 timing: LeaseTiming = LeaseTiming()) -> None:
+                 timing: LeaseTiming | None = None) -> None:
         self.r = r
         self.owner = owner
         self.role = role
-        self.timing = timing
+        self.timing = timing or LeaseTiming()
         self._renew = r.register_script(_RENEW)
         self._release = r.register_script(_RELEASE)
 

@@ -37,8 +37,7 @@ class Controls:
     def apply(self, control: pb.LiveControl) -> None:
         if control.mode != pb.MODE_UNSPECIFIED:
             self.mode = control.mode
-        if control.strength > 0 or control.mode == pb.MODE_UNSPECIFIED:
-            self.strength = control.strength
+        self.strength = control.strength
 
 
 @dataclass
@@ -73,15 +72,21 @@ class TrackingPipeline:
     def __init__(self, model: BlendshapeModel, face_tracker, tracker,
                  translate: Callable[[np.ndarray, float], np.ndarray] | None, encoding: int,
                  split: bool = False, max_age_ms: float = 250.0, max_pixels: int = 1920 * 1920,
-                 drops: DropCounter | None = None) -> None:
+                 checkpoint: dict[str, float] | None = None) -> None:
         self.model, self.face_tracker, self.tracker = model, face_tracker, tracker
         self.translate, self.encoding, self.split = translate, encoding, split
         self.max_age_ms, self.max_pixels = max_age_ms, max_pixels
         self.state = tracker.new_state()
-        self.controls = Controls()
-        self.drops = drops or DropCounter()
+        cp = checkpoint or {}
+        self.controls = Controls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0))
+        self.drops = DropCounter(int(cp.get("last_index", 0)), int(cp.get("dropped", 0)))
         self.failures = FailureCap()
         self.results = 0
+
+    def checkpoint(self) -> dict[str, float]:
+        """What a new owner needs to continue the session's counts and controls."""
+        return {"last_index": self.drops.last_index, "dropped": self.drops.dropped,
+                "mode": self.controls.mode, "strength": self.controls.strength}
 
     def handle(self, payloads: list[bytes]) -> list[Output]:
         # After a takeover the new owner re-reads entries its predecessor already handled.

@@ -52,11 +52,12 @@ class Worker:
 
 class Instance:
     def __init__(self, r: redis.Redis, role: Role, max_sessions: int = 8,
-                 timing: LeaseTiming = LeaseTiming(), heartbeat_file: Path | None = None,
+                 timing: LeaseTiming | None = None, heartbeat_file: Path | None = None,
                  instance_id: str | None = None) -> None:
-        self.r, self.role, self.max_sessions, self.timing = r, role, max_sessions, timing
+        self.r, self.role, self.max_sessions = r, role, max_sessions
+        self.timing = timing or LeaseTiming()
         self.id = instance_id or f"{role.name}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
-        self.leases = Leases(r, self.id, role.name, timing)
+        self.leases = Leases(r, self.id, role.name, self.timing)
         self.heartbeat_file = heartbeat_file
         self.workers: dict[str, Worker] = {}
         self.stopping = threading.Event()
@@ -179,10 +180,9 @@ class Instance:
         pipe = self.r.pipeline(transaction=False)
         for name, payload in outputs:
             bus.xadd_capped(pipe, bus.stream_key(sid, name), payload)
-        drops = getattr(pipeline, "drops", None)
-        if drops is not None:
-            pipe.hset(bus.session_key(sid), mapping={"last_index": drops.last_index,
-                                                    "dropped": drops.dropped})
+        checkpoint = getattr(pipeline, "checkpoint", None)
+        if checkpoint is not None:
+            pipe.hset(bus.session_key(sid), mapping=checkpoint())
         try:
             pipe.execute()
         except UNAVAILABLE:

@@ -1,0 +1,107 @@
+"""WS /v1/avatars/{avatar_id}/live: a live session (protobuf messages of proto/magicmirror/v1/live.proto).
+
+The API key comes in the X-API-Key header or, since browsers cannot set WebSocket headers, the
+`key` query parameter. Refusals (no/unknown key, unknown or another tenant's avatar, an avatar
+still building or failed) are sent as one fatal Error message, then the socket closes with a
+4xxx code mirroring HTTP (4401, 4404, 4409). The per-session work is magicmirror.live.bridge.
+"""
+
+from __future__ import annotations
+
+import time
+import uuid
+from functools import lru_cache
+
+import redis.asyncio as aioredis
+from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from magicmirror.infra.avatars import AvatarState
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live import bus
+from magicmirror.live.bridge import Bridge
+from magicmirror.live.wire import Limits, error_message
+
+router = APIRouter(tags=["live"])
+
+
+class LiveGatewaySettings(BaseSettings):
+    """Live-session limits the gateway enforces (environment prefix MM_LIVE_)."""
+
+    model_config = SettingsConfigDict(env_prefix="MM_LIVE_", extra="ignore")
+
+    max_message_bytes: int = Field(1_000_000, description="largest accepted client message")
+    max_width: int = 1920
+    max_height: int = 1920
+    translation: str = Field("inline", description="inline: tracking translates; service: the "
+                             "translation service does (see docs/architecture-live.md)")
+    no_owner_s: float = Field(3.0, description="end a session no service has held for this long")
+
+    def limits(self) -> Limits:
+        return Limits(self.max_message_bytes, self.max_width, self.max_height)
+
+
+@lru_cache
+def live_settings() -> LiveGatewaySettings:
+    return LiveGatewaySettings()
+
+
+async def _refuse(ws: WebSocket, code: int, close_code: int, text: str) -> None:
+    await ws.send_bytes(error_message(code, text, fatal=True))
+    await ws.close(code=close_code, reason=text[:120])
+
+
+@router.websocket("/v1/avatars/{avatar_id}/live")
+async def live_session(websocket: WebSocket, avatar_id: str,
+                       key: str | None = Query(None, description="API key (browsers)"),
+                       vertices: str = Query("f16", pattern="^(f16|f32)$",
+                                             description="vertex encoding of results")) -> None:
+    services = websocket.app.state.services
+    settings = live_settings()
+    await websocket.accept()
+    api_key = websocket.headers.get("x-api-key") or key
+    tenant = services.keys.tenant_for(api_key) if api_key else None
+    if tenant is None:
+        why = "unknown API key" if api_key else "missing API key: send X-API-Key or ?key="
+        return await _refuse(websocket, pb.Error.BAD_MESSAGE, 4401, why)
+    avatar = services.avatars.get(avatar_id, tenant)
+    if avatar is None:
+        return await _refuse(websocket, pb.Error.BAD_MESSAGE, 4404, f"no avatar {avatar_id}")
+    if avatar.state != AvatarState.ready:
+        why = (f"avatar {avatar_id} is still building (job {avatar.job_id}); start the live "
+               "session when the job is done" if avatar.state == AvatarState.building else
+               f"avatar {avatar_id} failed to build ({avatar.error}); build it again")
+        return await _refuse(websocket, pb.Error.AVATAR_NOT_READY, 4409, why)
+    path = services.storage.local_path(f"avatars/{avatar_id}/blendshapes.npz")
+    if path is None or not path.is_file():
+        return await _refuse(websocket, pb.Error.AVATAR_NOT_READY, 4409,
+                             f"avatar {avatar_id} has no blendshapes.npz; build it again")
+    info = bus.SessionInfo(
+        session_id=uuid.uuid4().hex, avatar_id=avatar_id, tenant=tenant, blendshapes=str(path),
+        vertex_encoding=pb.VERTEX_FLOAT16 if vertices == "f16" else pb.VERTEX_FLOAT32,
+        translation=settings.translation, created_ms=int(time.time() * 1000))
+    r = aioredis.from_url(services.settings.require_redis_url(), socket_connect_timeout=2.0)
+    bridge = Bridge(r, info, settings.limits(), websocket.send_bytes, _receiver(websocket),
+                    no_owner_s=settings.no_owner_s)
+    try:
+        reason = await bridge.run()
+    finally:
+        await r.aclose()
+    if reason != "client closed the connection":
+        try:
+            await websocket.close(code=1000, reason=reason[:120])
+        except RuntimeError:
+            pass  # already closed
+
+
+def _receiver(ws: WebSocket):
+    async def receive() -> bytes | str | None:
+        try:
+            message = await ws.receive()
+        except WebSocketDisconnect:
+            return None
+        if message["type"] == "websocket.disconnect":
+            return None
+        return message.get("bytes") if message.get("bytes") is not None else message.get("text", "")
+    return receive
