@@ -1,0 +1,1 @@
+"""What every service shares: settings (one class per service, cached getters) and logging."""

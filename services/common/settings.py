@@ -1,0 +1,92 @@
+"""Service settings (pydantic-settings, environment prefix MM_), one class per service.
+
+Nothing is read at import time: each service calls its cached getter (`gateway_settings()`,
+`worker_settings()`) when it starts, and tests build the classes directly. Unsafe defaults (the
+development API key) are refused unless MM_ENV=development.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import Field, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from magicmirror.infra.tenants import parse_api_keys
+
+
+class CommonSettings(BaseSettings):
+    """Settings every service reads."""
+
+    model_config = SettingsConfigDict(env_prefix="MM_", extra="ignore")
+
+    env: str = Field("development", description="development | production")
+    data_dir: Path = Field(Path("var/data"), description="artifacts, uploads, embedded Redis files")
+    redis_url: str | None = Field(None, validation_alias="REDIS_URL",
+                                  description="external Redis; unset: the launcher embeds one")
+    log_level: str = "INFO"
+    queue_name: str = "static"
+    visibility_timeout_s: float = Field(30.0, description="a silent worker's job is reclaimed after this")
+    max_attempts: int = Field(3, description="attempts per job before it fails for good")
+
+    @property
+    def storage_dir(self) -> Path:
+        return self.data_dir / "store"
+
+    @property
+    def redis_dir(self) -> Path:
+        return self.data_dir / "redis"
+
+    def require_redis_url(self) -> str:
+        if not self.redis_url:
+            raise RuntimeError("REDIS_URL is not set (start the services with `python -m services.launcher`)")
+        return self.redis_url
+
+
+class Limits(BaseSettings):
+    """Input limits, enforced by the gateway before anything is stored or enqueued."""
+
+    model_config = SettingsConfigDict(env_prefix="MM_LIMIT_", extra="ignore")
+
+    min_photos: int = 2
+    max_photos: int = 12
+    max_photo_bytes: int = 15_000_000
+    max_photo_pixels: int = 40_000_000
+    max_video_bytes: int = 200_000_000
+    max_video_seconds: float = 60.0
+    max_video_pixels: int = 1920 * 1088
+    requests_per_minute: int = 600
+
+
+class GatewaySettings(CommonSettings):
+    host: str = "127.0.0.1"
+    port: int = 8000
+    api_keys: str | None = Field(None, description="key1:tenantA,key2:tenantB")
+    web_dist: Path = Field(Path(__file__).resolve().parents[2] / "clients/web/dist",
+                           description="built browser client served at /")
+    limits: Limits = Field(default_factory=Limits)
+
+    @model_validator(mode="after")
+    def _keys_are_safe(self) -> GatewaySettings:
+        parse_api_keys(self.api_keys, self.env)  # raises for an unsafe or malformed set
+        return self
+
+    def key_map(self) -> dict[str, str]:
+        return parse_api_keys(self.api_keys, self.env)
+
+
+class WorkerSettings(CommonSettings):
+    consumer: str | None = Field(None, description="consumer name; default host-pid")
+    poll_block_ms: int = 1000
+    heartbeat_s: float | None = Field(None, description="default: a third of the visibility timeout")
+
+
+@lru_cache
+def gateway_settings() -> GatewaySettings:
+    return GatewaySettings()
+
+
+@lru_cache
+def worker_settings() -> WorkerSettings:
+    return WorkerSettings()

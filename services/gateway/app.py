@@ -1,0 +1,97 @@
+"""The gateway app factory: wires settings, Redis, storage and routes; nothing runs at import."""
+
+from __future__ import annotations
+
+import logging
+from contextlib import asynccontextmanager
+
+from fastapi import FastAPI
+from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
+
+from magicmirror.infra.avatars import AvatarStore
+from magicmirror.infra.connection import connect
+from magicmirror.infra.queue import JobQueue
+from magicmirror.infra.storage import LocalStorage
+from magicmirror.infra.tenants import ApiKeys, RateLimiter
+from services.common.settings import GatewaySettings
+from services.gateway.deps import Services
+from services.gateway.errors import install_error_handlers
+from services.gateway.routes import avatars, health, jobs, metrics, photos, videos
+from services.gateway.uploads import BodyLimit
+
+log = logging.getLogger("services.gateway")
+MB = 1_000_000
+
+
+def build_services(settings: GatewaySettings) -> Services:
+    client = connect(settings.require_redis_url())
+    return Services(
+        settings=settings, redis=client,
+        queue=JobQueue(client, settings.queue_name, settings.visibility_timeout_s),
+        avatars=AvatarStore(client), storage=LocalStorage(settings.storage_dir),
+        keys=ApiKeys(settings.key_map()),
+        rate=RateLimiter(client, settings.limits.requests_per_minute, 60),
+    )
+
+
+def body_limit_for(settings: GatewaySettings):
+    limits = settings.limits
+
+    def limit(path: str) -> int:
+        if path.endswith("/videos"):
+            return limits.max_video_bytes + MB
+        if path == "/v1/avatars":
+            return limits.max_photos * limits.max_photo_bytes + MB
+        if path == "/v1/photos/check":
+            return limits.max_photo_bytes + MB
+        return MB
+
+    return limit
+
+
+def include_live_routes(app: FastAPI) -> None:
+    """The live WebSocket route belongs to the live pipeline; mounted when that module exists."""
+    try:
+        from services.gateway.routes import live
+    except ModuleNotFoundError as exc:
+        if exc.name != "services.gateway.routes.live":
+            raise
+        return
+    app.include_router(live.router)
+
+
+def create_app(settings: GatewaySettings, services: Services | None = None) -> FastAPI:
+    @asynccontextmanager
+    async def lifespan(app: FastAPI):
+        app.state.services = services or build_services(settings)
+        log.info("gateway ready on http://%s:%d (data in %s)", settings.host, settings.port, settings.data_dir)
+        yield
+        app.state.services.redis.close()
+
+    app = FastAPI(
+        title="Magic Mirror", version="0.1.0", lifespan=lifespan,
+        description="Photos and video to an animated, textured 3D caricature. Every /v1 call needs "
+                    "an `X-API-Key` header; ids of other keys' tenants answer 404.",
+    )
+    app.state.settings = settings
+    app.state.metrics = metrics.Metrics()
+    install_error_handlers(app)
+    app.middleware("http")(app.state.metrics.middleware)
+    app.add_middleware(BodyLimit, limit_for=body_limit_for(settings))
+    for module in (health, metrics, avatars, videos, photos, jobs):
+        app.include_router(module.router)
+    include_live_routes(app)
+    _serve_web_client(app, settings)
+    return app
+
+
+def _serve_web_client(app: FastAPI, settings: GatewaySettings) -> None:
+    if (settings.web_dist / "index.html").is_file():
+        app.mount("/", StaticFiles(directory=settings.web_dist, html=True), name="web")
+        return
+
+    @app.get("/", include_in_schema=False)
+    def root() -> JSONResponse:
+        return JSONResponse({"service": "magicmirror gateway", "docs": "/docs",
+                             "web_client": "not built (run `make web`)"})

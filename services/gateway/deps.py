@@ -1,0 +1,58 @@
+"""The dependencies routes get injected: settings, Redis-backed stores, storage, the caller's tenant."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated
+
+import redis
+from fastapi import Depends, Request
+from fastapi.security import APIKeyHeader
+
+from magicmirror.infra.avatars import AvatarStore
+from magicmirror.infra.queue import JobQueue
+from magicmirror.infra.storage import LocalStorage
+from magicmirror.infra.tenants import ApiKeys, RateLimiter
+from services.common.settings import GatewaySettings
+from services.gateway.errors import RateLimited, Unauthorized
+
+
+@dataclass
+class Services:
+    """Built once per app (in the lifespan) and shared by every request."""
+
+    settings: GatewaySettings
+    redis: redis.Redis
+    queue: JobQueue
+    avatars: AvatarStore
+    storage: LocalStorage
+    keys: ApiKeys
+    rate: RateLimiter
+
+
+def get_services(request: Request) -> Services:
+    return request.app.state.services
+
+
+api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False,
+                              description="Your API key; each key belongs to one tenant.")
+
+
+def get_tenant(services: Annotated[Services, Depends(get_services)],
+               api_key: Annotated[str | None, Depends(api_key_header)]) -> str:
+    """The caller's tenant (401 without a valid key; 429 over the per-key request rate)."""
+    if not api_key:
+        raise Unauthorized("missing API key: send it in the X-API-Key header")
+    tenant = services.keys.tenant_for(api_key)
+    if tenant is None:
+        raise Unauthorized("unknown API key: check the X-API-Key header")
+    allowed, reset_s = services.rate.hit(api_key)
+    if not allowed:
+        raise RateLimited(
+            f"more than {services.rate.limit} requests in {services.rate.window_s} s with this key; "
+            f"retry in {reset_s} s", headers={"Retry-After": str(reset_s)})
+    return tenant
+
+
+ServicesDep = Annotated[Services, Depends(get_services)]
+TenantDep = Annotated[str, Depends(get_tenant)]

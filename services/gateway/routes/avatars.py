@@ -1,0 +1,147 @@
+"""Avatars: create from photos (a build job), list, read, download assets, delete."""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, UploadFile
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import FileResponse
+
+from magicmirror.infra.avatars import Avatar
+from magicmirror.infra.jobs import Job
+from magicmirror.media.images import decode_image
+from services.gateway.deps import ServicesDep, TenantDep
+from services.gateway.errors import NotFound, TooLarge, Unprocessable
+from services.gateway.schemas import AvatarCreated, AvatarList, AvatarView
+from services.gateway.uploads import read_upload, safe_suffix
+
+router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
+
+FACE_MODELS = ("builtin", "ict")
+TEXTURE_SIZES = (256, 512, 1024, 2048, 4096)
+MEDIA_TYPES = {".glb": "model/gltf-binary", ".png": "image/png", ".jpg": "image/jpeg",
+               ".json": "application/json", ".obj": "text/plain", ".mtl": "text/plain",
+               ".csv": "text/csv", ".mp4": "video/mp4", ".npz": "application/octet-stream"}
+
+
+def avatar_prefix(avatar_id: str) -> str:
+    return f"avatars/{avatar_id}"
+
+
+def upload_prefix(job_id: str) -> str:
+    return f"uploads/{job_id}"
+
+
+def _check_options(style: str | None, face_model: str, texture_size: int) -> None:
+    if style is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style):
+        raise Unprocessable("style: use a style name (letters, digits, '-' or '_'), or leave it out")
+    if face_model not in FACE_MODELS:
+        raise Unprocessable(f"face_model: {face_model!r} is not one of {', '.join(FACE_MODELS)}")
+    if texture_size not in TEXTURE_SIZES:
+        raise Unprocessable(f"texture_size: use one of {', '.join(map(str, TEXTURE_SIZES))}")
+
+
+def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[tuple[str, bytes]]:
+    """[(stored name, bytes)] after decoding each one safely; 4xx naming the first bad photo."""
+    limits = services.settings.limits
+    if len(photos) < limits.min_photos:
+        raise Unprocessable(f"photos: send at least {limits.min_photos} photos of the face from "
+                            f"different views (got {len(photos)})")
+    if len(photos) > limits.max_photos:
+        raise TooLarge(f"photos: at most {limits.max_photos} photos per avatar (got {len(photos)})")
+    out = []
+    for i, upload in enumerate(photos):
+        name = f"photo {i + 1} ({upload.filename or 'unnamed'})"
+        data = read_upload(upload, limits.max_photo_bytes, name)
+        image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name)
+        if min(image.shape[:2]) < 64:
+            raise Unprocessable(f"{name}: {image.shape[1]}x{image.shape[0]} pixels is too small; "
+                                "send photos at least 64 pixels on each side")
+        out.append((f"photo_{i:02d}{safe_suffix(upload.filename, '.img')}", data))
+    return out
+
+
+@router.post("", status_code=202, response_model=AvatarCreated,
+             summary="Build an avatar from 2–12 photos of one face (neutral expression, several views)",
+             responses={401: {}, 413: {}, 422: {}, 429: {}})
+async def create_avatar(
+    services: ServicesDep, tenant: TenantDep,
+    photos: Annotated[list[UploadFile], File(description="2–12 photos (JPEG, PNG, WebP, ...)")],
+    style: Annotated[str | None, Form(description="caricature style name; empty: random")] = None,
+    seed: Annotated[int | None, Form(ge=0, le=2**31 - 1)] = None,
+    face_model: Annotated[str, Form()] = "builtin",
+    texture_size: Annotated[int, Form()] = 1024,
+) -> AvatarCreated:
+    _check_options(style, face_model, texture_size)
+    validated = await run_in_threadpool(_validated_photos, services, photos)
+    return await run_in_threadpool(_enqueue_build, services, tenant, validated,
+                                   {"style": style, "seed": seed, "face_model": face_model,
+                                    "texture_size": texture_size})
+
+
+def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, bytes]],
+                   options: dict) -> AvatarCreated:
+    avatar = Avatar(tenant=tenant, face_model=options["face_model"], style=options["style"])
+    job = Job(kind="avatar.build", tenant=tenant, avatar_id=avatar.avatar_id,
+              max_attempts=services.settings.max_attempts)
+    prefix = upload_prefix(job.job_id)
+    staging = services.storage.staging_dir(f"upload-{job.job_id}")
+    try:
+        for name, data in photos:
+            (staging / name).write_bytes(data)
+        services.storage.publish_folder(staging, prefix)
+        job.args = {"photos": [f"{prefix}/{name}" for name, _ in photos], **options}
+        avatar.job_id = job.job_id
+        services.avatars.create(avatar)
+        services.queue.enqueue(job)
+    except BaseException:
+        # Nothing is left behind when any step fails: no uploads, no record, no job.
+        services.storage.discard_staging(f"upload-{job.job_id}")
+        services.storage.delete_prefix(prefix)
+        services.avatars.delete(avatar)
+        services.queue.jobs.delete(job.job_id)
+        raise
+    return AvatarCreated(avatar_id=avatar.avatar_id, job_id=job.job_id)
+
+
+@router.get("", response_model=AvatarList, summary="Your avatars, newest first")
+def list_avatars(services: ServicesDep, tenant: TenantDep) -> AvatarList:
+    return AvatarList(avatars=[AvatarView(**a.public()) for a in services.avatars.list(tenant)])
+
+
+def owned_avatar(services: ServicesDep, tenant: str, avatar_id: str) -> Avatar:
+    avatar = services.avatars.get(avatar_id, tenant)
+    if avatar is None:
+        raise NotFound(f"no avatar {avatar_id!r} (check the id; avatars of other keys are not visible)")
+    return avatar
+
+
+@router.get("/{avatar_id}", response_model=AvatarView, responses={404: {}})
+def get_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> AvatarView:
+    return AvatarView(**owned_avatar(services, tenant, avatar_id).public())
+
+
+@router.get("/{avatar_id}/assets/{name}", response_class=FileResponse, responses={404: {}},
+            summary="Download an asset (regular.glb, caricature.glb, texture.png, ...)")
+def get_avatar_asset(avatar_id: str, name: str, services: ServicesDep, tenant: TenantDep) -> FileResponse:
+    avatar = owned_avatar(services, tenant, avatar_id)
+    if name not in avatar.assets:
+        hint = f"one of {', '.join(avatar.assets)}" if avatar.assets else f"none yet (state {avatar.state})"
+        raise NotFound(f"avatar {avatar_id} has no asset {name!r}: {hint}")
+    path = services.storage.local_path(f"{avatar_prefix(avatar_id)}/{name}")
+    if path is None:
+        raise NotFound(f"asset {name!r} of avatar {avatar_id} is missing from storage")
+    return FileResponse(path, media_type=MEDIA_TYPES.get(path.suffix.lower(), "application/octet-stream"),
+                        filename=name)
+
+
+@router.delete("/{avatar_id}", status_code=204, responses={404: {}},
+               summary="Delete an avatar, its assets and its jobs' outputs")
+def delete_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> None:
+    avatar = owned_avatar(services, tenant, avatar_id)
+    services.avatars.delete(avatar)
+    services.storage.delete_prefix(avatar_prefix(avatar_id))
+    if avatar.job_id:
+        services.storage.delete_prefix(upload_prefix(avatar.job_id))

@@ -1,0 +1,34 @@
+"""Liveness (/healthz: the process answers) and readiness (/readyz: Redis and storage usable)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+from fastapi.responses import JSONResponse
+
+from magicmirror.infra.connection import UNAVAILABLE
+from services.gateway.deps import ServicesDep
+
+router = APIRouter(tags=["health"])
+
+
+@router.get("/healthz", summary="Liveness: the process is up")
+def healthz() -> dict:
+    return {"status": "ok"}
+
+
+@router.get("/readyz", summary="Readiness: Redis answers and storage is writable",
+            responses={503: {"description": "not ready; the body says which part"}})
+def readyz(services: ServicesDep) -> JSONResponse:
+    checks: dict[str, str] = {}
+    try:
+        services.redis.ping()
+        checks["redis"] = "ok"
+    except UNAVAILABLE as exc:
+        checks["redis"] = f"unavailable: {exc}"
+    try:
+        services.storage.put_bytes("health/readyz", b"ok")
+        checks["storage"] = "ok"
+    except OSError as exc:
+        checks["storage"] = f"unwritable: {exc}"
+    ready = all(v == "ok" for v in checks.values())
+    return JSONResponse({"ready": ready, "checks": checks}, status_code=200 if ready else 503)

@@ -1,0 +1,64 @@
+"""Offline video jobs: upload a video for a ready avatar → a job producing per-frame weights
+(JSON, CSV), an animated caricature GLB and an MP4 preview (listed on the job when done)."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, File, UploadFile
+from fastapi.concurrency import run_in_threadpool
+
+from magicmirror.infra.avatars import AvatarState
+from magicmirror.infra.jobs import Job
+from magicmirror.media.video import open_video
+from services.gateway.deps import Services, ServicesDep, TenantDep
+from services.gateway.errors import Conflict, TooLarge
+from services.gateway.routes.avatars import owned_avatar, upload_prefix
+from services.gateway.schemas import JobCreated
+from services.gateway.uploads import safe_suffix, save_upload
+
+router = APIRouter(prefix="/v1/avatars", tags=["videos"])
+
+
+@router.post("/{avatar_id}/videos", status_code=202, response_model=JobCreated,
+             responses={401: {}, 404: {}, 409: {}, 413: {}, 422: {}},
+             summary="Translate an uploaded video of a face into the avatar's caricature, offline")
+async def create_video_job(avatar_id: str, services: ServicesDep, tenant: TenantDep,
+                           video: Annotated[UploadFile, File(description="MP4, WebM, MOV, AVI ...")]
+                           ) -> JobCreated:
+    avatar = owned_avatar(services, tenant, avatar_id)
+    if avatar.state is not AvatarState.ready:
+        raise Conflict(f"avatar {avatar_id} is {avatar.state}, not ready: wait for its build job "
+                       f"{avatar.job_id} to finish")
+    return await run_in_threadpool(_store_and_enqueue, services, tenant, avatar_id, video)
+
+
+def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: UploadFile) -> JobCreated:
+    limits = services.settings.limits
+    job = Job(kind="video.translate", tenant=tenant, avatar_id=avatar_id,
+              max_attempts=services.settings.max_attempts)
+    owner = f"upload-{job.job_id}"
+    staging = services.storage.staging_dir(owner)
+    name = f"video{safe_suffix(video.filename, '.mp4')}"
+    try:
+        save_upload(video, staging / name, limits.max_video_bytes, f"video ({video.filename or 'unnamed'})")
+        info = open_video(staging / name)
+        label = f"video ({video.filename or 'unnamed'})"
+        if info.width * info.height > limits.max_video_pixels:
+            raise TooLarge(f"{label}: {info.width}x{info.height} is over {limits.max_video_pixels} pixels "
+                           "per frame; scale it down (1080p at most)")
+        seconds = info.frame_count / info.fps if info.fps > 0 else 0.0
+        if seconds > limits.max_video_seconds:
+            raise TooLarge(f"{label}: {seconds:.1f} s is longer than the {limits.max_video_seconds:.0f} s "
+                           "limit; trim it")
+        prefix = upload_prefix(job.job_id)
+        services.storage.publish_folder(staging, prefix)
+        job.args = {"video": f"{prefix}/{name}", "avatar_id": avatar_id,
+                    "fps": info.fps, "frames": info.frame_count}
+        services.queue.enqueue(job)
+    except BaseException:
+        services.storage.discard_staging(owner)
+        services.storage.delete_prefix(upload_prefix(job.job_id))
+        services.queue.jobs.delete(job.job_id)
+        raise
+    return JobCreated(job_id=job.job_id)

@@ -1,0 +1,52 @@
+"""What a job handler gets: its job, storage, the avatar records and a progress reporter."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+from magicmirror.infra.avatars import AvatarStore
+from magicmirror.infra.connection import UNAVAILABLE
+from magicmirror.infra.jobs import Job
+from magicmirror.infra.queue import Claim, JobQueue
+from magicmirror.infra.storage import LocalStorage
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class JobContext:
+    claim: Claim
+    queue: JobQueue
+    storage: LocalStorage
+    avatars: AvatarStore
+
+    @property
+    def job(self) -> Job:
+        return self.claim.job
+
+    def progress(self, stage: str, fraction: float) -> None:
+        """Report progress (0..1 of the whole job). Raises LeaseLost if another worker owns the job;
+        a Redis outage only skips the report (the final state is recorded with retries)."""
+        try:
+            self.queue.progress(self.claim, stage, fraction)
+        except UNAVAILABLE as exc:
+            log.warning("job %s: progress not recorded (%s)", self.job.job_id, exc)
+
+    def staging(self) -> Path:
+        """A fresh, empty folder to build this job's artifacts in (a crashed attempt's is removed)."""
+        return self.storage.staging_dir(self.job.job_id)
+
+
+class Handler:
+    """A job kind. `run` returns the job's result (JSON: include "assets", a list of names);
+    `on_failed` is called once when the job fails for good."""
+
+    kind: str = ""
+
+    def run(self, ctx: JobContext) -> dict:
+        raise NotImplementedError
+
+    def on_failed(self, ctx: JobContext, error: str) -> None:
+        ctx.storage.discard_staging(ctx.job.job_id)

@@ -1,0 +1,12 @@
+"""Job kinds the worker runs, by name."""
+
+from __future__ import annotations
+
+from services.worker.context import Handler
+from services.worker.handlers.avatar_build import AvatarBuildHandler
+from services.worker.handlers.canary import CanaryHandler
+
+
+def handlers() -> dict[str, Handler]:
+    found: list[Handler] = [CanaryHandler(), AvatarBuildHandler()]
+    return {h.kind: h for h in found}

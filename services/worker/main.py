@@ -1,0 +1,151 @@
+"""The worker process: claim → run the handler (heartbeats meanwhile) → publish → ack.
+
+Crash safety comes from the queue (an unacknowledged job is reclaimed after the visibility
+timeout) and from storage (artifacts appear by one rename). While Redis is down the loop waits
+with exponential backoff; finishing a job retries until Redis is back, so a completed build is
+never lost to an outage.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import threading
+import time
+
+import redis
+
+from magicmirror.errors import InputError
+from magicmirror.infra.avatars import AvatarStore
+from magicmirror.infra.connection import UNAVAILABLE, Backoff, connect
+from magicmirror.infra.jobs import JobState
+from magicmirror.infra.queue import Claim, JobQueue, LeaseLost
+from magicmirror.infra.storage import LocalStorage, StorageError
+from services.common.logging import configure_logging
+from services.common.settings import WorkerSettings, worker_settings
+from services.worker.context import Handler, JobContext
+from services.worker.handlers import handlers
+
+log = logging.getLogger("services.worker")
+
+
+class Heartbeat(threading.Thread):
+    """Resets the job's idle time every `interval_s` while a handler runs without reporting."""
+
+    def __init__(self, queue: JobQueue, claim: Claim, interval_s: float) -> None:
+        super().__init__(daemon=True, name=f"heartbeat-{claim.job.job_id[:8]}")
+        self.queue, self.claim, self.interval_s = queue, claim, interval_s
+        self.stopped = threading.Event()
+        self.lost = False
+
+    def run(self) -> None:
+        while not self.stopped.wait(self.interval_s):
+            try:
+                self.queue.heartbeat(self.claim)
+            except LeaseLost:
+                self.lost = True
+                return
+            except UNAVAILABLE as exc:
+                log.warning("heartbeat failed (%s)", exc)
+
+
+class Worker:
+    def __init__(self, settings: WorkerSettings, client: redis.Redis | None = None) -> None:
+        self.settings = settings
+        self.r = client or connect(settings.require_redis_url())
+        self.queue = JobQueue(self.r, settings.queue_name, settings.visibility_timeout_s)
+        self.storage = LocalStorage(settings.storage_dir)
+        self.avatars = AvatarStore(self.r)
+        self.handlers: dict[str, Handler] = handlers()
+        self.consumer = settings.consumer or f"{socket.gethostname()}-{os.getpid()}"
+        self.stopping = threading.Event()
+        self.heartbeat_s = settings.heartbeat_s or settings.visibility_timeout_s / 3
+
+    def run_forever(self) -> None:
+        log.info("worker %s: queue %s, kinds %s, visibility timeout %.1f s", self.consumer,
+                 self.queue.stream, sorted(self.handlers), self.settings.visibility_timeout_s)
+        backoff = Backoff(base_s=0.1, cap_s=5.0)
+        while not self.stopping.is_set():
+            try:
+                claim = self.queue.claim(self.consumer, block_ms=self.settings.poll_block_ms)
+                backoff.reset()
+            except UNAVAILABLE as exc:
+                delay = backoff.next_delay()
+                log.warning("Redis unavailable (%s); retrying in %.2f s", exc, delay)
+                self.stopping.wait(delay)
+                continue
+            except redis.ResponseError as exc:
+                if "NOGROUP" not in str(exc):
+                    raise
+                self.queue._group_ready = False  # Redis came back empty: recreate the group
+                continue
+            if claim is not None:
+                self.run_claim(claim)
+
+    def run_claim(self, claim: Claim) -> None:
+        job = claim.job
+        handler = self.handlers.get(job.kind)
+        ctx = JobContext(claim, self.queue, self.storage, self.avatars)
+        if handler is None:
+            self._finish(lambda: self.queue.fail(claim, f"no worker handles jobs of kind {job.kind!r}", False))
+            return
+        log.info("job %s (%s) attempt %d%s", job.job_id, job.kind, job.attempts,
+                 " (reclaimed)" if claim.reclaimed else "")
+        beat = Heartbeat(self.queue, claim, self.heartbeat_s)
+        beat.start()
+        started = time.monotonic()
+        try:
+            result = handler.run(ctx)
+        except LeaseLost as exc:
+            log.warning("job %s: %s; abandoning it", job.job_id, exc)
+            return
+        except Exception as exc:  # a handler failure is recorded on the job, never crashes the worker
+            self._record_failure(ctx, handler, exc)
+            return
+        finally:
+            beat.stopped.set()
+        if beat.lost or not self._finish(lambda: self.queue.complete(claim, result)):
+            log.warning("job %s finished here but another worker owns it now", job.job_id)
+            return
+        log.info("job %s done in %.2f s", job.job_id, time.monotonic() - started)
+
+    def _record_failure(self, ctx: JobContext, handler: Handler, exc: Exception) -> None:
+        retryable = not isinstance(exc, InputError)
+        reason = str(exc) if isinstance(exc, InputError | StorageError) else f"{type(exc).__name__}: {exc}"
+        if isinstance(exc, StorageError):
+            reason = f"storage: {exc}"
+        log.log(logging.WARNING if not retryable else logging.ERROR, "job %s failed: %s",
+                ctx.job.job_id, reason, exc_info=retryable)
+        state = self._finish(lambda: self.queue.fail(ctx.claim, reason, retryable))
+        if state is JobState.failed:
+            handler.on_failed(ctx, reason)
+
+    def _finish(self, action):
+        """Run a final queue update, waiting out a Redis outage with backoff."""
+        backoff = Backoff(base_s=0.1, cap_s=5.0)
+        while True:
+            try:
+                return action()
+            except UNAVAILABLE as exc:
+                if self.stopping.is_set():
+                    log.error("stopping with a final update not recorded (%s); the job will be reclaimed", exc)
+                    return None
+                log.warning("Redis unavailable while finishing (%s)", exc)
+                backoff.wait()
+
+
+def main() -> int:
+    settings = worker_settings()
+    configure_logging("worker", settings.log_level)
+    worker = Worker(settings)
+    stop = lambda *_: worker.stopping.set()  # noqa: E731 - a signal handler
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    removed = worker.storage.sweep_staging(older_than_s=max(3600.0, 4 * settings.visibility_timeout_s))
+    if removed:
+        log.info("removed %d stale staging entries", removed)
+    worker.run_forever()
+    log.info("worker %s stopped", worker.consumer)
+    return 0
