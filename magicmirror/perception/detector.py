@@ -52,9 +52,10 @@ def make_anchors(grids: tuple[tuple[int, int], ...]) -> np.ndarray:
 
 
 def weighted_nms(boxes: np.ndarray, keypoints: np.ndarray, scores: np.ndarray,
-                 iou_threshold: float) -> list[tuple[float, np.ndarray, np.ndarray]]:
+                 iou_threshold: float, weighted: bool = True) -> list[tuple[float, np.ndarray, np.ndarray]]:
     """MediaPipe's weighted suppression: each cluster (IoU > threshold with its best box) becomes
-    the score-weighted mean of its boxes and keypoints, keeping the best score.
+    the score-weighted mean of its boxes and keypoints, keeping the best score (weighted=False:
+    the best box itself, for merging different detectors whose boxes are not calibrated alike).
 
     boxes (n, 4) x0, y0, x1, y1; keypoints (n, k, 2); scores (n,). Returns [(score, box, kps)]
     in descending score order.
@@ -73,8 +74,11 @@ def weighted_nms(boxes: np.ndarray, keypoints: np.ndarray, scores: np.ndarray,
         iou = inter / np.maximum(areas[i] + areas - inter, 1e-12)
         members = alive & (iou > iou_threshold)
         members[i] = True
-        w = scores[members] / scores[members].sum()
-        out.append((float(scores[i]), w @ boxes[members], np.tensordot(w, keypoints[members], axes=1)))
+        if weighted:
+            w = scores[members] / scores[members].sum()
+            out.append((float(scores[i]), w @ boxes[members], np.tensordot(w, keypoints[members], axes=1)))
+        else:
+            out.append((float(scores[i]), boxes[i], keypoints[i]))
         alive &= ~members
     return out
 

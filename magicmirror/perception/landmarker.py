@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 from ai_edge_litert.interpreter import Interpreter
 
-from magicmirror.perception.detector import Detection, FaceDetector
+from magicmirror.perception.detector import Detection, FaceDetector, weighted_nms
 from magicmirror.perception.face import (
     Face,
     Roi,
@@ -23,6 +23,7 @@ from magicmirror.perception.face import (
     roi_from_keypoints,
     roi_from_landmarks,
 )
+from magicmirror.perception.topology import MESH_MIRROR
 
 CROP = 192
 NUM_LANDMARKS = 468
@@ -53,8 +54,8 @@ def detection_roi(det: Detection) -> Roi:
 class FaceLandmarker:
     """Faces and their 468 landmarks in still images; the building block of VideoFaceTracker.
 
-    detectors: the short-range detector first, then optional fallbacks (the full-range one) that run
-    only when the ones before them find nothing.
+    detectors: all run on every image and their detections are merged; the short-range model misses
+    faces under about a tenth of the frame, which the full-range model finds.
     """
 
     def __init__(self, landmark_model: str | Path | bytes, detectors: list[FaceDetector],
@@ -71,47 +72,64 @@ class FaceLandmarker:
         self.presence_threshold = presence_threshold
 
     def find_faces(self, image: np.ndarray) -> list[Detection]:
-        """Detections from the first detector that finds any, best first."""
-        for detector in self.detectors:
-            found = detector.detect(image)
-            if found:
-                return found
-        return []
+        """Detections of all detectors, overlapping ones (IoU > 0.3) merged to the best, best first."""
+        found = [d for detector in self.detectors for d in detector.detect(image)]
+        if len(self.detectors) < 2 or len(found) < 2:
+            return found
+        merged = weighted_nms(np.stack([d.box for d in found]), np.stack([d.keypoints for d in found]),
+                              np.array([d.score for d in found]), iou_threshold=0.3, weighted=False)
+        return [Detection(sc, bx, kp) for sc, bx, kp in merged]
 
-    def landmarks_in_roi(self, image: np.ndarray, roi: Roi) -> tuple[np.ndarray, float]:
-        """((468, 3) float32 landmarks in image pixels, presence probability) for one ROI."""
-        crop, m = crop_roi(image, roi)
+    def _infer(self, crop: np.ndarray) -> tuple[np.ndarray, float]:
+        """(192, 192, 3) uint8 crop -> ((468, 3) float32 crop pixels, presence logit)."""
         self._interp.set_tensor(self._input, (crop.astype(np.float32) * (1.0 / 255.0))[None])
         self._interp.invoke()
         raw = self._interp.get_tensor(self._points).reshape(NUM_LANDMARKS, 3)
-        logit = float(self._interp.get_tensor(self._presence).reshape(()))
+        return raw, float(self._interp.get_tensor(self._presence).reshape(()))
+
+    def landmarks_in_roi(self, image: np.ndarray, roi: Roi, mirror: bool = False) -> tuple[np.ndarray, float]:
+        """((468, 3) float32 landmarks in image pixels, presence probability) for one ROI.
+
+        mirror: also run on the left-right flipped crop and average the two (each point with its
+        mirror twin, MESH_MIRROR); about 10% less error against annotations at twice the cost.
+        """
+        crop, m = crop_roi(image, roi)
+        raw, logit = self._infer(crop)
+        if mirror:
+            flipped, logit2 = self._infer(np.ascontiguousarray(crop[:, ::-1]))
+            flipped = flipped[MESH_MIRROR]
+            flipped[:, 0] = CROP - flipped[:, 0]
+            raw = (raw + flipped) * 0.5
+            logit = (logit + logit2) * 0.5
         presence = 1.0 / (1.0 + np.exp(-np.clip(logit, -80.0, 80.0)))
         out = np.empty((NUM_LANDMARKS, 3), np.float32)
         out[:, :2] = raw[:, :2] @ m[:, :2].T + m[:, 2]
         out[:, 2] = raw[:, 2] * (roi.size / CROP)
         return out, float(presence)
 
-    def face_in_roi(self, image: np.ndarray, roi: Roi, score: float, refine: int = 0) -> Face | None:
+    def face_in_roi(self, image: np.ndarray, roi: Roi, score: float, refine: int = 0,
+                    mirror: bool = False) -> Face | None:
         """Landmarks in roi, re-cropped `refine` times around them; None when presence is low."""
-        landmarks, presence = self.landmarks_in_roi(image, roi)
+        landmarks, presence = self.landmarks_in_roi(image, roi, mirror)
         for _ in range(refine):
             if presence < self.presence_threshold:
                 break
-            landmarks, presence = self.landmarks_in_roi(image, roi_from_landmarks(landmarks))
+            landmarks, presence = self.landmarks_in_roi(image, roi_from_landmarks(landmarks), mirror)
         if presence < self.presence_threshold:
             return None
         return Face(score=score, bbox=bbox_of(landmarks), keypoints=keypoints_from_landmarks(landmarks),
                     landmarks=landmarks, presence=presence)
 
-    def detect(self, image: np.ndarray, refine: int = 1) -> list[Face]:
+    def detect(self, image: np.ndarray, refine: int = 1, mirror: bool = True) -> list[Face]:
         """(h, w, 3) uint8 RGB -> every face with presence above threshold, largest first; [] if none.
 
         refine: extra landmark passes on a ROI re-fitted to the landmarks (as video mode does), which
-        centres the crop better than the detector's box.
+        centres the crop better than the detector's box. mirror: see landmarks_in_roi. Still images
+        can afford both (about 4 landmark inferences a face); video mode uses neither.
         """
         faces = []
         for det in self.find_faces(image):
-            face = self.face_in_roi(image, detection_roi(det), det.score, refine=refine)
+            face = self.face_in_roi(image, detection_roi(det), det.score, refine=refine, mirror=mirror)
             if face is not None:
                 faces.append(face)
         faces = _drop_duplicates(faces)
