@@ -19,7 +19,7 @@ from magicmirror.infra.tenants import parse_api_keys
 class CommonSettings(BaseSettings):
     """Settings every service reads."""
 
-    model_config = SettingsConfigDict(env_prefix="MM_", extra="ignore")
+    model_config = SettingsConfigDict(env_prefix="MM_", extra="ignore", populate_by_name=True)
 
     env: str = Field("development", description="development | production")
     data_dir: Path = Field(Path("var/data"), description="artifacts, uploads, embedded Redis files")

@@ -1,0 +1,3 @@
+from clients.python.cli import main
+
+raise SystemExit(main())
