@@ -1,0 +1,32 @@
+"""`magicmirror pack build-builtin|build-ict|info`: generate or inspect face-model packs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def _run(args) -> int:
+    from magicmirror.facemodel import library
+
+    if args.action == "build-builtin":
+        from magicmirror.facemodel.builtin_generator import main as generate
+
+        return generate([str(args.out)] if args.out else [])
+    if args.action == "build-ict":
+        path = library.build_ict_cache(force=args.force)
+        print(f"ok {path}")
+        return 0
+    model = library.load_face_model(args.name or library.default_face_model_name())
+    print(f"{model.name}: {model.n_vertices} vertices, {len(model.triangles)} triangles, "
+          f"{len(model.identity_modes)} identity modes, {len(model.expression_names)} expressions; "
+          f"source: {model.meta.get('source', '?')}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("pack", help="build or inspect face-model packs (builtin, ict)")
+    p.add_argument("action", choices=["build-builtin", "build-ict", "info"])
+    p.add_argument("--out", type=Path, help="build-builtin: output .npz (default: the packaged file)")
+    p.add_argument("--force", action="store_true", help="build-ict: rebuild even if cached")
+    p.add_argument("--name", help="info: builtin | ict | path (default: the default model)")
+    p.set_defaults(func=_run)

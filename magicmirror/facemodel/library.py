@@ -1,0 +1,77 @@
+"""Which face models exist and how to load them: "builtin" (packaged), "ict" (built once at set-up
+from a local ICT-FaceKit Light copy, cached) or a path to any pack.
+
+This is the one facemodel module that reads settings (for the ICT source and the cache folder); the
+algorithms it calls are pure.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from importlib import resources
+from pathlib import Path
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel.pack import FaceModel, load_pack
+
+BUILTIN = "builtin"
+ICT = "ict"
+
+
+def builtin_pack_path() -> Path:
+    return Path(str(resources.files("magicmirror") / "data" / "builtin_pack.npz"))
+
+
+@lru_cache(maxsize=1)
+def load_builtin() -> FaceModel:
+    """The packaged builtin pack (468-vertex MediaPipe topology); cached, treat as read-only."""
+    return load_pack(builtin_pack_path())
+
+
+def ict_source_path() -> Path:
+    from magicmirror.settings import get_settings
+
+    return Path(get_settings().ict_path)
+
+
+def ict_pack_path() -> Path:
+    from magicmirror.settings import get_settings
+
+    return Path(get_settings().cache_dir) / "packs" / "ict.npz"
+
+
+def default_face_model_name() -> str:
+    """"ict" when the ICT-FaceKit source (MM_ICT_PATH) or its built pack exists, else "builtin"."""
+    return ICT if ict_source_path().is_file() or ict_pack_path().is_file() else BUILTIN
+
+
+def build_ict_cache(force: bool = False) -> Path:
+    """Build the ICT pack from MM_ICT_PATH into cache_dir/packs/ict.npz (skipped if already built)."""
+    from magicmirror.facemodel.ict import build_ict_pack
+    from magicmirror.facemodel.pack import save_pack
+
+    out = ict_pack_path()
+    if out.is_file() and not force:
+        return out
+    src = ict_source_path()
+    if not src.is_file():
+        raise InputError(f"ICT-FaceKit source not found at {src} (set MM_ICT_PATH)")
+    save_pack(build_ict_pack(src, load_builtin()), out)
+    return out
+
+
+@lru_cache(maxsize=4)
+def _load_ict() -> FaceModel:
+    return load_pack(build_ict_cache())
+
+
+def load_face_model(name: str) -> FaceModel:
+    """"builtin" | "ict" | path to a pack .npz. The ICT pack is built and cached on first use."""
+    if name == BUILTIN:
+        return load_builtin()
+    if name == ICT:
+        return _load_ict()
+    path = Path(name)
+    if path.suffix == ".npz" and path.is_file():
+        return load_pack(path)
+    raise InputError(f"face model {name!r}: expected 'builtin', 'ict' or a path to a pack .npz")
