@@ -1,0 +1,225 @@
+"""Per-frame face tracking (paper section 5.1, Eqs. 6–10): rigid pose and blendshape weights.
+
+E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w(k−2) − 2w(k−1) + w‖²,  0 ≤ w ≤ 1.
+
+Solver, as the paper: pose by Gauss-Newton with w fixed, then w by warm-started shooting
+(coordinate-descent lasso) on the problem linearized at the current w with the pose fixed;
+alternated `alternations` times, warm-started from the previous frame.
+
+Units of the energy (the paper does not state its own): a landmark residual is measured in
+per cent of the inter-ocular distance (IOD, outer eye corners of the detected landmarks), and the
+reliability weights c_i are scaled so that Σ c_i = 75, the size of a classic sparse landmark set
+such as the paper's reference [13] uses. So E_fea ≈ 75·(mean residual in %IOD)², independent of
+image size and of how many landmarks the model carries; μ_spa = 10 then costs a full-strength
+blendshape as much as a 0.37 %IOD mean misfit. See docs/tracking.md for the measured effect of
+each weight.
+
+Frames and units: docs/conventions.md. State is passed in and out; a Tracker holds only what is
+constant for one blendshape model and one set of settings, so one Tracker serves many sessions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from magicmirror.facemodel.blendshapes import BlendshapeModel
+from magicmirror.tracking.flow import FlowTerm
+from magicmirror.tracking.landmark_sets import interocular, reliability_weights
+from magicmirror.tracking.lasso import box_lasso
+from magicmirror.tracking.pose import (apply_pose_update, initial_pose, pose_jacobian, project,
+                                       refine_pose)
+
+FEA_WEIGHT_SUM = 75.0
+
+
+@dataclass(frozen=True)
+class _FrameSystem:
+    """Per-frame linearization: Aw (2L, k), Ap (2L, 6) scaled Jacobians of the landmark pixels
+    (x rows, then y rows) in w and in the pose; Awc, Apc the same times the weights c;
+    G = Awᵀ C Aw (+ μ_sm·I), Gwp = Awᵀ C Ap, Hinv = (Apᵀ C Ap)⁻¹, and G_reduced, the Schur
+    complement G − Gwp·Hinv·Gwpᵀ (the pose minimized out)."""
+
+    Aw: np.ndarray
+    Awc: np.ndarray
+    Apc: np.ndarray
+    G: np.ndarray
+    Gwp: np.ndarray
+    Hinv: np.ndarray
+    G_reduced: np.ndarray
+
+
+@dataclass(frozen=True)
+class TrackerSettings:
+    """Weights of Eq. 10 and solver limits. μ values are in the units the module docstring states."""
+
+    mu_flow: float = 0.0
+    mu_spa: float = 10.0
+    mu_sm: float = 0.001
+    alternations: int = 3
+    pose_in_weight_step: bool = True
+    pose_iterations: int = 1
+    acquire_iterations: int = 10
+    lasso_sweeps: int = 50
+    lasso_tol: float = 1e-4
+    oval_weight: float = 0.25
+    poor_error_iod: float = 0.05
+    reject_error_iod: float = 0.25
+
+
+@dataclass(frozen=True)
+class TrackerState:
+    """One session's tracking state: last pose (None until a face is acquired), the last two
+    weight vectors (None where the history is shorter), frames since the face was last seen."""
+
+    R: np.ndarray | None = None
+    t: np.ndarray | None = None
+    w1: np.ndarray | None = None
+    w2: np.ndarray | None = None
+    lost_frames: int = 0
+    frames: int = 0
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """One frame's result. R (3, 3), t (3,) cm map the model frame to the camera frame; weights
+    (k,) float64 in [0, 1] in the model's name order; error_iod: mean 2-D distance between the fitted
+    and detected landmarks over inter-ocular distance; quality 'good' | 'poor' | 'lost'.
+    Lost frames have R, t, weights and error_iod None."""
+
+    lost: bool
+    quality: str
+    R: np.ndarray | None = None
+    t: np.ndarray | None = None
+    weights: np.ndarray | None = None
+    error_iod: float | None = None
+    landmarks_2d: np.ndarray | None = None
+
+
+class Tracker:
+    """Tracks one person's blendshape model. `track(state, landmarks, gray, K)` per frame."""
+
+    def __init__(self, model: BlendshapeModel, settings: TrackerSettings | None = None):
+        self.settings = settings or TrackerSettings()
+        self.names = model.names
+        self.k = len(model.names)
+        self.base = model.landmarks(model.b0.astype(np.float64))                     # (L, 3)
+        # (3, L, k): one matrix product rotates the whole landmark basis
+        self.basis = np.ascontiguousarray(
+            model.landmarks(model.deltas.astype(np.float64)).transpose(2, 1, 0))
+        c = reliability_weights(len(self.base), self.settings.oval_weight)
+        self.c = c * (FEA_WEIGHT_SUM / c.sum())
+        self.c2 = np.tile(self.c, 2)
+        self.c2_32 = self.c2.astype(np.float32)
+        self.basis32 = self.basis.astype(np.float32)
+        self.basis_flat = self.basis32.reshape(-1, self.k)                               # (3L, k)
+        flow = FlowTerm(model) if self.settings.mu_flow > 0 else None
+        self.flow = flow if flow is not None and flow.active else None  # flat albedo: no E_flow
+
+    def new_state(self) -> TrackerState:
+        return TrackerState()
+
+    def landmark_points(self, w: np.ndarray) -> np.ndarray:
+        """(k,) weights -> (L, 3) model-frame landmark positions, cm."""
+        return self.base + (self.basis_flat @ w.astype(np.float32)).reshape(3, -1).T
+
+    def track(self, state: TrackerState, landmarks: np.ndarray | None, gray: np.ndarray | None,
+              K: np.ndarray) -> tuple[FrameResult, TrackerState]:
+        """landmarks (L, 3) image px (MediaPipe convention) or None when no face was found;
+        gray (h, w) uint8/float frame for E_flow (may be None); K (3, 3) -> (result, new state)."""
+        if landmarks is None:
+            return self._lost(state)
+        u = np.asarray(landmarks, np.float64)[:, :2]
+        iod = float(interocular(u))
+        if not np.isfinite(u).all() or iod < 1.0:
+            return self._lost(state)
+        s = self.settings
+        if state.R is None:
+            w = np.zeros(self.k)
+            R, t = initial_pose(self.base, u, K)
+            R, t = refine_pose(self.base, u, self.c, K, R, t, s.acquire_iterations)
+            prior = None
+        else:
+            w, R, t = state.w1, state.R, state.t
+            prior = 2 * state.w1 - state.w2 if state.w2 is not None else state.w1
+        scale = 100.0 / iod
+        R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
+        system = self._frame_system(w, R, t, K, scale, prior is not None)
+        for i in range(s.alternations):
+            if i:
+                R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
+            w, R, t = self._solve_weights(w, R, t, u, K, scale, prior, gray, system)
+        fitted = project(self.landmark_points(w) @ R.T + t, K)
+        err = float(np.linalg.norm(fitted - u, axis=1).mean() / iod)
+        if not np.isfinite(err) or err > s.reject_error_iod:
+            return self._lost(state)
+        quality = "good" if err <= s.poor_error_iod else "poor"
+        result = FrameResult(False, quality, R, t, w, err, fitted)
+        new = TrackerState(R, t, w, state.w1 if state.R is not None else None, 0, state.frames + 1)
+        return result, new
+
+    def _frame_system(self, w, R, t, K, scale, smooth) -> _FrameSystem:
+        """Jacobians and Gram blocks at (w, R, t), built once per frame: later alternations move
+        the pose and weights little, so they only refresh the residual."""
+        L = len(self.base)
+        q = self.landmark_points(w) @ R.T
+        cam = q + t
+        # float32: the Gram matrix is the frame's largest product, and its precision is ample here
+        rb = (R.astype(np.float32) @ self.basis32.reshape(3, -1)).reshape(3, L, self.k)
+        iz = (scale / cam[:, 2:3]).astype(np.float32)
+        px = (cam[:, 0:1] / cam[:, 2:3] * K[0, 0]).astype(np.float32)   # offsets from the principal point
+        py = (cam[:, 1:2] / cam[:, 2:3] * K[1, 1]).astype(np.float32)
+        Aw = np.empty((2 * L, self.k), np.float32)                                        # (2L, k)
+        np.multiply(rb[0], np.float32(K[0, 0]), out=Aw[:L])
+        Aw[:L] -= px * rb[2]
+        np.multiply(rb[1], np.float32(K[1, 1]), out=Aw[L:])
+        Aw[L:] -= py * rb[2]
+        Aw *= np.tile(iz, (2, 1))
+        Ap = pose_jacobian(q, cam, K) * scale                                             # (2L, 6)
+        Awc = Aw * self.c2_32[:, None]
+        Apc = Ap * self.c2[:, None]
+        G = (Awc.T @ Aw).astype(np.float64)
+        if smooth and self.settings.mu_sm > 0:
+            G[np.diag_indices_from(G)] += self.settings.mu_sm
+        Gwp = (Awc.T @ Ap.astype(np.float32)).astype(np.float64)
+        Hinv = np.linalg.inv(Apc.T @ Ap)
+        return _FrameSystem(Aw, Awc, Apc, G, Gwp, Hinv, G - Gwp @ Hinv @ Gwp.T)
+
+    def _solve_weights(self, w, R, t, u, K, scale, prior, gray, fs: _FrameSystem):
+        """One linearized lasso step for w (Eqs. 6, 8, 9 and optionally 7) -> (w, R, t).
+
+        With pose_in_weight_step the pose is minimized out of the linearized problem (its Schur
+        complement), so the lasso sees only what the pose cannot explain, and the pose moves with
+        the weights; without it the pose is held fixed, as the paper writes."""
+        s = self.settings
+        cam = self.landmark_points(w) @ R.T + t
+        r = (project(cam, K) - u).T.reshape(-1) * scale                               # (2L,)
+        y = fs.Aw @ w.astype(np.float32) - r
+        b = (fs.Awc.T @ y).astype(np.float64)
+        if s.pose_in_weight_step:
+            bp = fs.Apc.T @ y.astype(np.float64)
+            G, b = fs.G_reduced, b - fs.Gwp @ (fs.Hinv @ bp)
+        else:
+            G = fs.G
+        if self.flow is not None and gray is not None:
+            Gf, bf = self.flow.normal_equations(w, R, t, K, gray)
+            G = G + s.mu_flow * Gf
+            b = b + s.mu_flow * bf
+        if prior is not None and s.mu_sm > 0:
+            b = b + s.mu_sm * prior
+        w_new, _ = box_lasso(G, b, 0.5 * s.mu_spa, w, max_sweeps=s.lasso_sweeps, tol=s.lasso_tol)
+        if s.pose_in_weight_step:
+            # residual e = Aw w' + Ap δ − y  ->  δ = Hinv (Apᵀ C y − Gpw w')
+            R, t = apply_pose_update(R, t, fs.Hinv @ (bp - fs.Gwp.T @ w_new))
+        return w_new, R, t
+
+    def _lost(self, state: TrackerState) -> tuple[FrameResult, TrackerState]:
+        return FrameResult(True, "lost"), replace(TrackerState(), lost_frames=state.lost_frames + 1,
+                                                  frames=state.frames + 1)
+
+
+def default_camera(width: int, height: int, focal: float | None = None) -> np.ndarray:
+    """(3, 3) float64 intrinsics: focal `focal` px (default: the image width), centred principal point."""
+    f = float(focal or width)
+    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
