@@ -1,0 +1,196 @@
+"""Build an avatar folder from photos: landmarks -> static modeling -> texture -> files.
+
+Orchestration only (files, model loading, progress); the science is magicmirror.reconstruction and
+magicmirror.texture. Progress is reported as progress(stage, fraction in [0, 1]) with stages
+landmarks, coarse_fit, lighting, refinement, blendshapes, texture, caricature, write.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from magicmirror.avatar.folder import (
+    AVATAR_JSON,
+    AVATAR_SCHEMA_VERSION,
+    BLENDSHAPES,
+    REGULAR_GLB,
+    REGULAR_OBJ,
+    atomic_folder,
+    write_json,
+)
+from magicmirror.errors import InputError
+from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
+from magicmirror.facemodel.pack import FaceModel
+from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
+from magicmirror.formats.obj import write_obj
+from magicmirror.reconstruction.input_checks import check_photo_count, check_sizes
+from magicmirror.reconstruction.static_modeling import StaticParams, StaticResult, reconstruct
+
+Progress = Callable[[str, float], None]
+TEXTURE_PNG = "texture.png"
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """face_model: "builtin" | "ict" | a pack path, None for the default (ict when present);
+    style: a --style value ("none" skips the texture stage); seed; texture_size in texels."""
+
+    face_model: str | None = None
+    style: str = "none"
+    seed: int = 0
+    texture_size: int = 1024
+
+
+def _photo_name(path: Path) -> str:
+    return Path(path).name
+
+
+def detect_landmarks(images: list[np.ndarray], names: list[str], landmarker=None) -> tuple[list[np.ndarray], list[str]]:
+    """(468, 3) landmarks of the largest face per photo; InputError naming a photo without a face."""
+    if landmarker is None:
+        from magicmirror.perception import create_landmarker
+
+        landmarker = create_landmarker(threads=1)
+    out, warnings = [], []
+    for image, name in zip(images, names, strict=True):
+        faces = landmarker.detect(image)
+        if not faces:
+            raise InputError(f"{name}: no face found (use a well-lit photo showing the whole face)")
+        if len(faces) > 1:
+            warnings.append(f"{name}: {len(faces)} faces found; using the largest")
+        out.append(np.asarray(faces[0].landmarks, np.float64))
+    return out, warnings
+
+
+def _texture_stage(images, result: StaticResult, model: FaceModel, options: BuildOptions, report: Progress):
+    """The texture engineer's stage when magicmirror.texture provides it and a style is asked for."""
+    if options.style == "none":
+        return None, None
+    try:
+        from magicmirror.texture import build_texture
+    except ImportError:
+        return None, "texture stage not available in this install; wrote an untextured avatar"
+    texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
+                            style=options.style, seed=options.seed, size=options.texture_size,
+                            progress=lambda f: report("texture", f))
+    return texture, None
+
+
+def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress) -> None:
+    """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
+
+    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=) with texture the
+    TextureResult or None; the build does not depend on it."""
+    try:
+        from magicmirror.translation import caricature_avatar
+    except ImportError:
+        return
+    caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
+                      progress=lambda f: report("caricature", f))
+
+
+def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
+    triangles = model.triangles
+    if texture is None:
+        write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0, triangles, result.deltas, result.names))
+        write_obj(tmp / REGULAR_OBJ, result.b0, triangles, model.uv, model.triangle_uv)
+        return
+    import cv2
+
+    cv2.imwrite(str(tmp / TEXTURE_PNG), cv2.cvtColor(texture.texture, cv2.COLOR_RGB2BGR))
+    vertex_of, uv, tri = split_uv_seams(triangles, texture.uv, texture.triangle_uv)
+    write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0[vertex_of], tri, result.deltas[:, vertex_of], result.names,
+                                          uv=uv, texture=texture.texture))
+    write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
+    try:
+        from magicmirror.texture import write_texture_assets
+    except ImportError:
+        return
+    write_texture_assets(tmp, texture, result.b0, triangles, result.deltas, result.names)
+
+
+def summary_json(result: StaticResult, model: FaceModel, names: list[str], timings: dict, warnings: list[str],
+                 texture) -> dict:
+    """The avatar.json document."""
+    views = []
+    for name, v, cam in zip(names, result.views, result.cameras, strict=True):
+        views.append({"photo": name, "width": cam.width, "height": cam.height,
+                      "yaw_deg": round(v.yaw, 2), "pitch_deg": round(v.pitch, 2), "roll_deg": round(v.roll, 2),
+                      "visible_vertices": v.visible_vertices,
+                      "visible_fraction": round(v.visible_vertices / model.n_vertices, 4),
+                      "reprojection_error_iod_before": round(v.error_before, 5),
+                      "reprojection_error_iod_after": round(v.error_after, 5),
+                      "focal_length_px": round(float(cam.K[0, 0]), 3), "camera": cam.to_dict()})
+    return {
+        "schema_version": AVATAR_SCHEMA_VERSION, "face_model": model.name, "n_vertices": model.n_vertices,
+        "n_triangles": int(len(model.triangles)), "n_blendshapes": len(result.names),
+        "blendshape_names": list(result.names), "n_views": len(names),
+        "focal_factor": round(result.focal_factor, 5),
+        "focal_length_px": round(float(result.cameras[0].K[0, 0]), 3),
+        "refined": result.refined, "n_correspondences": result.n_correspondences,
+        "reprojection_error_iod": round(result.reprojection_error_iod_after, 5),
+        "reprojection_error_iod_before": round(result.reprojection_error_iod_before, 5),
+        "reprojection_error_iod_after": round(result.reprojection_error_iod_after, 5),
+        "lighting_residual": round(result.lighting_residual, 5),
+        "views": views, "texture": texture.summary() if texture is not None else None,
+        "timings_s": {k: round(v, 3) for k, v in timings.items()}, "warnings": warnings,
+    }
+
+
+def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None = None,
+                 progress: Progress | None = None, landmarker=None, lambda_reg: float | None = None) -> dict:
+    """Photos of one person -> the avatar folder out_dir (written atomically); returns avatar.json's dict.
+
+    InputError (naming the photo) for unusable input; nothing is written then."""
+    from magicmirror.facemodel.library import default_face_model_name, load_face_model
+    from magicmirror.media.images import read_image
+    from magicmirror.settings import get_settings
+
+    options = options or BuildOptions()
+    report = progress or (lambda stage, fraction: None)
+    t_start = time.perf_counter()
+    photos = [Path(p) for p in photos]
+    names = [_photo_name(p) for p in photos]
+    check_photo_count(names)
+    images = [read_image(p, get_settings().max_image_pixels) for p in photos]
+    warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
+    model = load_face_model(options.face_model or default_face_model_name())
+
+    report("landmarks", 0.0)
+    t0 = time.perf_counter()
+    landmarks, lm_warnings = detect_landmarks(images, names, landmarker)
+    timings = {"read": t0 - t_start, "landmarks": time.perf_counter() - t0}
+    warnings += lm_warnings
+    report("landmarks", 1.0)
+
+    lam = get_settings().reconstruction_lambda_reg if lambda_reg is None else lambda_reg
+    result = reconstruct(images, landmarks, names, model, StaticParams(lambda_reg=lam), report)
+    timings.update(result.timings)
+    warnings += result.warnings
+
+    t0 = time.perf_counter()
+    texture, texture_warning = _texture_stage(images, result, model, options, report)
+    if texture_warning:
+        warnings.append(texture_warning)
+    if texture is not None:
+        timings["texture"] = time.perf_counter() - t0
+
+    report("write", 0.0)
+    blendshapes = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles,
+                                  model.landmark_triangles, model.landmark_barycentric, result.albedo, model.name)
+    with atomic_folder(out_dir) as tmp:
+        t0 = time.perf_counter()
+        _write_meshes(tmp, result, model, texture)
+        save_blendshapes(blendshapes, tmp / BLENDSHAPES)
+        timings["write"] = time.perf_counter() - t0
+        _caricature_step(tmp, blendshapes, texture, report)
+        timings["total"] = time.perf_counter() - t_start
+        doc = summary_json(result, model, names, timings, warnings, texture)
+        write_json(tmp / AVATAR_JSON, doc)
+    report("write", 1.0)
+    return doc

@@ -1,0 +1,78 @@
+"""A small glTF 2.0 document builder writing binary .glb (one buffer, 4-byte aligned views).
+
+Reusable: the face-mesh writer (glb.py) adds a mesh with morph targets; an animation writer can add
+time and weight accessors (add_accessor) and an `animations` entry to `doc`, then call to_glb().
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+
+import numpy as np
+
+FLOAT, UINT32 = 5126, 5125
+ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER = 34962, 34963
+_TYPES = {1: "SCALAR", 2: "VEC2", 3: "VEC3", 4: "VEC4", 16: "MAT4"}
+_DTYPES = {FLOAT: np.float32, UINT32: np.uint32}
+
+
+class GltfBuilder:
+    """Accumulates the JSON document (`doc`) and the binary buffer; to_glb() serializes both."""
+
+    def __init__(self, generator: str = "magicmirror"):
+        self.doc: dict = {"asset": {"version": "2.0", "generator": generator}, "buffers": [],
+                          "bufferViews": [], "accessors": []}
+        self._chunks: list[bytes] = []
+        self._length = 0
+
+    def add_buffer_view(self, data: bytes, target: int | None = None) -> int:
+        """Append raw bytes as a bufferView (padded to 4 bytes); returns its index."""
+        view = {"buffer": 0, "byteOffset": self._length, "byteLength": len(data)}
+        if target is not None:
+            view["target"] = target
+        pad = (-len(data)) % 4
+        self._chunks.append(data + b"\0" * pad)
+        self._length += len(data) + pad
+        self.doc["bufferViews"].append(view)
+        return len(self.doc["bufferViews"]) - 1
+
+    def add_accessor(self, array: np.ndarray, component: int = FLOAT, target: int | None = None,
+                     min_max: bool = False) -> int:
+        """(count,) or (count, k) array -> accessor index; min_max writes bounds (required for POSITION
+        and for animation input times)."""
+        a = np.ascontiguousarray(array, dtype=_DTYPES[component])
+        width = 1 if a.ndim == 1 else a.shape[1]
+        acc = {"bufferView": self.add_buffer_view(a.tobytes(), target), "componentType": component,
+               "count": int(a.shape[0]), "type": _TYPES[width]}
+        if min_max:
+            flat = a.reshape(len(a), width)
+            acc["min"] = [float(x) for x in flat.min(axis=0)] if len(a) else [0.0] * width
+            acc["max"] = [float(x) for x in flat.max(axis=0)] if len(a) else [0.0] * width
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def add_png_texture(self, png: bytes) -> int:
+        """An embedded PNG image with a linear, repeating sampler; returns the texture index."""
+        image = {"bufferView": self.add_buffer_view(png), "mimeType": "image/png"}
+        self.doc.setdefault("images", []).append(image)
+        self.doc.setdefault("samplers", []).append({"magFilter": 9729, "minFilter": 9987,
+                                                    "wrapS": 33071, "wrapT": 33071})
+        self.doc.setdefault("textures", []).append({"source": len(self.doc["images"]) - 1,
+                                                    "sampler": len(self.doc["samplers"]) - 1})
+        return len(self.doc["textures"]) - 1
+
+    def add(self, kind: str, item: dict) -> int:
+        """Append an item to a top-level array (meshes, nodes, materials, animations...); its index."""
+        self.doc.setdefault(kind, []).append(item)
+        return len(self.doc[kind]) - 1
+
+    def to_glb(self) -> bytes:
+        binary = b"".join(self._chunks)
+        self.doc["buffers"] = [{"byteLength": len(binary)}]
+        doc = {k: v for k, v in self.doc.items() if v != [] or k == "buffers"}
+        text = json.dumps(doc, separators=(",", ":")).encode()
+        text += b" " * ((-len(text)) % 4)
+        total = 12 + 8 + len(text) + 8 + len(binary)
+        return (struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(text), 0x4E4F534A) + text
+                + struct.pack("<II", len(binary), 0x004E4942) + binary)
