@@ -23,6 +23,7 @@ class Settings(BaseSettings):
     ict_path: Path = Path(__file__).resolve().parents[1].parent / "shared/models/ict-facekit-light/ict_facekit_light.npz"
     max_image_pixels: int = 40_000_000
     max_upload_bytes: int = 25_000_000
+    reconstruction_lambda_reg: float = Field(0.02, description="static modeling Eq. 2 λ_reg (per working px²)")
 
     @property
     def model_dir(self) -> Path:
