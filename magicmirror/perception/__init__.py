@@ -1,12 +1,25 @@
 """Face perception: detection, 468 dense 3D landmarks, video tracking, head pose, iBUG-68 mapping.
 
 Exports Face, Roi (face.py); FaceDetector, Detection (detector.py); FaceLandmarker (landmarker.py);
+VideoFaceTracker (tracker.py); ibug68_points, IBUG68_FROM_MESH (ibug68.py);
 create_landmarker (factory.py, the one place that finds the model files).
 """
 
 from magicmirror.perception.detector import Detection, FaceDetector
 from magicmirror.perception.face import Face, Roi
 from magicmirror.perception.factory import create_landmarker
+from magicmirror.perception.ibug68 import IBUG68_FROM_MESH, ibug68_points
 from magicmirror.perception.landmarker import FaceLandmarker
+from magicmirror.perception.tracker import VideoFaceTracker
 
-__all__ = ["Detection", "Face", "FaceDetector", "FaceLandmarker", "Roi", "create_landmarker"]
+__all__ = [
+    "IBUG68_FROM_MESH",
+    "Detection",
+    "Face",
+    "FaceDetector",
+    "FaceLandmarker",
+    "Roi",
+    "VideoFaceTracker",
+    "create_landmarker",
+    "ibug68_points",
+]
