@@ -1,0 +1,140 @@
+"""`python -m services.launcher` (`make run`): the whole system on one machine.
+
+Starts an embedded redis-server with persistence in MM_DATA_DIR/redis (unless REDIS_URL is
+given), then the gateway, MM_WORKERS workers and the live services (tracking, translation) as
+child processes sharing one environment; prints the URL and the development API key; restarts a
+child that dies (with backoff); stops everything in reverse order on Ctrl-C or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import logging
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+
+import httpx
+
+from magicmirror.infra.redis_server import EmbeddedRedis
+from magicmirror.infra.tenants import DEV_API_KEY
+from services.common.logging import configure_logging
+from services.common.settings import GatewaySettings
+
+log = logging.getLogger("services.launcher")
+LIVE_SERVICES = ("services.tracking", "services.translation")
+
+
+@dataclass
+class Child:
+    """One service process, restarted with exponential backoff when it dies on its own."""
+
+    name: str
+    module: str
+    env: dict[str, str]
+    proc: subprocess.Popen | None = None
+    restarts: list[float] = field(default_factory=list)
+    next_start: float = 0.0
+
+    def start(self) -> None:
+        self.proc = subprocess.Popen([sys.executable, "-m", self.module], env=self.env)
+        log.info("started %s (pid %d)", self.name, self.proc.pid)
+
+    def check(self, now: float) -> None:
+        if self.proc is None or self.proc.poll() is None:
+            return
+        if not self.next_start:
+            self.restarts = [t for t in self.restarts if now - t < 60] + [now]
+            delay = min(30.0, 0.5 * 2 ** (len(self.restarts) - 1))
+            log.warning("%s exited with %s; restarting in %.1f s", self.name, self.proc.returncode, delay)
+            self.next_start = now + delay
+        elif now >= self.next_start:
+            self.next_start = 0.0
+            self.start()
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        if self.proc is None or self.proc.poll() is not None:
+            return
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            self.proc.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            log.warning("%s did not stop in %.0f s; killing it", self.name, timeout_s)
+            self.proc.kill()
+            self.proc.wait(5)
+
+
+def has_module(name: str) -> bool:
+    try:
+        return importlib.util.find_spec(f"{name}.__main__") is not None
+    except ModuleNotFoundError:
+        return False
+
+
+def plan_children(settings: GatewaySettings, env: dict[str, str], workers: int) -> list[Child]:
+    children = [Child("gateway", "services.gateway", env)]
+    children += [Child(f"worker-{i + 1}", "services.worker", env) for i in range(workers)]
+    children += [Child(m.rsplit(".", 1)[1], m, env) for m in LIVE_SERVICES if has_module(m)]
+    return children
+
+
+def wait_ready(url: str, children: list[Child], timeout_s: float = 60.0) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{url}/readyz", timeout=1.0).status_code == 200:
+                return True
+        except httpx.HTTPError:
+            pass
+        if children[0].proc and children[0].proc.poll() is not None:
+            return False
+        time.sleep(0.2)
+    return False
+
+
+def main() -> int:
+    settings = GatewaySettings()  # validates keys: refuses the development default in production
+    configure_logging("launcher", settings.log_level)
+    workers = int(os.environ.get("MM_WORKERS", "1"))
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    redis_server = None
+    env = dict(os.environ)
+    if not settings.redis_url:
+        port = int(os.environ.get("MM_REDIS_PORT", "0"))
+        redis_server = EmbeddedRedis(settings.redis_dir, port=port).start()
+        env["REDIS_URL"] = redis_server.url
+        log.info("embedded Redis at %s, persistence in %s", redis_server.url, settings.redis_dir)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    children = plan_children(settings, env, workers)
+    try:
+        for child in children:
+            child.start()
+        url = f"http://{settings.host}:{settings.port}"
+        if not wait_ready(url, children):
+            log.error("the gateway did not become ready; see its log above")
+            return 1
+        key_line = (f"development API key: {DEV_API_KEY}  (header X-API-Key)" if not settings.api_keys
+                    else "API keys: as configured in MM_API_KEYS")
+        print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
+              f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)
+        while not stop.wait(0.5):
+            now = time.monotonic()
+            for child in children:
+                child.check(now)
+    finally:
+        for child in reversed(children):
+            child.stop()
+        if redis_server:
+            redis_server.stop()
+        log.info("stopped")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
