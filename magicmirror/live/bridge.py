@@ -162,6 +162,10 @@ class Bridge:
         if kind == "result":
             self.counters.results_sent += 1
             self.counters.dropped = msg.result.dropped
+        elif kind == "start":  # the service knows the avatar; the gateway adds its limits
+            msg.start.max_message_bytes = self.limits.max_message_bytes
+            msg.start.max_width, msg.start.max_height = self.limits.max_width, self.limits.max_height
+            payload = msg.SerializeToString()
         if not await self._try_send(payload):
             return False
         if kind == "error" and msg.error.fatal:

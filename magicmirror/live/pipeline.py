@@ -83,6 +83,13 @@ class TrackingPipeline:
         self.failures = FailureCap()
         self.results = 0
 
+    def start_message(self, session_id: str, avatar_id: str) -> Output:
+        """The SessionStart a client gets once this pipeline is ready (again after a takeover)."""
+        start = pb.SessionStart(session_id=session_id, avatar_id=avatar_id,
+                                blendshape_names=list(self.model.names),
+                                n_vertices=int(self.model.b0.shape[0]), vertex_encoding=self.encoding)
+        return "out", pb.ServerMessage(start=start).SerializeToString()
+
     def checkpoint(self) -> dict[str, float]:
         """What a new owner needs to continue the session's counts and controls."""
         return {"last_index": self.drops.last_index, "dropped": self.drops.dropped,

@@ -148,6 +148,9 @@ class Instance:
         except MagicMirrorError as exc:
             self._end(sid, pb.Error.AVATAR_NOT_READY, f"cannot load the avatar: {exc}")
             return
+        start = getattr(pipeline, "start_message", None)
+        if start is not None:
+            self._publish(sid, [start(sid, worker.info.avatar_id)], None)
         try:
             self._loop(worker, pipeline)
         except SessionFailed as exc:
@@ -180,7 +183,7 @@ class Instance:
         pipe = self.r.pipeline(transaction=False)
         for name, payload in outputs:
             bus.xadd_capped(pipe, bus.stream_key(sid, name), payload)
-        checkpoint = getattr(pipeline, "checkpoint", None)
+        checkpoint = getattr(pipeline, "checkpoint", None) if pipeline is not None else None
         if checkpoint is not None:
             pipe.hset(bus.session_key(sid), mapping=checkpoint())
         try:

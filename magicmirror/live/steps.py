@@ -29,9 +29,10 @@ def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
 def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
     """Video-mode landmarks: (468, 3) float32 image px (docs/conventions.md), None if no face.
 
-    face_tracker: magicmirror.perception.VideoFaceTracker (keeps the previous frame's ROI)."""
-    face = face_tracker.process(rgb)
-    return None if face is None else face.landmarks
+    face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous frame's
+    ROI and detects only when it lost the face."""
+    faces = face_tracker.process(rgb)
+    return faces[0].landmarks if faces else None
 
 
 def track_frame(tracker, state, landmarks: np.ndarray | None, camera: np.ndarray):

@@ -6,14 +6,17 @@ import logging
 import signal
 from functools import lru_cache
 
+import numpy as np
 import redis
 
+from magicmirror.errors import MagicMirrorError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
 from magicmirror.infra.connection import connect, wait_for_redis
 from magicmirror.live import bus
 from magicmirror.live.ownership import LeaseTiming
 from magicmirror.live.pipeline import TrackingPipeline
 from magicmirror.live.runtime import Instance, Role
+from magicmirror.perception.face import Roi
 from services.common.logging import configure_logging
 from services.tracking.settings import LiveServiceSettings, live_service_settings
 
@@ -35,21 +38,34 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
         return None
     try:
         translator = Translator.create(model.face_model, threads=settings.threads)
-    except Exception as exc:  # no trained model for this face model: run regular only
+    except MagicMirrorError as exc:  # no trained weights for this face model: regular only
         log.warning("no translator for face model %s (%s); serving regular meshes", model.face_model, exc)
         return None
-    return translator.new_session()
+    if translator.n_vertices != model.b0.shape[0]:
+        log.warning("translator for %s expects %d vertices, the avatar has %d; serving regular meshes",
+                    model.face_model, translator.n_vertices, model.b0.shape[0])
+        return None
+    return translator.translate
+
+
+def warm_up(landmarker) -> None:
+    """Run each model once so the session's first frame does not pay for lazy initialisation."""
+    blank = np.zeros((256, 256, 3), np.uint8)
+    landmarker.find_faces(blank)
+    landmarker.landmarks_in_roi(blank, Roi(128.0, 128.0, 200.0, 0.0))
 
 
 def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSettings) -> TrackingPipeline:
     from magicmirror.perception import VideoFaceTracker, create_landmarker
-    from magicmirror.tracking import Tracker
+    from magicmirror.tracking.tracker import Tracker
 
     model = cached_model(info.blendshapes)
     split = info.translation == "service" or not settings.translate_inline
     translate = None if split else make_translator(model, settings)
+    landmarker = create_landmarker(threads=settings.threads)
+    warm_up(landmarker)
     return TrackingPipeline(
-        model, VideoFaceTracker(create_landmarker(threads=settings.threads)), Tracker(model),
+        model, VideoFaceTracker(landmarker, max_faces=1), Tracker(model),
         translate, info.vertex_encoding, split=split, max_age_ms=settings.max_frame_age_ms,
         checkpoint=bus.load_checkpoint(r, info.session_id))
 

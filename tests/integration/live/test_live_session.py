@@ -1,0 +1,105 @@
+"""A live session through the real gateway, Redis and tracking service, on a real video."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from magicmirror.infra.avatars import AvatarState
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live.wire import decode_vertices
+
+pytestmark = pytest.mark.slow
+
+
+def test_session_streams_tagged_results(live, video_frames):
+    avatar = live.avatar()
+    report = live.run(live.ws_url(avatar), video_frames[:90], fps=30)
+    assert report.start is not None and report.start.n_vertices == 468
+    assert len(report.start.blendshape_names) == 53
+    assert report.start.max_message_bytes > 0
+    # throughput is bench/live.py's business; here: results keep coming for the whole clip
+    assert len(report.results) >= 10, (report.errors, live.stack.logs())
+    assert report.results[-1].seq > 60
+    seqs = [r.seq for r in report.results]
+    assert seqs == sorted(set(seqs)) and 1 <= seqs[0] and seqs[-1] <= 90
+    tracked = [r for r in report.results if not r.lost]
+    assert len(tracked) >= 0.9 * len(report.results)  # the face is in every frame of this clip
+    r = tracked[-1]
+    assert len(r.rotation) == 9 and len(r.translation) == 3 and len(r.weights) == 53
+    R = np.array(r.rotation).reshape(3, 3)
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-3)
+    v = decode_vertices(r.vertices, r.vertex_encoding)
+    assert v.shape == (468, 3) and r.vertex_encoding == pb.VERTEX_FLOAT16
+    assert 5 < np.ptp(v[:, 0]) < 30  # a face-sized mesh, cm
+    assert r.timings.total_ms > 0 and r.timings.track_ms > 0 and r.timings.decode_ms > 0
+    assert report.end is None or report.end.frames_received == 90
+
+
+def test_malformed_and_oversized_messages_get_errors_not_a_crash(live, video_frames):
+    import asyncio
+
+    from websockets.asyncio.client import connect
+
+    from magicmirror.live.loadgen import frame_message
+
+    async def scenario():
+        url = live.ws_url(live.avatar())
+        async with connect(url, max_size=2**24) as ws:
+            first = pb.ServerMessage.FromString(await asyncio.wait_for(ws.recv(), 10))
+            assert first.WhichOneof("msg") == "start"  # the service is ready: nothing goes stale
+            replies = []
+            await ws.send(b"\x08\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff\xff")  # broken varint
+            await ws.send("hello")                                          # text, not protobuf
+            await ws.send(b"\x0a" + b"\x00" * 1_100_000)                    # over 1 MB
+            jpeg, w, h = video_frames[0]
+            await ws.send(frame_message(5, jpeg, w + 1, h))                 # size mismatch
+            await ws.send(frame_message(6, b"not an image at all", w, h))
+            for _ in range(10):
+                msg = pb.ServerMessage.FromString(await asyncio.wait_for(ws.recv(), 10))
+                replies.append(msg)
+                if len([m for m in replies if m.WhichOneof("msg") == "error"]) == 5:
+                    break
+            # the session still works afterwards
+            await ws.send(frame_message(7, jpeg, w, h))
+            while True:
+                msg = pb.ServerMessage.FromString(await asyncio.wait_for(ws.recv(), 10))
+                if msg.WhichOneof("msg") == "result":
+                    return replies, msg.result
+
+    replies, result = asyncio.run(scenario())
+    errors = [m.error for m in replies if m.WhichOneof("msg") == "error"]
+    codes = sorted(e.code for e in errors)
+    assert codes == sorted([pb.Error.BAD_MESSAGE, pb.Error.BAD_MESSAGE, pb.Error.TOO_LARGE,
+                            pb.Error.BAD_IMAGE, pb.Error.BAD_IMAGE]), errors
+    assert not any(e.fatal for e in errors)
+    assert any(e.seq == 5 and "512x512" in e.message for e in errors)
+    assert result.seq == 7
+
+
+def test_frames_faster_than_the_service_are_dropped_and_counted(live, video_frames):
+    report = live.run(live.ws_url(live.avatar()), video_frames[:240], fps=240, settle_s=1.0)
+    assert report.sent == 240
+    assert len(report.results) < 240
+    assert report.dropped > 0
+    assert report.end is None or report.end.dropped == report.dropped
+    # every accepted frame either got a result or was counted as dropped
+    last = report.results[-1]
+    assert last.seq + 0 <= 240 and len(report.results) + last.dropped >= last.seq - 1
+
+
+def test_avatar_still_building_is_refused_with_a_reason(live, video_frames):
+    report = live.run(live.ws_url(live.avatar(state=AvatarState.building)), video_frames[:5],
+                      wait_start_s=3)
+    assert report.results == []
+    assert report.errors and report.errors[0].code == pb.Error.AVATAR_NOT_READY
+    assert report.errors[0].fatal and "still building" in report.errors[0].message
+    assert report.close_code == 4409
+
+
+def test_key_and_tenant_are_checked(live, video_frames):
+    avatar = live.avatar("a")
+    no_key = live.run(live.ws_url(avatar, tenant=None), video_frames[:2], wait_start_s=3)
+    assert no_key.close_code == 4401 and "missing API key" in no_key.errors[0].message
+    other = live.run(live.ws_url(avatar, tenant="b"), video_frames[:2], wait_start_s=3)
+    assert other.close_code == 4404 and other.results == []
