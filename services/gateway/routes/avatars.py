@@ -34,9 +34,18 @@ def upload_prefix(job_id: str) -> str:
     return f"uploads/{job_id}"
 
 
-def _check_options(style: str | None, face_model: str, texture_size: int) -> None:
-    if style is not None and not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style):
-        raise Unprocessable("style: use a style name (letters, digits, '-' or '_'), or leave it out")
+def style_names() -> list[str]:
+    """Styles a client may ask for by name (file-based styles are for the command line only)."""
+    try:
+        from magicmirror.texture.style_spec import NAMED_STYLES
+    except ImportError:
+        return ["none", "random"]
+    return ["none", "random", *NAMED_STYLES]
+
+
+def _check_options(style: str, face_model: str, texture_size: int) -> None:
+    if not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style) or style not in style_names():
+        raise Unprocessable(f"style: {style[:40]!r} is not one of {', '.join(style_names())}")
     if face_model not in FACE_MODELS:
         raise Unprocessable(f"face_model: {face_model!r} is not one of {', '.join(FACE_MODELS)}")
     if texture_size not in TEXTURE_SIZES:
@@ -69,7 +78,8 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
 async def create_avatar(
     services: ServicesDep, tenant: TenantDep,
     photos: Annotated[list[UploadFile], File(description="2–12 photos (JPEG, PNG, WebP, ...)")],
-    style: Annotated[str | None, Form(description="caricature style name; empty: random")] = None,
+    style: Annotated[str, Form(description="caricature texture style: none, random (uses seed) "
+                                           "or a named style")] = "random",
     seed: Annotated[int | None, Form(ge=0, le=2**31 - 1)] = None,
     face_model: Annotated[str, Form()] = "builtin",
     texture_size: Annotated[int, Form()] = 1024,

@@ -1,38 +1,38 @@
 """The avatar build job: photos (uploaded by the gateway) → the avatar folder, published atomically.
 
-The science is `magicmirror.avatar.build_avatar`; this handler only loads the uploads, forwards
-progress, builds in a staging folder, publishes it as `avatars/<id>/` in one rename and updates
-the avatar record. Args: photos (storage keys), style, seed, face_model, texture_size.
+The science is `magicmirror.avatar.build_avatar`; this handler only forwards progress, builds in
+the job's staging folder, publishes it as `avatars/<id>/` in one rename and updates the avatar
+record. Args: photos (storage keys), style, seed, face_model, texture_size.
 """
 
 from __future__ import annotations
 
-import importlib
-import inspect
 import logging
-from pathlib import Path
 
+from magicmirror.avatar import BuildOptions, build_avatar
 from magicmirror.errors import InputError
 from magicmirror.infra.avatars import AvatarState
-from magicmirror.media.images import read_image
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
+
+# Share of the whole job each build stage takes (measured on the 6-view FaceGeo set), in order.
+STAGES = {"landmarks": 0.05, "coarse_fit": 0.10, "lighting": 0.05, "refinement": 0.35,
+          "blendshapes": 0.10, "texture": 0.25, "caricature": 0.05, "write": 0.05}
 
 
 def avatar_prefix(avatar_id: str) -> str:
     return f"avatars/{avatar_id}"
 
 
-def _build_function():
-    try:
-        module = importlib.import_module("magicmirror.avatar")
-    except ModuleNotFoundError:
-        module = None
-    build = getattr(module, "build_avatar", None)
-    if build is None:
-        raise InputError("avatar building is not available in this installation (magicmirror.avatar)")
-    return build
+def overall_progress(stage: str, fraction: float) -> float:
+    """A stage's own 0..1 progress → 0..1 of the whole build (unknown stages count as done ones)."""
+    done = 0.0
+    for name, share in STAGES.items():
+        if name == stage:
+            return done + share * min(max(fraction, 0.0), 1.0)
+        done += share
+    return done
 
 
 class AvatarBuildHandler(Handler):
@@ -43,44 +43,29 @@ class AvatarBuildHandler(Handler):
         avatar_id = job.avatar_id or ""
         if ctx.avatars.get(avatar_id) is None:
             raise InputError(f"avatar {avatar_id} was deleted before it was built")
-        build = _build_function()
-        ctx.progress("loading photos", 0.01)
-        photos = [self._load(ctx, key) for key in job.args.get("photos", [])]
-        staging = ctx.staging()
-        result = self._call(build, photos, staging, job.args,
-                            lambda stage, fraction: ctx.progress(stage, 0.02 + 0.95 * fraction))
-        assets = sorted(str(p.relative_to(staging)) for p in staging.rglob("*") if p.is_file())
-        if not assets:
-            raise RuntimeError("the avatar build wrote no files")
-        ctx.progress("publishing", 0.98)
+        photos = []
+        for key in job.args.get("photos", []):
+            path = ctx.storage.local_path(key)
+            if path is None:
+                raise InputError(f"uploaded photo {key} is missing from storage")
+            photos.append(path)
+        options = BuildOptions(face_model=job.args.get("face_model") or None,
+                               style=job.args.get("style") or "none",
+                               seed=int(job.args.get("seed") or 0),
+                               texture_size=int(job.args.get("texture_size") or 1024))
+        out = ctx.staging() / "avatar"
+        ctx.progress("landmarks", 0.0)
+        doc = build_avatar(photos, out, options,
+                           progress=lambda stage, f: ctx.progress(stage, 0.98 * overall_progress(stage, f)))
+        assets = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+        ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted while building: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while it was being built")
-        ctx.storage.publish_folder(staging, avatar_prefix(avatar_id))
-        names = list(getattr(result, "blendshape_names", None) or
-                     (result.get("blendshape_names", []) if isinstance(result, dict) else []))
-        ctx.avatars.update(avatar_id, state=AvatarState.ready, assets=assets, blendshape_names=names,
-                           error=None)
-        return {"assets": assets, "prefix": avatar_prefix(avatar_id)}
-
-    @staticmethod
-    def _load(ctx: JobContext, key: str):
-        path = ctx.storage.local_path(key)
-        if path is None:
-            raise InputError(f"uploaded photo {key} is missing from storage")
-        return read_image(path)
-
-    @staticmethod
-    def _call(build, photos, out_dir: Path, args: dict, progress):
-        """Call build_avatar with the options its signature takes (it may grow new ones)."""
-        options = {k: args.get(k) for k in ("style", "seed", "face_model", "texture_size")
-                   if args.get(k) is not None}
-        accepted = inspect.signature(build).parameters
-        kwargs = {k: v for k, v in options.items() if k in accepted}
-        if "options" in accepted:
-            kwargs["options"] = options
-        if "progress" in accepted:
-            kwargs["progress"] = progress
-        return build(photos, out_dir, **kwargs)
+        ctx.storage.publish_folder(out, avatar_prefix(avatar_id))
+        ctx.storage.discard_staging(job.job_id)
+        ctx.avatars.update(avatar_id, state=AvatarState.ready, assets=assets, error=None,
+                           blendshape_names=list(doc.get("blendshape_names", [])))
+        return {"assets": assets, "prefix": avatar_prefix(avatar_id), "warnings": doc.get("warnings", [])}
 
     def on_failed(self, ctx: JobContext, error: str) -> None:
         super().on_failed(ctx, error)

@@ -36,13 +36,13 @@ def _leftovers(client) -> tuple[list[str], list[str]]:
 
 
 def test_create_avatar_enqueues_a_build_job_the_tenant_can_see(client, photos):
-    reply = client.post("/v1/avatars", files=photos, data={"style": "sketch", "seed": "7"}, headers=auth())
+    reply = client.post("/v1/avatars", files=photos, data={"style": "comic", "seed": "7"}, headers=auth())
     assert reply.status_code == 202, reply.text
     ids = reply.json()
     job = client.get(f"/v1/jobs/{ids['job_id']}", headers=auth()).json()
     assert (job["state"], job["kind"], job["avatar_id"]) == ("queued", "avatar.build", ids["avatar_id"])
     avatar = client.get(f"/v1/avatars/{ids['avatar_id']}", headers=auth()).json()
-    assert (avatar["state"], avatar["style"], avatar["job_id"]) == ("building", "sketch", ids["job_id"])
+    assert (avatar["state"], avatar["style"], avatar["job_id"]) == ("building", "comic", ids["job_id"])
     assert [a["avatar_id"] for a in client.get("/v1/avatars", headers=auth()).json()["avatars"]] == \
         [ids["avatar_id"]]
     stored = client.app.state.services.storage.list(f"uploads/{ids['job_id']}")
