@@ -32,6 +32,8 @@ def decode_image(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS, name: str = 
             img = Image.open(io.BytesIO(data))
     except UnidentifiedImageError:
         raise InputError(f"{name}: not an image in a known format (PNG, JPEG, WebP, BMP, TIFF, ...)") from None
+    except Image.DecompressionBombError as exc:
+        raise InputError(f"{name}: over the limit of {max_pixels:,} pixels, a decompression bomb ({exc})") from None
     except _PIL_ERRORS as exc:
         raise InputError(f"{name}: cannot read the image header ({exc})") from None
     w, h = img.size
