@@ -1,0 +1,56 @@
+"""load_face_model / default_face_model_name: names, paths, bad input, the ICT fallback."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel import library
+from magicmirror.facemodel.pack import save_pack
+from magicmirror.settings import get_settings
+
+
+@pytest.fixture
+def settings_env(monkeypatch, tmp_path):
+    def apply(**env):
+        for k, v in env.items():
+            monkeypatch.setenv(k, str(v))
+        get_settings.cache_clear()
+
+    yield apply
+    get_settings.cache_clear()
+
+
+def test_default_is_builtin_without_ict(settings_env, tmp_path):
+    settings_env(MM_ICT_PATH=tmp_path / "missing.npz", MM_CACHE_DIR=tmp_path / "cache")
+    assert library.default_face_model_name() == "builtin"
+    with pytest.raises(InputError, match="MM_ICT_PATH"):
+        library.build_ict_cache()
+
+
+def test_default_is_ict_when_source_present(settings_env, tmp_path):
+    src = tmp_path / "ict.npz"
+    src.write_bytes(b"")
+    settings_env(MM_ICT_PATH=src, MM_CACHE_DIR=tmp_path / "cache")
+    assert library.default_face_model_name() == "ict"
+
+
+def test_load_by_path_and_bad_names(tmp_path):
+    builtin = library.load_face_model("builtin")
+    save_pack(builtin, tmp_path / "copy.npz")
+    copy = library.load_face_model(str(tmp_path / "copy.npz"))
+    np.testing.assert_array_equal(copy.neutral, builtin.neutral)
+    with pytest.raises(InputError, match="expected 'builtin', 'ict'"):
+        library.load_face_model("nonesuch")
+    (tmp_path / "junk.npz").write_bytes(b"not a pack")
+    with pytest.raises(InputError, match="not a face-model pack"):
+        library.load_face_model(str(tmp_path / "junk.npz"))
+
+
+def test_cli_pack_info(capsys):
+    from magicmirror.cli.main import main
+
+    assert main(["pack", "info", "--name", "builtin"]) == 0
+    assert "468 vertices" in capsys.readouterr().out
+    assert main(["pack", "info", "--name", "nonesuch"]) == 2
