@@ -1,0 +1,128 @@
+"""Views into UV space: the surface point behind every texel, its visibility in a view (z-buffer),
+the view's colour there (cv2.remap) and the view-angle term of Eq. 5.
+
+Frames as in docs/conventions.md: vertices in cm, model frame; cameras map model to OpenCV camera.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture.raster import rasterize
+from magicmirror.texture.uv_layout import UVLayout, uv_to_pixels
+
+ZBUFFER_SIZE = 512       # longest side of the visibility z-buffer, pixels
+DEPTH_TOLERANCE = 0.012  # share of the mesh's bounding-box diagonal
+MIN_COSINE = 0.08        # texels seen more grazing than ~85 degrees count as unseen
+
+
+@dataclass(frozen=True)
+class TexelSurface:
+    """The mesh surface behind each covered texel of a size x size map.
+
+    index (m,) int64 flat texel index (row * size + col); triangle (m,) int32; points (m, 3)
+    float64 cm, model frame; normals (m, 3) unit, interpolated vertex normals; face (m,) bool,
+    texel of the face region.
+    """
+
+    size: int
+    index: np.ndarray
+    triangle: np.ndarray
+    points: np.ndarray
+    normals: np.ndarray
+    face: np.ndarray
+
+    def to_image(self, values: np.ndarray, fill=0) -> np.ndarray:
+        """(m, ...) per-texel values -> (size, size, ...) map, `fill` elsewhere."""
+        out = np.full((self.size * self.size,) + values.shape[1:], fill, dtype=values.dtype)
+        out[self.index] = values
+        return out.reshape((self.size, self.size) + values.shape[1:])
+
+    def mask(self, select: np.ndarray | None = None) -> np.ndarray:
+        """(size, size) bool: covered texels (optionally only where select (m,) is true)."""
+        return self.to_image(np.ones(len(self.index), bool) if select is None else select, False)
+
+
+@dataclass(frozen=True)
+class ViewSample:
+    """One view in UV space: colour (m, 3) float32 RGB in [0, 1] sampled whether or not visible
+    (0 outside the image); visible (m,) bool; score (m,) float32, Eq. 5's 2 - |n - d| in [0, 2]."""
+
+    colour: np.ndarray
+    visible: np.ndarray
+    score: np.ndarray
+
+
+def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n, 3) unit area-weighted vertex normals (counter-clockwise triangles face outwards)."""
+    p = vertices[triangles]
+    fn = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n = np.zeros_like(vertices, dtype=np.float64)
+    for c in range(3):
+        np.add.at(n, triangles[:, c], fn)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def texel_surface(vertices: np.ndarray, triangles: np.ndarray, layout: UVLayout, size: int,
+                  face_triangles: np.ndarray | None = None) -> TexelSurface:
+    """Rasterize the layout in UV space and lift every covered texel onto the mesh.
+
+    face_triangles: (f,) bool marking the face region (default: every triangle).
+    """
+    vertices = np.asarray(vertices, np.float64)
+    raster = rasterize(uv_to_pixels(layout.uv, size), layout.triangle_uv, size, size, eps=1e-3)
+    index = np.flatnonzero(raster.triangle.ravel() >= 0)
+    tri = raster.triangle.ravel()[index]
+    bary = raster.barycentric.reshape(-1, 3)[index].astype(np.float64)
+    bary = np.clip(bary, 0.0, None)
+    bary /= bary.sum(axis=1, keepdims=True)
+    corners = triangles[tri]
+    points = np.einsum("mc,mcd->md", bary, vertices[corners])
+    normals = np.einsum("mc,mcd->md", bary, vertex_normals(vertices, triangles)[corners])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    face = np.ones(len(index), bool) if face_triangles is None else np.asarray(face_triangles, bool)[tri]
+    return TexelSurface(size, index, tri, points, normals, face)
+
+
+def depth_buffer(vertices: np.ndarray, triangles: np.ndarray, camera: ViewCamera,
+                 longest: int = ZBUFFER_SIZE) -> tuple[np.ndarray, float]:
+    """((h', w') float32 depth in cm, +inf where empty; scale image px -> buffer px)."""
+    scale = min(1.0, longest / max(camera.width, camera.height))
+    w, h = max(1, round(camera.width * scale)), max(1, round(camera.height * scale))
+    pix, z = camera.project(vertices)
+    front = z > 1e-6
+    keep = front[triangles].all(axis=1)
+    return rasterize(pix * scale, triangles[keep], w, h, depth=z).depth, scale
+
+
+def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
+                vertices: np.ndarray, triangles: np.ndarray) -> ViewSample:
+    """Project one (h, w, 3) uint8 RGB view onto the texels: colour, z-buffer visibility, Eq. 5."""
+    vertices = np.asarray(vertices, np.float64)
+    pix, z = camera.project(surface.points)
+    zbuf, scale = depth_buffer(vertices, triangles, camera)
+    h, w = image.shape[:2]
+    inside = (pix[:, 0] >= 0) & (pix[:, 0] < w) & (pix[:, 1] >= 0) & (pix[:, 1] < h) & (z > 0)
+    bx = np.clip((pix[:, 0] * scale).astype(np.int64), 0, zbuf.shape[1] - 1)
+    by = np.clip((pix[:, 1] * scale).astype(np.int64), 0, zbuf.shape[0] - 1)
+    diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
+    unoccluded = z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag
+    d = camera.view_direction(surface.points)
+    facing = np.einsum("md,md->m", surface.normals, d) > MIN_COSINE
+    visible = inside & unoccluded & facing
+    score = (2.0 - np.linalg.norm(surface.normals - d, axis=1)).astype(np.float32)
+    colour = _remap(image, pix, surface)
+    return ViewSample(colour, visible, np.where(visible, score, 0.0).astype(np.float32))
+
+
+def _remap(image: np.ndarray, pix: np.ndarray, surface: TexelSurface) -> np.ndarray:
+    """Bilinear colours (m, 3) float32 in [0, 1] at pixel positions (m, 2); 0 outside the image."""
+    size = surface.size
+    maps = surface.to_image((pix - 0.5).astype(np.float32), fill=-1.0)
+    sampled = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR,
+                        borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return sampled.reshape(size * size, 3)[surface.index].astype(np.float32) / 255.0
