@@ -8,6 +8,7 @@ never lost to an outage.
 
 from __future__ import annotations
 
+import errno
 import logging
 import os
 import signal
@@ -29,6 +30,9 @@ from services.worker.context import Handler, JobContext
 from services.worker.handlers import handlers
 
 log = logging.getLogger("services.worker")
+# OS errors that mean "the artifact store cannot take the files" rather than a bug.
+STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.EPERM, errno.EIO,
+                  errno.ENOTDIR}
 
 
 class Heartbeat(threading.Thread):
@@ -113,9 +117,12 @@ class Worker:
 
     def _record_failure(self, ctx: JobContext, handler: Handler, exc: Exception) -> None:
         retryable = not isinstance(exc, InputError)
-        reason = str(exc) if isinstance(exc, InputError | StorageError) else f"{type(exc).__name__}: {exc}"
-        if isinstance(exc, StorageError):
-            reason = f"storage: {exc}"
+        if isinstance(exc, InputError):
+            reason = str(exc)
+        elif isinstance(exc, StorageError) or (isinstance(exc, OSError) and exc.errno in STORAGE_ERRNOS):
+            reason = f"storage: {exc.strerror or exc}" if not isinstance(exc, StorageError) else f"storage: {exc}"
+        else:
+            reason = f"{type(exc).__name__}: {exc}"
         log.log(logging.WARNING if not retryable else logging.ERROR, "job %s failed: %s",
                 ctx.job.job_id, reason, exc_info=retryable)
         state = self._finish(lambda: self.queue.fail(ctx.claim, reason, retryable))

@@ -128,3 +128,17 @@ def test_a_job_of_an_unknown_kind_fails_with_its_reason(stack_factory):
     job = JobQueue(stack.r, "static").enqueue(Job(kind="no-such-kind", tenant=TENANT_A))
     failed = wait_state(stack, job.job_id, {"done", "failed"}, timeout_s=10)
     assert failed["state"] == JobState.failed and "no-such-kind" in failed["error"]
+
+
+def test_two_workers_share_the_queue_and_no_job_runs_twice(stack_factory):
+    stack = stack_factory(gateway=False, workers=2)
+    jobs = [enqueue_canary(stack, steps=2, step_s=0.15) for _ in range(8)]
+    owners = set()
+    for job in jobs:
+        done = wait_state(stack, job.job_id, {"done", "failed"})
+        assert done["state"] == "done" and int(done["attempts"]) == 1
+        owners.add(done["owner"])
+        events = [json.loads(f["data"])["state"] for _, f in stack.r.xrange(f"mm:job:{job.job_id}:events")]
+        assert events.count("running") >= 1 and events.count("done") == 1
+        assert_canary_intact(stack, job.job_id, 2)
+    assert len(owners) == 2, f"one worker did everything: {owners}"
