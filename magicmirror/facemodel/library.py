@@ -1,8 +1,8 @@
 """Which face models exist and how to load them: "builtin" (packaged), "ict" (built once at set-up
 from a local ICT-FaceKit Light copy, cached) or a path to any pack.
 
-This is the one facemodel module that reads settings (for the ICT source and the cache folder); the
-algorithms it calls are pure.
+The ICT source and cache locations come from magicmirror.assets.packs (settings-bound), so this
+package stays free of settings.
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
+from magicmirror.assets.packs import ict_pack_path, ict_source_path
 from magicmirror.errors import InputError
 from magicmirror.facemodel.pack import FaceModel, load_pack
 
@@ -26,18 +27,6 @@ def builtin_pack_path() -> Path:
 def load_builtin() -> FaceModel:
     """The packaged builtin pack (468-vertex MediaPipe topology); cached, treat as read-only."""
     return load_pack(builtin_pack_path())
-
-
-def ict_source_path() -> Path:
-    from magicmirror.settings import get_settings
-
-    return Path(get_settings().ict_path)
-
-
-def ict_pack_path() -> Path:
-    from magicmirror.settings import get_settings
-
-    return Path(get_settings().cache_dir) / "packs" / "ict.npz"
 
 
 def default_face_model_name() -> str:

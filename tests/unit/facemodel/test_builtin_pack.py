@@ -187,7 +187,8 @@ def test_identity_modes_give_valid_different_faces(model):
 def test_uv_and_landmark_correspondence(model):
     assert model.uv.min() >= 0 and model.uv.max() <= 1
     tri_uv = model.uv[model.triangle_uv]
-    signed = np.cross(tri_uv[:, 1] - tri_uv[:, 0], tri_uv[:, 2] - tri_uv[:, 0])
+    e1, e2 = tri_uv[:, 1] - tri_uv[:, 0], tri_uv[:, 2] - tri_uv[:, 0]
+    signed = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]
     assert np.all(signed > 0)  # CCW in UV like in 3D from the front: no folds
     np.testing.assert_allclose(model.landmark_vertices(model.neutral), model.neutral, atol=1e-6)
 
