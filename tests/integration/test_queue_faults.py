@@ -34,13 +34,14 @@ def wait_state(stack, job_id: str, states: set[str], timeout_s: float = 30.0) ->
     raise AssertionError(f"job {job_id} not in {states} after {timeout_s} s: {fields}\n{stack.logs()}")
 
 
-def assert_canary_intact(stack, job_id: str, steps: int) -> None:
+def assert_canary_intact(stack, job_id: str, steps: int, idle: bool = True) -> None:
     prefix = canary_prefix(job_id)
     manifest = json.loads(stack.storage.get_bytes(f"{prefix}/manifest.json"))
     assert manifest["steps"] == steps
     for step, name in enumerate(manifest["files"]):
         assert stack.storage.get_bytes(f"{prefix}/{name}") == canary_payload(job_id, step)
-    assert stack.storage.staging_entries() == [], "temporary files left behind"
+    if idle:  # with nothing running, nothing temporary may remain
+        assert stack.storage.staging_entries() == [], "temporary files left behind"
 
 
 def cpu_seconds(pid: int) -> float:
@@ -140,5 +141,6 @@ def test_two_workers_share_the_queue_and_no_job_runs_twice(stack_factory):
         owners.add(done["owner"])
         events = [json.loads(f["data"])["state"] for _, f in stack.r.xrange(f"mm:job:{job.job_id}:events")]
         assert events.count("running") >= 1 and events.count("done") == 1
-        assert_canary_intact(stack, job.job_id, 2)
+        assert_canary_intact(stack, job.job_id, 2, idle=False)
+    assert stack.storage.staging_entries() == []
     assert len(owners) == 2, f"one worker did everything: {owners}"
