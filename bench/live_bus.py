@@ -103,7 +103,8 @@ def compare(url: str, n: int = 300) -> dict[str, dict[str, float]]:
 
 
 if __name__ == "__main__":
-    from magicmirror.infra.redis_server import EmbeddedRedis
     import tempfile
+
+    from magicmirror.infra.redis_server import EmbeddedRedis
     with tempfile.TemporaryDirectory() as d, EmbeddedRedis(d) as server:
         print(compare(server.url))

@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 from websockets.asyncio.client import connect
+from websockets.exceptions import ConnectionClosed
 
 from magicmirror.infra.proto_gen import live_pb2 as pb
 
@@ -61,6 +62,7 @@ class SessionReport:
     result_times: list[float] = field(default_factory=list)   # perf_counter at arrival
     latencies_ms: list[float] = field(default_factory=list)
     errors: list[pb.Error] = field(default_factory=list)
+    error_times: list[float] = field(default_factory=list)    # perf_counter at arrival
     end: pb.SessionEnd | None = None
     close_code: int | None = None
 
@@ -109,7 +111,10 @@ async def stream(url: str, frames: list[tuple[bytes, int, int]], fps: float = 30
                     await asyncio.sleep(delay)
             seq = i + 1
             sent_at[seq] = time.perf_counter()
-            await ws.send(frame_message(seq, jpeg, w, h))
+            try:
+                await ws.send(frame_message(seq, jpeg, w, h))
+            except ConnectionClosed:  # the server ended the session; the receiver has why
+                break
             report.sent += 1
         await asyncio.sleep(settle_s)
         report.duration_s = time.perf_counter() - t0 - settle_s
@@ -134,6 +139,7 @@ async def _receive(ws, report: SessionReport, sent_at: dict[int, float], started
                     report.latencies_ms.append((now - sent_at[msg.result.seq]) * 1e3)
             elif kind == "error":
                 report.errors.append(msg.error)
+                report.error_times.append(now)
             elif kind == "end":
                 report.end = msg.end
     except Exception:  # connection closed by the server: the report says what arrived

@@ -1,0 +1,89 @@
+"""Faults during live sessions: a tracking instance killed (SIGKILL), Redis restarted."""
+
+from __future__ import annotations
+
+import asyncio
+import threading
+import time
+
+import pytest
+
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live.loadgen import stream
+
+pytestmark = pytest.mark.slow
+
+
+def in_background(url, frames, fps=30.0):
+    """Run a session in a thread; returns (thread, holder) where holder['report'] appears at the end."""
+    holder: dict = {}
+
+    def run():
+        holder["report"] = asyncio.run(stream(url, frames, fps, settle_s=1.0))
+
+    thread = threading.Thread(target=run, daemon=True)
+    thread.start()
+    return thread, holder
+
+
+def wait_for_owner(live, timeout_s=15.0) -> str:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        owner = live.owner_of_only_session()
+        if owner:
+            return owner.decode() if isinstance(owner, bytes) else owner
+        time.sleep(0.05)
+    raise TimeoutError("no tracking instance took the session")
+
+
+def test_killed_tracking_instance_hands_the_session_over_within_3_s(live, video_frames):
+    live.start_tracking()  # a second instance to take over
+    thread, holder = in_background(live.ws_url(live.avatar()), video_frames[:300])
+    owner = wait_for_owner(live)
+    time.sleep(2.0)  # let results flow
+    victim = next(p for p in live.tracking if f"-{p.pid}-" in owner)
+    killed_at = time.perf_counter()
+    victim.kill()
+    thread.join(30)
+    report = holder["report"]
+    after = [t for t in report.result_times if t > killed_at]
+    assert after, f"no results after the kill:\n{live.stack.logs()}"
+    resumed_s = after[0] - killed_at
+    assert resumed_s < 3.0, resumed_s
+    new_owner = wait_for_owner(live) if live.owner_of_only_session() else None
+    assert new_owner is None or new_owner != owner
+    assert not report.errors, report.errors
+    # the counts continue across the move: later results report at least the earlier drops
+    assert report.results[-1].dropped >= max(r.dropped for r in report.results if r.seq < report.results[-1].seq)
+
+
+def test_killed_only_instance_ends_the_session_with_a_reason(live, video_frames):
+    thread, holder = in_background(live.ws_url(live.avatar()), video_frames[:240])
+    wait_for_owner(live)
+    time.sleep(1.0)
+    killed_at = time.perf_counter()
+    live.tracking[0].kill()
+    thread.join(30)
+    report = holder["report"]
+    fatal = [(e, t) for e, t in zip(report.errors, report.error_times, strict=True) if e.fatal]
+    assert fatal, f"no fatal error:\n{live.stack.logs()}"
+    error, at = fatal[0]
+    assert error.code == pb.Error.NO_SERVICE and "no tracking service" in error.message
+    assert at - killed_at < 3.0 + 1.5 + 0.5  # lease expiry + the gateway's 3 s + a watch period
+    assert report.end is not None and report.end.reason == error.message
+
+
+def test_redis_restart_sessions_resume_within_3_s(live, video_frames):
+    thread, holder = in_background(live.ws_url(live.avatar()), video_frames[:300])
+    wait_for_owner(live)
+    time.sleep(1.5)
+    live.stack.redis.stop()
+    time.sleep(1.0)
+    live.stack.redis.start()
+    back_at = time.perf_counter()
+    thread.join(40)
+    report = holder["report"]
+    after = [t for t in report.result_times if t > back_at]
+    assert after, f"no results after Redis came back:\n{live.stack.logs()}"
+    assert after[0] - back_at < 3.0, after[0] - back_at
+    assert not [e for e in report.errors if e.fatal], report.errors
