@@ -71,8 +71,8 @@ def semantic_fields(v: np.ndarray, a: Anatomy) -> dict[str, tuple[np.ndarray, fl
         "lip_fullness": (np.column_stack([zero, lip_dir * lips, 0.6 * lips]), 0.15),
         "mouth_width": (np.column_stack([(x - mouth_c[0]) * _gauss(v, mouth_c, 1.8), zero, zero]), 0.30),
         "mouth_height": (np.column_stack([zero, np.ones_like(x), zero]) * _gauss(v, mouth_c, 1.8)[:, None], 0.30),
-        "forehead_height": (np.column_stack([zero, (y - brow_y) * above_brow, zero]), 0.45),
-        "forehead_slope": (np.column_stack([zero, zero, -(y - brow_y) * above_brow]), 0.40),
+        "forehead_height": (np.column_stack([zero, (y - brow_y) * above_brow, zero]), 0.35),
+        "forehead_slope": (np.column_stack([zero, zero, -(y - brow_y) * above_brow]), 0.30),
         "temple_width": (np.column_stack([sx, zero, zero]) * _both(v, an.TEMPLE_L, 2.5)[:, None], 0.30),
         "lower_face_depth": (np.column_stack([zero, zero, np.ones_like(x)]) * below_mouth[:, None], 0.35),
     }
