@@ -1,0 +1,161 @@
+"""Live path benchmark: `python -m bench.live` -> bench/results/live.json.
+
+1. bus: round trip of a 30 kB message through Redis Streams, pub/sub and lists (bench.live_bus).
+2. steps: per-frame time of each named step, in process, one thread, on a real video.
+3. vertices: float16 vs float32 result size and error on real tracked meshes.
+4. sessions: the real gateway, Redis and tracking processes on loopback; one session streaming
+   the video at 30 fps, then 4 at once (two tracking instances, one per core), then one at
+   120 fps to show dropping. Frame-to-result latency is measured by the client (send -> result).
+Acceptance (issue 7): 1 session >= 29 results/s and p95 <= 60 ms; 4 sessions >= 25 results/s each.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import write_result
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live.loadgen import SessionReport, encode_video, frame_message, stream
+from magicmirror.live.wire import decode_vertices
+
+VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
+SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))
+
+
+def step_timings(frames) -> dict:
+    """Median ms of each step over the clip, in process, single-threaded models."""
+    from magicmirror.live.pipeline import TrackingPipeline
+    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+    from magicmirror.tracking.tracker import Tracker
+    from services.tracking.main import make_translator, warm_up
+    from services.tracking.settings import LiveServiceSettings
+
+    model = builtin_blendshapes()
+    translate = make_translator(model, LiveServiceSettings(threads=1))
+    landmarker = create_landmarker(threads=1)
+    warm_up(landmarker)
+    pipeline = TrackingPipeline(model, VideoFaceTracker(landmarker), Tracker(model), translate,
+                                pb.VERTEX_FLOAT16)
+    rows, handle_ms, meshes = [], [], []
+    for i, (jpeg, w, h) in enumerate(frames):
+        entry = pb.BusInput(index=i + 1, received_ts_ms=time.time() * 1000,
+                            message=pb.ClientMessage.FromString(frame_message(i + 1, jpeg, w, h)))
+        t0 = time.perf_counter()
+        (_, payload), = pipeline.handle([entry.SerializeToString()])
+        handle_ms.append((time.perf_counter() - t0) * 1e3)
+        r = pb.ServerMessage.FromString(payload).result
+        t = r.timings
+        rows.append([t.decode_ms, t.landmarks_ms, t.track_ms - t.landmarks_ms, t.translate_ms])
+        if not r.lost:
+            meshes.append(model.evaluate(np.array(r.weights, np.float32)))
+    med = np.median(np.array(rows[10:]), axis=0)
+    return {
+        "frames": len(frames), "translator": translate is not None,
+        "decode_ms": round(float(med[0]), 2), "landmarks_ms": round(float(med[1]), 2),
+        "pose_and_weights_ms": round(float(med[2]), 2), "translate_ms": round(float(med[3]), 3),
+        "whole_frame_ms": round(float(np.median(handle_ms[10:])), 2),
+        "whole_frame_p95_ms": round(float(np.percentile(handle_ms[10:], 95)), 2),
+    }, meshes
+
+
+def vertex_encodings(meshes) -> dict:
+    from magicmirror.live.wire import encode_vertices
+
+    v = np.stack(meshes).astype(np.float32)
+    err = [np.abs(decode_vertices(encode_vertices(m, pb.VERTEX_FLOAT16), pb.VERTEX_FLOAT16) - m)
+           for m in v]
+    err = np.stack(err)
+    return {"n_vertices": int(v.shape[1]), "float32_bytes": int(v.shape[1] * 12),
+            "float16_bytes": int(v.shape[1] * 6), "float16_max_error_cm": float(err.max()),
+            "float16_mean_error_cm": float(err.mean()), "mesh_extent_cm": float(np.ptp(v[..., 0]))}
+
+
+def summary(report: SessionReport) -> dict:
+    return {"sent": report.sent, "results": len(report.results),
+            "results_per_s": round(report.results_per_s, 2),
+            "p50_ms": round(report.latency_ms(50), 1), "p95_ms": round(report.latency_ms(95), 1),
+            "p99_ms": round(report.latency_ms(99), 1), "dropped": report.dropped,
+            "lost_face": sum(r.lost for r in report.results),
+            "server_total_ms_p50": round(float(np.median([r.timings.total_ms for r in report.results]))
+                                         if report.results else float("nan"), 1),
+            "errors": [e.message for e in report.errors][:3]}
+
+
+async def sessions(urls: list[str], frames, fps: float) -> list[SessionReport]:
+    return await asyncio.gather(*(stream(u, frames, fps) for u in urls))
+
+
+def run_sessions(frames) -> dict:
+    from magicmirror.infra.avatars import AvatarState
+    from magicmirror.live.testing_avatar import make_builtin_avatar
+    from tests.integration.conftest import API_KEYS, TENANTS, Stack
+
+    n = int(SECONDS * 30)
+    clip = (frames * (n // len(frames) + 1))[:n]
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        stack = Stack(Path(tmp))
+        try:
+            stack.start_gateway(MM_LOG_LEVEL="WARNING")
+            tracking = [stack.start("services.tracking", MM_LOG_LEVEL="INFO")]
+            tracking[0].wait_log("started")
+
+            def url() -> str:
+                avatar = make_builtin_avatar(stack.r, stack.storage, TENANTS["a"], AvatarState.ready)
+                return (f"ws://127.0.0.1:{stack.port}/v1/avatars/{avatar.avatar_id}/live"
+                        f"?key={API_KEYS['a']}")
+
+            asyncio.run(sessions([url()], clip[:30], 30))  # warm the processes
+            out["one_session_30fps"] = summary(asyncio.run(sessions([url()], clip, 30))[0])
+            print("1 session:", out["one_session_30fps"], flush=True)
+            tracking.append(stack.start("services.tracking", MM_LOG_LEVEL="INFO"))
+            tracking[1].wait_log("started")
+            reports = asyncio.run(sessions([url() for _ in range(4)], clip, 30))
+            out["four_sessions_30fps"] = [summary(r) for r in reports]
+            print("4 sessions:", out["four_sessions_30fps"], flush=True)
+            out["one_session_120fps"] = summary(asyncio.run(sessions([url()], clip[: n // 2], 120))[0])
+            print("1 session at 120 fps:", out["one_session_120fps"], flush=True)
+        finally:
+            stack.close()
+    return out
+
+
+def main() -> int:
+    from bench.live_bus import compare
+    from magicmirror.infra.redis_server import EmbeddedRedis
+
+    if not VIDEO.is_file():
+        print(f"skipped: {VIDEO} not found (../shared is absent)")
+        return 0
+    frames = encode_video(VIDEO, n=300)
+    result: dict = {"video": "liveportrait/d3.mp4 (512x512, 30 fps), JPEG quality 80",
+                    "mean_frame_bytes": int(np.mean([len(f[0]) for f in frames]))}
+    with tempfile.TemporaryDirectory() as d, EmbeddedRedis(Path(d)) as server:
+        result["bus_round_trip_30kB"] = compare(server.url)
+    print("bus:", result["bus_round_trip_30kB"], flush=True)
+    result["steps"], meshes = step_timings(frames[:150])
+    print("steps:", result["steps"], flush=True)
+    result["vertices"] = vertex_encodings(meshes)
+    print("vertices:", result["vertices"], flush=True)
+    result.update(run_sessions(frames))
+    one, four = result["one_session_30fps"], result["four_sessions_30fps"]
+    result["acceptance"] = {
+        "one_session_results_per_s_ge_29": one["results_per_s"] >= 29,
+        "one_session_p95_le_60ms": one["p95_ms"] <= 60,
+        "four_sessions_ge_25_each": all(s["results_per_s"] >= 25 for s in four),
+    }
+    path = write_result("live", result)
+    print("acceptance:", result["acceptance"], "->", path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,91 @@
+"""One session's pipeline on real pieces: builtin avatar, LiteRT landmarker, the tracker."""
+
+from __future__ import annotations
+
+import time
+
+import cv2
+import numpy as np
+import pytest
+
+from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
+from magicmirror.live.wire import decode_vertices
+
+
+@pytest.fixture(scope="module")
+def pipeline_parts():
+    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+    from magicmirror.tracking.tracker import Tracker
+
+    try:
+        landmarker = create_landmarker(threads=1)
+    except Exception as exc:  # model files not fetched
+        pytest.skip(f"perception models unavailable: {exc}")
+    model = builtin_blendshapes()
+    return model, lambda: VideoFaceTracker(landmarker, max_faces=1), Tracker(model)
+
+
+def entry(index: int, seq: int, image: np.ndarray, age_ms: float = 0.0, **frame) -> bytes:
+    jpeg = cv2.imencode(".jpg", image[:, :, ::-1])[1].tobytes()
+    f = pb.LiveFrame(seq=seq, image=jpeg, width=image.shape[1], height=image.shape[0], **frame)
+    return pb.BusInput(index=index, received_ts_ms=time.time() * 1000 - age_ms,
+                       message=pb.ClientMessage(frame=f)).SerializeToString()
+
+
+def control(index: int, mode: int, strength: float) -> bytes:
+    return pb.BusInput(index=index, received_ts_ms=time.time() * 1000, message=pb.ClientMessage(
+        control=pb.LiveControl(mode=mode, strength=strength))).SerializeToString()
+
+
+def make(parts, **kw) -> TrackingPipeline:
+    model, follower, tracker = parts
+    return TrackingPipeline(model, follower(), tracker, None, pb.VERTEX_FLOAT32, **kw)
+
+
+def test_newest_frame_is_tracked_and_older_ones_counted(pipeline_parts, astronaut):
+    p = make(pipeline_parts)
+    outputs = p.handle([entry(1, 10, astronaut), control(2, pb.MODE_REGULAR, 0.5), entry(3, 11, astronaut)])
+    assert len(outputs) == 1 and outputs[0][0] == "out"
+    result = pb.ServerMessage.FromString(outputs[0][1]).result
+    assert result.seq == 11 and result.dropped == 1 and not result.lost
+    assert result.mode == pb.MODE_REGULAR and result.strength == pytest.approx(0.5)
+    v = decode_vertices(result.vertices, result.vertex_encoding)
+    model = pipeline_parts[0]
+    assert np.allclose(v, model.evaluate(np.array(result.weights, np.float32)), atol=1e-4)
+    assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5}
+
+
+def test_stale_frames_are_dropped_not_processed(pipeline_parts, astronaut):
+    p = make(pipeline_parts, max_age_ms=100)
+    assert p.handle([entry(1, 1, astronaut, age_ms=500)]) == []
+    assert p.drops.dropped == 1
+
+
+def test_entries_a_previous_owner_handled_are_skipped(pipeline_parts, astronaut):
+    p = make(pipeline_parts, checkpoint={"last_index": 5, "dropped": 2})
+    assert p.handle([entry(4, 4, astronaut), entry(5, 5, astronaut)]) == []
+    out = p.handle([entry(7, 7, astronaut)])
+    assert pb.ServerMessage.FromString(out[0][1]).result.dropped == 3  # index 6 never arrived
+
+
+def test_no_face_is_lost_and_bad_image_is_an_error(pipeline_parts, astronaut):
+    p = make(pipeline_parts)
+    blank = np.full((240, 320, 3), 127, np.uint8)
+    result = pb.ServerMessage.FromString(p.handle([entry(1, 1, blank)])[0][1]).result
+    assert result.lost and not result.vertices and not result.weights
+    bad = pb.BusInput(index=2, received_ts_ms=time.time() * 1000, message=pb.ClientMessage(
+        frame=pb.LiveFrame(seq=2, image=b"\xff\xd8\xff garbage", width=10, height=10)))
+    error = pb.ServerMessage.FromString(p.handle([bad.SerializeToString()])[0][1]).error
+    assert error.code == pb.Error.BAD_IMAGE and error.seq == 2 and not error.fatal
+
+
+def test_failure_cap_ends_after_the_limit():
+    cap = FailureCap(limit=3)
+    cap.failed("x")
+    cap.ok()
+    cap.failed("x")
+    cap.failed("x")
+    with pytest.raises(SessionFailed, match="3 frames in a row"):
+        cap.failed("last reason")
