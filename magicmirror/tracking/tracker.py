@@ -56,7 +56,7 @@ class TrackerSettings:
 
     mu_flow: float = 0.0
     mu_spa: float = 10.0
-    mu_sm: float = 0.001
+    mu_sm: float = 100.0
     alternations: int = 3
     pose_in_weight_step: bool = True
     pose_iterations: int = 1

@@ -1,0 +1,62 @@
+"""A blendshape model from a face-model pack, with identity coefficients fitted to video frames.
+
+For a video whose subject has no avatar (no photos), b0 = neutral + identity·modes is fitted to
+the landmarks of some of its frames, alternating with tracking those frames: frames in any
+expression can be used because the expression weights are fitted at the same time.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from magicmirror.facemodel.blendshapes import BlendshapeModel
+from magicmirror.facemodel.pack import FaceModel
+from magicmirror.tracking.landmark_sets import interocular
+from magicmirror.tracking.pose import projection_jacobian
+from magicmirror.tracking.tracker import Tracker, TrackerSettings
+
+
+def blendshapes_from_face_model(face: FaceModel, identity: np.ndarray | None = None) -> BlendshapeModel:
+    """b0 = neutral (+ identity (k_id,) · identity modes), deltas = the pack's expression modes.
+
+    The expression modes are used as they are (not transferred onto the new identity): a fair
+    approximation for identity coefficients of order 1."""
+    b0 = face.shape(identity=identity)
+    return BlendshapeModel(
+        b0=b0, deltas=face.expression_modes.astype(np.float32), names=tuple(face.expression_names),
+        triangles=face.triangles.astype(np.int32), landmark_triangles=face.landmark_triangles.astype(np.int32),
+        landmark_barycentric=face.landmark_barycentric.astype(np.float32),
+        albedo=np.ones(face.n_vertices, np.float32), face_model=face.name)
+
+
+def fit_identity(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, rounds: int = 3,
+                 ridge: float = 2.0, settings: TrackerSettings | None = None) -> np.ndarray:
+    """Identity coefficients (k_id,) float64 that fit the landmark frames best.
+
+    frames: (468, 3) landmark arrays (px, MediaPipe convention) of one person, in time order;
+    K (3, 3). Each round tracks the frames with the current b0, then takes one Gauss-Newton step
+    on the identity with pose and weights fixed; ridge·‖β‖² keeps β near the modes' N(0, 1) prior
+    (in the tracker's %IOD units, per frame)."""
+    beta = np.zeros(face.identity_modes.shape[0])
+    id_lm = face.landmark_vertices(face.identity_modes.astype(np.float64))                  # (k_id, L, 3)
+    for _ in range(rounds):
+        model = blendshapes_from_face_model(face, beta)
+        tracker = Tracker(model, settings)
+        state = tracker.new_state()
+        H = ridge * len(frames) * np.eye(len(beta))
+        g = ridge * len(frames) * beta
+        for lm in frames:
+            result, state = tracker.track(state, lm, None, K)
+            if result.lost:
+                continue
+            u = np.asarray(lm, np.float64)[:, :2]
+            scale = 100.0 / float(interocular(u))
+            cam = tracker.landmark_points(result.weights) @ result.R.T + result.t
+            r = (result.landmarks_2d - u) * scale                                            # (L, 2)
+            M = projection_jacobian(cam, K) @ result.R                                      # (L, 2, 3)
+            J = np.einsum("lac,klc->lak", M, id_lm).reshape(-1, len(beta)) * scale          # (2L, k_id)
+            Jc = J * np.repeat(tracker.c, 2)[:, None]
+            H += Jc.T @ J
+            g += Jc.T @ r.reshape(-1)
+        beta = beta - np.linalg.solve(H, g)
+    return beta

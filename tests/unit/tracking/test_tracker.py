@@ -1,0 +1,96 @@
+import numpy as np
+import pytest
+
+from magicmirror.tracking import Tracker, TrackerSettings
+from magicmirror.tracking.synthetic import make_sequence, rotation_error_deg
+
+
+def run(tracker, seq, drop=()):
+    state, out = tracker.new_state(), []
+    for i, lm in enumerate(seq.landmarks):
+        result, state = tracker.track(state, None if i in drop else lm, None, seq.K)
+        out.append(result)
+    return out
+
+
+def errors(results, seq, frames=None):
+    frames = range(len(results)) if frames is None else frames
+    W = np.array([results[i].weights for i in frames])
+    R = np.array([results[i].R for i in frames])
+    idx = list(frames)
+    return np.abs(W - seq.weights[idx]).mean(), rotation_error_deg(R, seq.R[idx])
+
+
+@pytest.mark.parametrize("which", ["model", "ict_model"])
+def test_synthetic_ground_truth_with_1px_noise(which, request):
+    model = request.getfixturevalue(which)
+    seq = make_sequence(model, frames=90, noise_px=1.0, seed=11)
+    results = run(Tracker(model), seq)
+    mae, rot = errors(results, seq)
+    assert mae <= 0.05
+    assert rot.max() <= 1.0
+    assert all(r.quality == "good" and not r.lost for r in results)
+    assert np.mean([r.error_iod for r in results]) < 0.03
+
+
+@pytest.mark.parametrize("which", ["model", "ict_model"])
+def test_noise_free_without_sparsity_reaches_the_minimum(which, request):
+    """With μ_spa = μ_sm = 0 the energy's minimum is the ground truth: the solver must reach it.
+
+    The builtin modes are linearly dependent on the landmarks (eyeLookIn_L vs eyeLookOut_L move
+    the same points), so only the fit and the pose are unique there; ICT's weights are too."""
+    model = request.getfixturevalue(which)
+    seq = make_sequence(model, frames=40, noise_px=0.0, seed=5)
+    results = run(Tracker(model, TrackerSettings(mu_spa=0.0, mu_sm=0.0)), seq)
+    mae, rot = errors(results, seq)
+    assert rot.max() < 0.05
+    assert max(r.error_iod for r in results) < 1e-3
+    if which == "ict_model":
+        assert mae < 2e-3
+
+
+def test_lost_frames_and_clean_reacquire(model):
+    seq = make_sequence(model, frames=60, noise_px=1.0, seed=2)
+    drop = set(range(20, 30))
+    results = run(Tracker(model), seq, drop)
+    assert [i for i, r in enumerate(results) if r.lost] == sorted(drop)
+    assert all(r.R is None and r.weights is None and r.quality == "lost" for i, r in enumerate(results) if i in drop)
+    # the first frame back is fitted from scratch (PnP + Gauss-Newton), not from the stale pose
+    mae, rot = errors(results, seq, range(30, 60))
+    assert rot.max() <= 1.0 and mae <= 0.05
+
+
+def test_state_is_per_session(model):
+    """One Tracker, two interleaved sessions: each gives what it gives alone."""
+    a = make_sequence(model, frames=15, seed=3)
+    b = make_sequence(model, frames=15, seed=4, max_yaw_deg=10)
+    tracker = Tracker(model)
+    alone = [r.weights for r in run(tracker, a)]
+    sa, sb = tracker.new_state(), tracker.new_state()
+    for i in range(15):
+        ra, sa = tracker.track(sa, a.landmarks[i], None, a.K)
+        _, sb = tracker.track(sb, b.landmarks[i], None, b.K)
+        assert np.array_equal(ra.weights, alone[i])
+
+
+def test_garbage_landmarks_are_lost_not_a_crash(model):
+    seq = make_sequence(model, frames=3, seed=1)
+    tracker = Tracker(model)
+    state = tracker.new_state()
+    bad = [np.full((468, 3), np.nan, np.float32), np.zeros((468, 3), np.float32),
+           np.random.default_rng(0).uniform(0, 640, (468, 3)).astype(np.float32)]
+    for lm in bad:
+        result, state = tracker.track(state, lm, None, seq.K)
+        assert result.lost and state.R is None
+    result, state = tracker.track(state, seq.landmarks[0], None, seq.K)
+    assert not result.lost and result.error_iod < 0.03
+
+
+def test_temporal_smoothing_lowers_jitter_on_still_frames(model):
+    seq = make_sequence(model, frames=50, noise_px=1.0, still=True, seed=6)
+
+    def jitter(mu_sm):
+        W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu_sm)), seq)])[5:]
+        return np.abs(np.diff(W, axis=0)).mean()
+
+    assert jitter(TrackerSettings().mu_sm) <= 0.6 * jitter(0.0)
