@@ -33,8 +33,7 @@ def head_pose(landmarks: np.ndarray, canonical: np.ndarray, K: np.ndarray,
     img = np.ascontiguousarray(landmarks[idx, :2], dtype=np.float64)
     if len(obj) < 6 or not np.isfinite(img).all():
         raise InputError("head pose needs at least 6 finite landmarks")
-    # OpenCV projects pixel centres at integers; our image frame puts them at +0.5.
-    img = img - 0.5
+    # K is in our continuous image frame (u = fx X / Z + cx, as ViewCamera.project), so no shift.
     K = np.asarray(K, np.float64)
     ok, rvec, tvec = cv2.solvePnP(obj, img, K, None, flags=cv2.SOLVEPNP_SQPNP)
     if not ok:

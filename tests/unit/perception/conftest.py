@@ -1,0 +1,16 @@
+"""One landmarker per test session (model loading is the slow part)."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def landmarker():
+    from magicmirror.errors import ModelFilesMissing
+    from magicmirror.perception import create_landmarker
+
+    try:
+        return create_landmarker(threads=1)
+    except ModelFilesMissing as exc:
+        pytest.skip(str(exc))
