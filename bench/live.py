@@ -11,19 +11,24 @@ Acceptance (issue 7): 1 session >= 29 results/s and p95 <= 60 ms; 4 sessions >= 
 
 from __future__ import annotations
 
-import asyncio
 import os
-import sys
-import tempfile
-import time
-from pathlib import Path
 
-import numpy as np
+# As the live services do (services/tracking/__main__.py): one BLAS thread per frame.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-from bench.common import write_result
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live.loadgen import SessionReport, encode_video, frame_message, stream
-from magicmirror.live.wire import decode_vertices
+import asyncio  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bench.common import write_result  # noqa: E402
+from magicmirror.infra.proto_gen import live_pb2 as pb  # noqa: E402
+from magicmirror.live.loadgen import SessionReport, encode_video, frame_message, stream  # noqa: E402
+from magicmirror.live.wire import decode_vertices  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))

@@ -6,23 +6,39 @@ be timed and tested alone; magicmirror.live.pipeline strings them together per s
 
 from __future__ import annotations
 
+import io
+
+import cv2
 import numpy as np
+from PIL import Image, UnidentifiedImageError
 
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import encode_vertices
-from magicmirror.media.images import decode_image
 
 
 def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
     """The frame's JPEG/WebP bytes -> (h, w, 3) uint8 RGB; InputError if they do not decode or
-    the decoded size differs from the frame's declared width x height."""
-    rgb = decode_image(frame.image, max_pixels=max_pixels, name=f"frame {frame.seq}")
-    h, w = rgb.shape[:2]
+    the image's size differs from the frame's declared width x height.
+
+    Pillow reads only the header (so a lying header never allocates), then OpenCV decodes
+    straight to RGB: about 3x faster than media.images.decode_image's full Pillow path, which
+    also copies for EXIF orientation and mode conversion that canvas-encoded frames never need.
+    """
+    name = f"frame {frame.seq}"
+    try:
+        with Image.open(io.BytesIO(frame.image)) as img:
+            w, h = img.size
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        raise InputError(f"{name}: not a readable JPEG/WebP ({exc})") from None
     if (w, h) != (frame.width, frame.height):
-        raise InputError(f"frame {frame.seq}: image is {w}x{h} but the frame says "
-                         f"{frame.width}x{frame.height}")
+        raise InputError(f"{name}: image is {w}x{h} but the frame says {frame.width}x{frame.height}")
+    if w * h > max_pixels:
+        raise InputError(f"{name}: {w}x{h} is over the limit of {max_pixels:,} pixels")
+    rgb = cv2.imdecode(np.frombuffer(frame.image, np.uint8), cv2.IMREAD_COLOR_RGB)
+    if rgb is None or rgb.shape[:2] != (h, w):
+        raise InputError(f"{name}: the image data is truncated or corrupt")
     return rgb
 
 
