@@ -12,6 +12,7 @@ takes its closest ICT surface point.
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,19 @@ _INNER68 = np.arange(17, 68)  # brows, nose, eyes, mouth: the jaw points are sil
 # ICP landmark weights (relative to the closest-point term): the inner points are well defined on
 # both meshes; the jaw points only loosely (MediaPipe's are 2D-silhouette points), so they get less.
 INNER_WEIGHT, JAW_WEIGHT = 10.0, 1.0
+# Bump when the build changes, so cached packs are rebuilt (library.build_ict_cache checks it).
+BUILD_VERSION = 1
+
+
+def builtin_digest(builtin: FaceModel) -> str:
+    """Identifies the builtin neutral/topology an ICT pack was registered against."""
+    h = hashlib.sha256(np.ascontiguousarray(builtin.neutral, dtype=np.float32).tobytes())
+    h.update(np.ascontiguousarray(builtin.triangles, dtype=np.int32).tobytes())
+    return h.hexdigest()[:16]
+
+
+def build_stamp(builtin: FaceModel) -> dict:
+    return {"version": BUILD_VERSION, "builtin_digest": builtin_digest(builtin)}
 _REQUIRED = ("neutral", "identity_modes", "expression_modes", "expression_names", "uv", "triangles",
              "triangle_uv", "triangle_polygon", "landmarks_multipie68", "region_names", "region_ranges")
 
@@ -100,7 +114,7 @@ def ict_model_from_arrays(arrays: dict, builtin: FaceModel) -> FaceModel:
             "license": "MIT (ICT-FaceKit)",
             "landmark_registration": {"error68_cm": reg["error68_cm"], "error51_cm": reg["error51_cm"],
                                       "similarity_scale": reg["similarity_scale"]},
-            "landmarks68": lm68.tolist(),
+            "landmarks68": lm68.tolist(), "build": build_stamp(builtin),
             "regions": {k: v.tolist() for k, v in regions.items()},
             "landmark_regions": builtin.meta["landmark_regions"],
         },

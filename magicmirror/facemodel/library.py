@@ -7,9 +7,12 @@ package stays free of settings.
 
 from __future__ import annotations
 
+import json
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+
+import numpy as np
 
 from magicmirror.assets.packs import ict_pack_path, ict_source_path
 from magicmirror.errors import InputError
@@ -34,13 +37,23 @@ def default_face_model_name() -> str:
     return ICT if ict_source_path().is_file() or ict_pack_path().is_file() else BUILTIN
 
 
+def _stamp_of(path: Path) -> dict | None:
+    """The build stamp stored in a pack's meta, or None when unreadable (reads only the meta entry)."""
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            return json.loads(str(d["meta"])).get("build")
+    except (OSError, KeyError, ValueError):
+        return None
+
+
 def build_ict_cache(force: bool = False) -> Path:
-    """Build the ICT pack from MM_ICT_PATH into cache_dir/packs/ict.npz (skipped if already built)."""
-    from magicmirror.facemodel.ict import build_ict_pack
+    """Build the ICT pack from MM_ICT_PATH into cache_dir/packs/ict.npz. Skipped when a pack built by
+    this code version against the current builtin is already there."""
+    from magicmirror.facemodel.ict import build_ict_pack, build_stamp
     from magicmirror.facemodel.pack import save_pack
 
     out = ict_pack_path()
-    if out.is_file() and not force:
+    if out.is_file() and not force and _stamp_of(out) == build_stamp(load_builtin()):
         return out
     src = ict_source_path()
     if not src.is_file():

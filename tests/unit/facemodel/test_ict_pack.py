@@ -71,3 +71,18 @@ def test_regions(ict):
     nose_tip = int(np.argmax(ict.neutral[:, 2]))
     assert nose_tip in regions["nose"]
     assert all(len(regions[r]) > 100 for r in REGION_NAMES)
+
+
+def test_builtin_expressions_agree_in_direction_with_ict(ict):
+    """An independent check of the authored builtin shapes: at the 468 registered points, each ICT
+    expression's displacement points the same way as the builtin's (cosine over all points)."""
+    b = load_builtin()
+    cos = []
+    for k in range(len(NAMES)):
+        d_ict = ict.landmark_vertices(ict.expression_modes[k]).ravel()
+        d_b = b.expression_modes[k].ravel()
+        cos.append(d_ict @ d_b / np.linalg.norm(d_ict) / np.linalg.norm(d_b))
+    cos = np.array(cos)
+    print(f"cosine builtin vs ICT: median {np.median(cos):.2f}, min {cos.min():.2f} "
+          f"({NAMES[int(np.argmin(cos))]})")
+    assert cos.min() > 0.0 and np.median(cos) > 0.6

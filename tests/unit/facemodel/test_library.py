@@ -54,3 +54,21 @@ def test_cli_pack_info(capsys):
     assert main(["pack", "info", "--name", "builtin"]) == 0
     assert "468 vertices" in capsys.readouterr().out
     assert main(["pack", "info", "--name", "nonesuch"]) == 2
+
+
+@pytest.mark.slow
+def test_ict_cache_is_rebuilt_when_stale(settings_env, tmp_path):
+    src = get_settings().ict_path
+    if not src.is_file():
+        pytest.skip(f"ICT-FaceKit Light not found at {src} (../shared is absent)")
+    settings_env(MM_ICT_PATH=src, MM_CACHE_DIR=tmp_path / "cache")
+    out = library.build_ict_cache()
+    first = out.stat().st_mtime_ns
+    assert library.build_ict_cache() == out and out.stat().st_mtime_ns == first  # fresh: kept
+    stale = library.load_pack(out)
+    stale.meta["build"]["builtin_digest"] = "0" * 16
+    save_pack(stale, out)
+    stamped = out.stat().st_mtime_ns
+    library.build_ict_cache()
+    assert out.stat().st_mtime_ns != stamped
+    assert library.load_pack(out).meta["build"] == library._stamp_of(out)
