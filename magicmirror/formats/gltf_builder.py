@@ -76,3 +76,30 @@ class GltfBuilder:
         total = 12 + 8 + len(text) + 8 + len(binary)
         return (struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(text), 0x4E4F534A) + text
                 + struct.pack("<II", len(binary), 0x004E4942) + binary)
+
+
+def parse_glb(data: bytes) -> tuple[dict, bytes]:
+    """A .glb's bytes -> (JSON document, binary chunk); ValueError when it is not a GLB 2.0."""
+    magic, version, total = struct.unpack_from("<III", data, 0)
+    if magic != 0x46546C67 or version != 2 or total != len(data):
+        raise ValueError("not a glTF 2.0 binary")
+    n_json, kind = struct.unpack_from("<II", data, 12)
+    if kind != 0x4E4F534A:
+        raise ValueError("first GLB chunk is not JSON")
+    doc = json.loads(data[20:20 + n_json])
+    rest = 20 + n_json
+    binary = b""
+    if rest < len(data):
+        n_bin, kind = struct.unpack_from("<II", data, rest)
+        binary = data[rest + 8:rest + 8 + n_bin]
+    return doc, binary
+
+
+def read_accessor(doc: dict, binary: bytes, index: int) -> np.ndarray:
+    """The array behind accessor `index` of a parsed GLB (tightly packed views, as GltfBuilder writes)."""
+    acc = doc["accessors"][index]
+    view = doc["bufferViews"][acc["bufferView"]]
+    width = {v: k for k, v in _TYPES.items()}[acc["type"]]
+    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+    a = np.frombuffer(binary, _DTYPES[acc["componentType"]], acc["count"] * width, start)
+    return a.reshape(acc["count"], width) if width > 1 else a

@@ -19,9 +19,10 @@ from magicmirror.reconstruction.mesh_ops import triangle_frames
 # E maps [x_a, x_b, x_c, x_d] to the frame edges [x_b − x_a, x_c − x_a, x_d − x_a].
 _E = np.array([[-1.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
 
-# Relative weight of the pull towards the naive transfer (b0 + source deltas). It only fixes the
-# translation of each connected component, which gradients cannot see; where the target equals the
-# source the naive transfer is the exact solution, so the pull changes nothing there.
+# Relative weight of the pull towards the naive transfer (b0 + source deltas × the targets' size
+# ratio). It only fixes the translation of each connected component, which gradients cannot see;
+# where the target is the source, or the source scaled, the naive transfer is the exact solution,
+# so the pull changes nothing there.
 _ANCHOR = 1e-6
 
 
@@ -80,6 +81,8 @@ class DeformationTransfer:
         self.n, self.kept = n, kept
         self.target4 = _fourth_vertices(self.target, self.triangles)
         self.source4 = _fourth_vertices(self.source, self.triangles)
+        spread = [np.sqrt(((x - x.mean(axis=0)) ** 2).sum(axis=1).mean()) for x in (self.target, self.source)]
+        self.size_ratio = float(spread[0] / max(spread[1], 1e-12))
 
     def transfer(self, source_deformed: np.ndarray) -> TransferResult:
         """(k, n, 3) source expressions (absolute positions) -> deltas of the transferred target shapes."""
@@ -89,8 +92,9 @@ class DeformationTransfer:
         for e in range(k):
             Q = triangle_frames(src[e], self.triangles) @ self.src_inv  # (f, 3, 3)
             q = Q[self.kept].transpose(0, 2, 1).reshape(-1, 3)  # rows (t, c), columns = coordinate r
-            naive = np.concatenate([self.target + (src[e] - self.source),
-                                    self.target4 + (_fourth_vertices(src[e], self.triangles) - self.source4)])
+            naive = np.concatenate([self.target + self.size_ratio * (src[e] - self.source),
+                                    self.target4 + self.size_ratio * (_fourth_vertices(src[e], self.triangles)
+                                                                      - self.source4)])
             rhs[:, 3 * e:3 * e + 3] = self.A.T @ q + self.anchor * naive
         x = self.solver.solve(rhs)
         deltas = x[: self.n].reshape(self.n, k, 3).transpose(1, 0, 2) - self.target[None]

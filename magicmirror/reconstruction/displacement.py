@@ -54,11 +54,19 @@ def prepare_view(rgb: np.ndarray, scale: float, blur: float) -> GreyView:
     return GreyView(grey, gx, gy, scale)
 
 
-def _sample(img: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """(h, w) float32, (..., 2) working px (pixel centres at +0.5) -> (...) bilinear samples."""
-    flat = pts.reshape(-1, 1, 2).astype(np.float32) - 0.5
-    out = cv2.remap(img, flat[..., 0], flat[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-    return out.reshape(pts.shape[:-1])
+def sample_bilinear(img: np.ndarray, pts: np.ndarray, border: int = cv2.BORDER_REFLECT) -> np.ndarray:
+    """(h, w) float32, (..., 2) px (pixel centres at +0.5) -> (...) bilinear samples."""
+    flat = pts.reshape(-1, 2).astype(np.float32) - 0.5
+    n = len(flat)
+    width = 1024  # cv2.remap wants maps under 32767 rows: lay the points out as rows of 1024
+    padded = np.zeros((-(-n // width) * width, 2), np.float32)
+    padded[:n] = flat
+    grid = padded.reshape(-1, width, 2)
+    out = cv2.remap(img, grid[..., 0], grid[..., 1], cv2.INTER_LINEAR, borderMode=border)
+    return out.reshape(-1)[:n].reshape(pts.shape[:-1])
+
+
+
 
 
 def _normalize(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +107,7 @@ def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertic
     ref = np.empty((m, patch * patch))
     for j in range(nv):
         sel = has & (best == j)
-        ref[sel] = _sample(views[j].grey, cameras[j].project(grid[sel])[0] * views[j].scale)
+        ref[sel] = sample_bilinear(views[j].grey, cameras[j].project(grid[sel])[0] * views[j].scale)
     ref_n, ref_sd = _normalize(ref)
     iod = np.ones(nv) if iod_px is None else iod_px
     out = [[np.flatnonzero(has), best[has], np.stack([cameras[b].project(v)[0] for b, v in
@@ -111,7 +119,7 @@ def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertic
             continue
         s = views[j].scale
         pts = cameras[j].project(grid[idx])[0] * s  # (k, P², 2) working px
-        du, ncc = _gauss_newton(views[j], pts, ref_n[idx], lambda_reg, iterations)
+        du, ncc = align_patches(views[j], pts, ref_n[idx], lambda_reg, iterations)
         shift = np.linalg.norm(du, axis=1) / s
         ok = (ncc > min_ncc) & (shift < max_shift * iod[j])
         centre = cameras[j].project(vertices[idx[ok]])[0] + du[ok] / s
@@ -120,16 +128,16 @@ def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertic
     return Displacements(cols[0].astype(np.int64), cols[1].astype(np.int64), cols[2], cols[3], cols[4])
 
 
-def _gauss_newton(view: GreyView, pts: np.ndarray, ref_n: np.ndarray, lambda_reg: float,
+def align_patches(view: GreyView, pts: np.ndarray, ref_n: np.ndarray, lambda_reg: float,
                   iterations: int) -> tuple[np.ndarray, np.ndarray]:
     """Shifts (k, 2) working px minimizing mean‖N(I(pts + Δu)) − ref‖² + λ‖Δu‖²; returns them and ZNCC."""
     k, q = ref_n.shape
     du = np.zeros((k, 2))
     for _ in range(iterations):
         p = pts + du[:, None, :]
-        val_n, sd = _normalize(_sample(view.grey, p))
-        gx = _sample(view.gx, p)
-        gy = _sample(view.gy, p)
+        val_n, sd = _normalize(sample_bilinear(view.grey, p))
+        gx = sample_bilinear(view.gx, p)
+        gy = sample_bilinear(view.gy, p)
         jx = (gx - gx.mean(axis=1, keepdims=True)) / sd[:, None]
         jy = (gy - gy.mean(axis=1, keepdims=True)) / sd[:, None]
         r = val_n - ref_n
@@ -141,5 +149,5 @@ def _gauss_newton(view: GreyView, pts: np.ndarray, ref_n: np.ndarray, lambda_reg
         det = a * c - b * b
         step = np.stack([(c * g0 - b * g1) / det, (a * g1 - b * g0) / det], axis=1)
         du -= np.clip(step, -2.0, 2.0)
-    val_n, _ = _normalize(_sample(view.grey, pts + du[:, None, :]))
+    val_n, _ = _normalize(sample_bilinear(view.grey, pts + du[:, None, :]))
     return du, (val_n * ref_n).mean(axis=1)

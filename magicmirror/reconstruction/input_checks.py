@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from magicmirror.errors import InputError
 from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.reconstruction.displacement import sample_bilinear
 
 MIN_PHOTOS, MAX_PHOTOS = 2, 12
 # A photo whose longer side differs from the set's median by more than this factor is refused;
@@ -52,16 +54,33 @@ def check_parallax(cameras: list[ViewCamera], names: list[str], min_deg: float) 
     return None
 
 
-def check_same_person(view_error: np.ndarray, own_error: np.ndarray, names: list[str],
-                      max_error: float, max_ratio: float) -> None:
-    """InputError naming the photo whose face the shared identity does not explain.
+def skin_chroma(images: list[np.ndarray], cameras: list[ViewCamera], vertices: np.ndarray,
+                visible: np.ndarray) -> np.ndarray:
+    """(views, 2) median CIELAB (a*, b*) of the face at the fitted mesh's visible vertices."""
+    out = []
+    for image, camera, seen in zip(images, cameras, visible, strict=True):
+        lab = cv2.cvtColor(image, cv2.COLOR_RGB2LAB).astype(np.float32)
+        uv = camera.project(vertices[seen])[0]
+        ab = np.stack([sample_bilinear(lab[..., c], uv, cv2.BORDER_REPLICATE) for c in (1, 2)], axis=1)
+        out.append(np.median(ab, axis=0) - 128.0 if len(ab) else np.zeros(2))
+    return np.array(out)
 
-    view_error: (views,) landmark error / IOD with the identity shared by all views; own_error: with
-    the identity fitted to that view alone. A different person fits the shared face much worse than
-    its own face; the same person fits both about equally."""
-    ratio = view_error / np.maximum(own_error, 1e-6)
-    worst = int(np.argmax(ratio))
-    if view_error[worst] > max_error and ratio[worst] > max_ratio:
-        raise InputError(f"{names[worst]}: the face does not match the other photos (landmark error "
-                         f"{view_error[worst]:.3f} IOD with the shared face, {own_error[worst]:.3f} on its "
-                         "own): the photos must show one person")
+
+def check_same_person(chroma: np.ndarray, names: list[str], max_deviation: float) -> None:
+    """InputError naming the photo whose face colour departs from the others' (another person).
+
+    Landmark geometry does not tell people apart here (measured on the fixtures: with either pack,
+    a stranger's view fits the shared identity as well as the subject's own views), so the check
+    uses skin chroma, which photos of one person share and lighting changes little: a view whose
+    median (a*, b*) lies more than max_deviation from the median of the other views is refused.
+    Measured: same person ≤ 3.1 (one session) and ≤ 8.3 (photos from different sources); a
+    different person 9.5–18. It misses look-alikes in skin tone; a face-recognition model would not."""
+    if len(chroma) < 3:
+        return  # with two photos there is no majority to say which one is the odd one
+    dev = np.array([np.linalg.norm(chroma[j] - np.median(np.delete(chroma, j, axis=0), axis=0))
+                    for j in range(len(chroma))])
+    worst = int(np.argmax(dev))
+    if dev[worst] > max_deviation:
+        raise InputError(f"{names[worst]}: the face does not match the other photos (skin colour differs "
+                         f"by {dev[worst]:.1f} CIELAB units, more than {max_deviation:.0f}): the photos must "
+                         "show one person")

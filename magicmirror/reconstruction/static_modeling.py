@@ -26,8 +26,12 @@ from magicmirror.reconstruction.coarse_fit import (
     reprojection_error_iod,
 )
 from magicmirror.reconstruction.deformation_transfer import transfer_expressions
-from magicmirror.reconstruction.displacement import prepare_view, solve_displacements
-from magicmirror.reconstruction.input_checks import check_parallax, check_same_person
+from magicmirror.reconstruction.displacement import (
+    prepare_view,
+    sample_bilinear,
+    solve_displacements,
+)
+from magicmirror.reconstruction.input_checks import check_parallax, check_same_person, skin_chroma
 from magicmirror.reconstruction.landmark_sets import landmark_weights
 from magicmirror.reconstruction.laplacian_deformation import deform_to_points
 from magicmirror.reconstruction.lighting import Lighting, fit_lighting
@@ -43,8 +47,8 @@ class StaticParams:
     squared normalized patch residual); refine_vertices: most vertices refined by Eq. 2 (a subsample);
     working_iod_px: inter-ocular distance the photos are resized to for Eq. 2; min_parallax_deg: below
     this spread of view directions the refinement is skipped; landmark_sigma: landmark noise / IOD;
-    identity_max_error / identity_max_ratio: a photo whose error with the shared identity exceeds both
-    this fraction of IOD and this multiple of its error with its own identity is another person."""
+    identity_max_chroma: a photo whose face colour departs this far (CIELAB a*b*) from the others' is
+    another person (input_checks.check_same_person)."""
 
     n_identity: int = 40
     lambda_reg: float = 0.02
@@ -54,8 +58,7 @@ class StaticParams:
     landmark_sigma: float = 0.02
     patch: int = 7
     seed: int = 0
-    identity_max_error: float = 0.05
-    identity_max_ratio: float = 2.5
+    identity_max_chroma: float = 12.0
 
 
 @dataclass(frozen=True)
@@ -101,8 +104,7 @@ def _euler(R: np.ndarray) -> tuple[float, float, float]:
 
 def _grey_at(rgb: np.ndarray, uv: np.ndarray) -> np.ndarray:
     grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY).astype(np.float32) / 255.0
-    pts = uv.astype(np.float32).reshape(-1, 1, 2) - 0.5
-    return cv2.remap(grey, pts[..., 0], pts[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE).ravel()
+    return sample_bilinear(grey, uv, cv2.BORDER_REPLICATE)
 
 
 def fit_albedo(images: list[np.ndarray], cameras: list[ViewCamera], vertices: np.ndarray,
@@ -170,9 +172,6 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
     report("coarse_fit", 0.0)
     t0 = time.perf_counter()
     coarse = fit_coarse(model, landmarks, sizes, n_identity=p.n_identity, sigma=p.landmark_sigma)
-    own = np.array([fit_coarse(model, [lm], [sz], n_identity=p.n_identity, sigma=p.landmark_sigma).view_error[0]
-                    for lm, sz in zip(landmarks, sizes, strict=True)])
-    check_same_person(coarse.view_error, own, names, p.identity_max_error, p.identity_max_ratio)
     timings["coarse_fit"] = time.perf_counter() - t0
     report("coarse_fit", 1.0)
 
@@ -180,6 +179,9 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
     t0 = time.perf_counter()
     normals = vertex_normals(coarse.vertices, model.triangles)
     visible = np.stack([visible_vertices(coarse.vertices, normals, model.triangles, c) for c in coarse.cameras])
+    frontal = np.stack([visible_vertices(coarse.vertices, normals, model.triangles, c, min_cos=0.5)
+                        for c in coarse.cameras])
+    check_same_person(skin_chroma(images, coarse.cameras, coarse.vertices, frontal), names, p.identity_max_chroma)
     lighting = fit_albedo(images, coarse.cameras, coarse.vertices, normals, visible)
     timings["lighting"] = time.perf_counter() - t0
     report("lighting", 1.0)
