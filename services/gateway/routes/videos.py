@@ -8,11 +8,12 @@ from typing import Annotated
 from fastapi import APIRouter, File, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
+from magicmirror.errors import InputError
 from magicmirror.infra.avatars import AvatarState
 from magicmirror.infra.jobs import Job
 from magicmirror.media.video import open_video
 from services.gateway.deps import Services, ServicesDep, TenantDep
-from services.gateway.errors import Conflict, TooLarge
+from services.gateway.errors import Conflict, TooLarge, Unprocessable
 from services.gateway.routes.avatars import owned_avatar, upload_prefix
 from services.gateway.schemas import JobCreated
 from services.gateway.uploads import safe_suffix, save_upload
@@ -41,9 +42,13 @@ def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: U
     staging = services.storage.staging_dir(owner)
     name = f"video{safe_suffix(video.filename, '.mp4')}"
     try:
-        save_upload(video, staging / name, limits.max_video_bytes, f"video ({video.filename or 'unnamed'})")
-        info = open_video(staging / name)
         label = f"video ({video.filename or 'unnamed'})"
+        save_upload(video, staging / name, limits.max_video_bytes, label)
+        try:
+            info = open_video(staging / name)
+        except InputError as exc:  # its message names the server-side path: name the upload instead
+            reason = str(exc).split(": ", 1)[-1]
+            raise Unprocessable(f"{label}: {reason}; send an MP4, WebM or MOV file") from None
         if info.width * info.height > limits.max_video_pixels:
             raise TooLarge(f"{label}: {info.width}x{info.height} is over {limits.max_video_pixels} pixels "
                            "per frame; scale it down (1080p at most)")

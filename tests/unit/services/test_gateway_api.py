@@ -149,3 +149,35 @@ def test_health_ready_metrics_and_openapi(client):
 
 def test_job_state_enum_matches_the_api_description():
     assert [s.value for s in JobState] == ["queued", "running", "done", "failed"]
+
+
+def _tiny_video(path, seconds: float, fps: int = 10, size: int = 64) -> bytes:
+    import cv2
+
+    writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (size, size))
+    for i in range(int(seconds * fps)):
+        writer.write(np.full((size, size, 3), i % 255, np.uint8))
+    writer.release()
+    return path.read_bytes()
+
+
+def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp_path):
+    from magicmirror.infra.avatars import AvatarState
+
+    client = make_client(max_video_seconds=2.0)
+    ids = client.post("/v1/avatars", files=photos, headers=auth()).json()
+    client.app.state.services.avatars.update(ids["avatar_id"], state=AvatarState.ready)
+    url = f"/v1/avatars/{ids['avatar_id']}/videos"
+    before = _leftovers(client)
+    long_video = _tiny_video(tmp_path / "long.mp4", seconds=3.0)
+    reply = client.post(url, files={"video": ("long.mp4", long_video, "video/mp4")}, headers=auth())
+    assert reply.status_code == 413 and "3.0 s is longer than the 2 s limit" in reply.json()["detail"]
+    reply = client.post(url, files={"video": ("junk.mp4", b"\0" * 5000, "video/mp4")}, headers=auth())
+    detail = reply.json()["detail"]
+    assert reply.status_code == 422 and detail.startswith("video (junk.mp4): ") and "/" not in detail, detail
+    assert _leftovers(client) == before
+    short = _tiny_video(tmp_path / "short.mp4", seconds=1.0)
+    reply = client.post(url, files={"video": ("short.mp4", short, "video/mp4")}, headers=auth())
+    assert reply.status_code == 202, reply.text
+    job = client.get(f"/v1/jobs/{reply.json()['job_id']}", headers=auth()).json()
+    assert (job["kind"], job["state"], job["avatar_id"]) == ("video.translate", "queued", ids["avatar_id"])

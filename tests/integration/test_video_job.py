@@ -1,0 +1,50 @@
+"""Acceptance: an offline video job through the SDK produces per-frame weights (JSON, CSV), an
+animated GLB that passes the glTF validator (when installed) and a side-by-side MP4 preview."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import cv2
+import pytest
+import trimesh
+
+from clients.python import MagicMirrorClient
+from tests.integration.conftest import API_KEYS
+
+
+@pytest.mark.slow
+def test_video_job_outputs_weights_animated_glb_and_preview(stack, faces_dir, tmp_path):
+    photos = sorted((faces_dir / "multiview" / "facegeo_S1_lab").glob("*.png"))
+    video = faces_dir / "videos" / "liveportrait" / "d0.mp4"
+    if not photos or not video.is_file():
+        pytest.skip("facegeo_S1_lab or liveportrait/d0.mp4 missing")
+    frames = int(cv2.VideoCapture(str(video)).get(cv2.CAP_PROP_FRAME_COUNT))
+    with MagicMirrorClient(stack.url(), API_KEYS["a"]) as mm:
+        built = mm.create_avatar(photos, style="none", face_model="builtin")
+        mm.wait_job(built["job_id"], timeout_s=180)
+        job = mm.create_video_job(built["avatar_id"], video)
+        done = mm.wait_job(job["job_id"], timeout_s=300)
+        assert set(done["assets"]) == {"weights.json", "weights.csv", "caricature_animated.glb", "preview.mp4"}
+        paths = {p.name: p for p in mm.download_job_assets(job["job_id"], tmp_path)}
+    doc = json.loads(paths["weights.json"].read_text())
+    names = doc["blendshape_names"]
+    assert len(doc["frames"]) == frames and "jawOpen" in names
+    assert all(0.0 <= w <= 1.0 for f in doc["frames"] for w in f["weights"])
+    assert sum(f["lost"] for f in doc["frames"]) < frames * 0.1
+    jaw = [f["weights"][names.index("jawOpen")] for f in doc["frames"]]
+    assert max(jaw) - min(jaw) > 0.05  # a talking face opens its mouth
+    rows = list(csv.reader(io.StringIO(paths["weights.csv"].read_text())))
+    assert rows[0][:3] == ["frame", "time_s", "lost"] and len(rows) == frames + 1
+    scene = trimesh.load(paths["caricature_animated.glb"])
+    assert len(scene.geometry) == 1
+    from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+
+    if validator_available():
+        assert validate_gltf(paths["caricature_animated.glb"])["issues"]["numErrors"] == 0
+    cap = cv2.VideoCapture(str(paths["preview.mp4"]))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == frames
+    ok, first = cap.read()
+    assert ok and first.shape[0] == 360 and first.shape[1] > 360
