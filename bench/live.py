@@ -141,7 +141,8 @@ def main() -> int:
         print(f"skipped: {VIDEO} not found (../shared is absent)")
         return 0
     frames = encode_video(VIDEO, n=300)
-    result: dict = {"video": "liveportrait/d3.mp4 (512x512, 30 fps), JPEG quality 80",
+    result: dict = {"load_average_1m_at_start": round(os.getloadavg()[0], 2),
+                    "video": "liveportrait/d3.mp4 (512x512, 30 fps), JPEG quality 80",
                     "mean_frame_bytes": int(np.mean([len(f[0]) for f in frames]))}
     with tempfile.TemporaryDirectory() as d, EmbeddedRedis(Path(d)) as server:
         result["bus_round_trip_30kB"] = compare(server.url)
@@ -151,6 +152,7 @@ def main() -> int:
     result["vertices"] = vertex_encodings(meshes)
     print("vertices:", result["vertices"], flush=True)
     result.update(run_sessions(frames))
+    result["load_average_1m_at_end"] = round(os.getloadavg()[0], 2)
     one, four = result["one_session_30fps"], result["four_sessions_30fps"]
     result["acceptance"] = {
         "one_session_results_per_s_ge_29": one["results_per_s"] >= 29,

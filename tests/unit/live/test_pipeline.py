@@ -89,3 +89,29 @@ def test_failure_cap_ends_after_the_limit():
     cap.failed("x")
     with pytest.raises(SessionFailed, match="3 frames in a row"):
         cap.failed("last reason")
+
+
+def test_translation_pipeline_keeps_newest_and_reencodes():
+    from magicmirror.live.pipeline import TranslationPipeline
+
+    def widen(v: np.ndarray, strength: float) -> np.ndarray:  # a known map, to check the plumbing
+        return v * np.float32(1 + strength)
+
+    regular = np.arange(12, dtype=np.float32).reshape(4, 3)
+
+    def tracked(seq: int, mode: int, age_ms: float = 0.0) -> bytes:
+        result = pb.LiveResult(seq=seq, vertices=regular.astype("<f4").tobytes(),
+                               vertex_encoding=pb.VERTEX_FLOAT32, dropped=2)
+        return pb.BusTracked(result=result, received_ts_ms=time.time() * 1000 - age_ms, mode=mode,
+                             strength=0.5).SerializeToString()
+
+    p = TranslationPipeline(widen, pb.VERTEX_FLOAT16)
+    (stream_name, payload), = p.handle([tracked(1, pb.MODE_CARICATURE), tracked(2, pb.MODE_CARICATURE)])
+    result = pb.ServerMessage.FromString(payload).result
+    assert stream_name == "out" and result.seq == 2 and result.mode == pb.MODE_CARICATURE
+    assert result.dropped == 3  # tracking's 2 plus the one translation skipped
+    assert np.allclose(decode_vertices(result.vertices, result.vertex_encoding), regular * 1.5, atol=1e-2)
+    regular_out = pb.ServerMessage.FromString(p.handle([tracked(3, pb.MODE_REGULAR)])[0][1]).result
+    assert regular_out.mode != pb.MODE_CARICATURE
+    assert np.allclose(decode_vertices(regular_out.vertices, regular_out.vertex_encoding), regular, atol=1e-2)
+    assert p.handle([tracked(4, pb.MODE_CARICATURE, age_ms=1000)]) == []
