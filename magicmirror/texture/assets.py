@@ -1,6 +1,7 @@
 """Writes the texture stage's files into an avatar folder (the file edge of magicmirror.texture):
 texture.png, labels.png (view per texel, seams in cyan as in the paper's Fig. 2), renders of the
-textured mesh from the front, left and right, and regular.glb (mesh, texture, morph targets)."""
+textured mesh from the front, left and right, and regular.glb (mesh, texture, morph targets)
+with magicmirror.formats' GLB writer."""
 
 from __future__ import annotations
 
@@ -9,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
 from magicmirror.texture.build import TextureResult
-from magicmirror.texture.glb import encode_glb
 from magicmirror.texture.render import RENDER_YAWS, orbit_camera, render
 
 # One colour per view (RGB); unseen texels stay black.
@@ -80,8 +81,11 @@ def write_texture_assets(out_dir: Path, result: TextureResult, vertices: np.ndar
              "labels.png": _png(labels_image(result.labels, result.texture))}
     for name, image in renders(result, vertices, triangles).items():
         files[f"render_{name}.png"] = _png(image)
-    files["regular.glb"] = encode_glb(vertices, triangles, result.uv, result.triangle_uv,
-                                      result.texture, deltas, names)
     for name, data in files.items():
         _write(out_dir / name, data)
-    return list(files)
+    vertex_of, uv, tri = split_uv_seams(np.asarray(triangles), result.uv, result.triangle_uv)
+    vertices = np.asarray(vertices, np.float64)
+    deltas = np.zeros((0,) + vertices.shape) if deltas is None else np.asarray(deltas)
+    write_glb(out_dir / "regular.glb", FaceMesh(vertices[vertex_of], tri, deltas[:, vertex_of],
+                                                tuple(names or ()), uv=uv, texture=result.texture))
+    return [*files, "regular.glb"]

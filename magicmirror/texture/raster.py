@@ -55,22 +55,32 @@ def _candidates(corners: np.ndarray, width: int, height: int):
         start = stop
 
 
-def _barycentric(corners: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray):
-    """(k, 3) barycentric coordinates of pixel centres in their triangles; NaN-free for degenerate ones."""
-    a, b, c = corners[tri, 0], corners[tri, 1], corners[tri, 2]
-    qx, qy = px + 0.5, py + 0.5
-    v0x, v0y = b[:, 0] - a[:, 0], b[:, 1] - a[:, 1]
-    v1x, v1y = c[:, 0] - a[:, 0], c[:, 1] - a[:, 1]
-    det = v0x * v1y - v1x * v0y
-    safe = np.where(np.abs(det) > 1e-12, det, np.inf)
-    wx, wy = qx - a[:, 0], qy - a[:, 1]
-    beta = (wx * v1y - v1x * wy) / safe
-    gamma = (v0x * wy - wx * v0y) / safe
+def _affine(corners: np.ndarray) -> np.ndarray:
+    """(f, 2, 3) float32 per triangle: beta and gamma as a x + b y + c of the pixel centre."""
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    v0, v1 = b - a, c - a
+    det = v0[:, 0] * v1[:, 1] - v1[:, 0] * v0[:, 1]
+    inv = np.where(np.abs(det) > 1e-12, 1.0 / np.where(det == 0, 1.0, det), 0.0)
+    # beta = ((x - ax) v1y - v1x (y - ay)) / det; gamma = (v0x (y - ay) - (x - ax) v0y) / det
+    beta = np.stack([v1[:, 1], -v1[:, 0], -a[:, 0] * v1[:, 1] + v1[:, 0] * a[:, 1]], axis=1) * inv[:, None]
+    gamma = np.stack([-v0[:, 1], v0[:, 0], a[:, 0] * v0[:, 1] - v0[:, 0] * a[:, 1]], axis=1) * inv[:, None]
+    # degenerate triangles get beta = gamma = 0 and alpha = 1: push them outside instead
+    beta[inv == 0, 2] = -1.0
+    return np.stack([beta, gamma], axis=1).astype(np.float32)
+
+
+def _barycentric(coef: np.ndarray, tri: np.ndarray, px: np.ndarray, py: np.ndarray) -> np.ndarray:
+    """(k, 3) float32 barycentric coordinates of pixel centres (px + 0.5, py + 0.5) in their triangles."""
+    qx = px.astype(np.float32) + np.float32(0.5)
+    qy = py.astype(np.float32) + np.float32(0.5)
+    c = coef[tri]
+    beta = c[:, 0, 0] * qx + c[:, 0, 1] * qy + c[:, 0, 2]
+    gamma = c[:, 1, 0] * qx + c[:, 1, 1] * qy + c[:, 1, 2]
     return np.stack([1.0 - beta - gamma, beta, gamma], axis=1)
 
 
 def rasterize(points: np.ndarray, triangles: np.ndarray, width: int, height: int,
-              depth: np.ndarray | None = None, eps: float = 1e-6) -> Raster:
+              depth: np.ndarray | None = None, eps: float = 1e-5) -> Raster:
     """Draw triangles into a (height, width) grid.
 
     points:    (n, 2) float, pixel coordinates (x right, y down; pixel centres at +0.5).
@@ -87,9 +97,10 @@ def rasterize(points: np.ndarray, triangles: np.ndarray, width: int, height: int
     if triangles.size == 0:
         return _as_raster(tri_img, bary_img, z_img, width, height, depth is not None)
     corners = points[triangles]
+    coef = _affine(corners)
     zc = None if depth is None else np.asarray(depth, np.float64)[triangles]
     for tri, px, py in _candidates(corners, width, height):
-        bary = _barycentric(corners, tri, px, py)
+        bary = _barycentric(coef, tri, px, py)
         inside = (bary >= -eps).all(axis=1)
         tri, bary = tri[inside], bary[inside]
         pix = py[inside] * width + px[inside]
@@ -115,8 +126,9 @@ def coverage_count(points: np.ndarray, triangles: np.ndarray, width: int, height
     """(height, width) int32: how many triangles strictly cover each pixel centre (UV overlap test)."""
     points = np.asarray(points, np.float64)
     corners = points[np.asarray(triangles, np.int64)]
+    coef = _affine(corners)
     count = np.zeros(height * width, np.int64)
     for tri, px, py in _candidates(corners, width, height):
-        inside = (_barycentric(corners, tri, px, py) > 1e-4).all(axis=1)
+        inside = (_barycentric(coef, tri, px, py) > 1e-4).all(axis=1)
         count += np.bincount(py[inside] * width + px[inside], minlength=height * width)
     return count.reshape(height, width).astype(np.int32)

@@ -109,15 +109,16 @@ class BuiltinStylizer:
         if p.levels_l:
             lab[..., 0] = _quantize(lab[..., 0], 255.0 / p.levels_l)
         if p.levels_ab:
-            lab[..., 1:] = _quantize(lab[..., 1:], 255.0 / p.levels_ab)
+            lab[..., 1:] = 128.0 + _quantize(lab[..., 1:] - 128.0, 255.0 / p.levels_ab, centred=True)
         out = cv2.cvtColor(np.clip(lab, 0, 255).astype(np.uint8), cv2.COLOR_LAB2RGB)
         if p.line_strength > 0:
             out = _ink(out, img, p, scale)
         return out
 
 
-def _quantize(x: np.ndarray, step: float) -> np.ndarray:
-    return (np.floor(x / step) + 0.5) * step
+def _quantize(x: np.ndarray, step: float, centred: bool = False) -> np.ndarray:
+    """Uniform quantization; centred keeps 0 a level (neutral a, b stay grey)."""
+    return np.round(x / step) * step if centred else (np.floor(x / step) + 0.5) * step
 
 
 def _transfer(lab: np.ndarray, p: StyleParams) -> np.ndarray:
