@@ -94,6 +94,24 @@ def summary(report: SessionReport) -> dict:
             "errors": [e.message for e in report.errors][:3]}
 
 
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a process so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cpu_accounting(pids: dict[str, int], before: dict[str, float], seconds: float,
+                   results: int) -> dict:
+    """Cores each process used during a run and the CPU cost of one result, all processes
+    together: on a machine shared with other jobs this is what says how many sessions the code
+    could carry on two idle cores, whatever share of the CPU this run happened to get."""
+    used = {name: cpu_seconds(pid) - before[name] for name, pid in pids.items()}
+    per_result_ms = sum(used.values()) / max(results, 1) * 1e3
+    return {"cores_used": {k: round(v / seconds, 3) for k, v in used.items()},
+            "cpu_ms_per_result_all_processes": round(per_result_ms, 2),
+            "results_per_s_two_idle_cores_estimate": round(2000.0 / per_result_ms, 1)}
+
+
 async def sessions(urls: list[str], frames, fps: float) -> list[SessionReport]:
     return await asyncio.gather(*(stream(u, frames, fps) for u in urls))
 
@@ -109,7 +127,7 @@ def run_sessions(frames) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         stack = Stack(Path(tmp))
         try:
-            stack.start_gateway(MM_LOG_LEVEL="WARNING")
+            gateway = stack.start_gateway(MM_LOG_LEVEL="WARNING")
             tracking = [stack.start("services.tracking", MM_LOG_LEVEL="INFO")]
             tracking[0].wait_log("started")
 
@@ -123,9 +141,16 @@ def run_sessions(frames) -> dict:
             print("1 session:", out["one_session_30fps"], flush=True)
             tracking.append(stack.start("services.tracking", MM_LOG_LEVEL="INFO"))
             tracking[1].wait_log("started")
-            reports = asyncio.run(sessions([url() for _ in range(4)], clip, 30))
+            urls = [url() for _ in range(4)]
+            pids = {"gateway": gateway.pid, "redis": stack.redis.process.pid, "client": os.getpid(),
+                    **{f"tracking{i}": p.pid for i, p in enumerate(tracking)}}
+            before = {k: cpu_seconds(p) for k, p in pids.items()}
+            t0 = time.perf_counter()
+            reports = asyncio.run(sessions(urls, clip, 30))
             out["four_sessions_30fps"] = [summary(r) for r in reports]
-            print("4 sessions:", out["four_sessions_30fps"], flush=True)
+            out["four_sessions_cpu"] = cpu_accounting(pids, before, time.perf_counter() - t0,
+                                                      sum(len(r.results) for r in reports))
+            print("4 sessions:", out["four_sessions_30fps"], out["four_sessions_cpu"], flush=True)
             out["one_session_120fps"] = summary(asyncio.run(sessions([url()], clip[: n // 2], 120))[0])
             print("1 session at 120 fps:", out["one_session_120fps"], flush=True)
         finally:

@@ -146,7 +146,8 @@ class Instance:
         try:
             pipeline = self.role.make_pipeline(worker.info, self.r)
         except MagicMirrorError as exc:
-            self._end(sid, pb.Error.AVATAR_NOT_READY, f"cannot load the avatar: {exc}")
+            code = pb.Error.AVATAR_NOT_READY if self.role.name == "tracking" else pb.Error.NO_SERVICE
+            self._end(sid, code, f"the {self.role.name} service cannot serve this session: {exc}")
             return
         start = getattr(pipeline, "start_message", None)
         if start is not None:
