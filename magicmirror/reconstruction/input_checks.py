@@ -13,7 +13,7 @@ MIN_PHOTOS, MAX_PHOTOS = 2, 12
 # A photo whose longer side differs from the set's median by more than this factor is refused;
 # beyond SIZE_WARN it is only reported (the focal length is shared as a fraction of the longer side,
 # which holds for one camera, and detail differs a lot between the views).
-SIZE_REFUSE, SIZE_WARN = 4.0, 1.5
+SIZE_REFUSE, SIZE_WARN = 3.0, 1.5
 
 
 def check_photo_count(names: list[str]) -> None:

@@ -1,0 +1,124 @@
+"""Avatar builds on the fixture photo sets: acceptance figures and bad input."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import trimesh
+
+from magicmirror.avatar import (
+    BuildOptions,
+    build_avatar,
+    read_avatar_json,
+    read_blendshapes,
+    read_cameras,
+)
+from magicmirror.errors import InputError
+from magicmirror.formats.gltf_builder import parse_glb
+from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+
+
+def _photos(faces_dir: Path, name: str) -> list[Path]:
+    return sorted((faces_dir / "multiview" / name).glob("*.png"))
+
+
+def _pack_or_skip(name: str) -> str:
+    from magicmirror.facemodel.library import load_face_model
+
+    try:
+        load_face_model(name)
+    except InputError as exc:
+        pytest.skip(f"face model {name} unavailable: {exc}")
+    return name
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("photo_set", ["facegeo_S1_lab", "facegeo_S3_man_phone"])
+@pytest.mark.parametrize("pack", ["builtin", "ict"])
+def test_acceptance(faces_dir, tmp_path, photo_set, pack):
+    out = tmp_path / "avatar"
+    stages: dict[str, list[float]] = {}
+    doc = build_avatar(_photos(faces_dir, photo_set), out, BuildOptions(face_model=_pack_or_skip(pack)),
+                       progress=lambda s, f: stages.setdefault(s, []).append(f))
+    assert doc["refined"], doc["warnings"]
+    assert doc["reprojection_error_iod_after"] <= 0.03
+    assert doc["reprojection_error_iod_after"] < doc["reprojection_error_iod_before"]
+    assert set(stages) >= {"landmarks", "coarse_fit", "lighting", "refinement", "blendshapes", "write"}
+    assert all(f == sorted(f) and 0.0 <= f[0] and f[-1] == 1.0 for f in stages.values())
+
+    on_disk = read_avatar_json(out)
+    assert on_disk == doc and on_disk["n_views"] == 6 and len(read_cameras(out)) == 6
+    model = read_blendshapes(out)
+    assert model.deltas.shape == (doc["n_blendshapes"], doc["n_vertices"], 3)
+    assert 0.0 <= model.albedo.min() and model.albedo.max() <= 1.0 and model.albedo.std() > 0.02
+
+    scene = trimesh.load(out / "regular.glb")
+    geom = list(scene.geometry.values())[0]
+    assert len(geom.metadata["targetNames"]) >= 46 and len(geom.vertices) == doc["n_vertices"]
+    gltf, _ = parse_glb((out / "regular.glb").read_bytes())
+    assert len(gltf["meshes"][0]["primitives"][0]["targets"]) == len(geom.metadata["targetNames"])
+    obj_lines = (out / "regular.obj").read_text().splitlines()
+    assert sum(line.startswith("v ") for line in obj_lines) == doc["n_vertices"]
+    assert len(trimesh.load(out / "regular.obj", force="mesh").faces) == doc["n_triangles"]
+    if not validator_available():
+        pytest.skip("glTF validator not installed (npm ci in tools/gltf-validate)")
+    assert validate_gltf(out / "regular.glb")["issues"]["numErrors"] == 0
+
+
+def _copy(src: Path, dst: Path) -> Path:
+    shutil.copy(src, dst)
+    return dst
+
+
+def _assert_untouched(parent: Path, out: Path) -> None:
+    assert not out.exists() or (out / "keep.txt").is_file()
+    assert [p.name for p in parent.iterdir() if p.name.startswith(".")] == []  # no temporary folders left
+
+
+@pytest.mark.parametrize("count", [1, 13])
+def test_photo_count_is_checked_before_anything_runs(tmp_path, count):
+    with pytest.raises(InputError, match="2 to 12"):
+        build_avatar([tmp_path / f"{i}.png" for i in range(count)], tmp_path / "out")
+    _assert_untouched(tmp_path, tmp_path / "out")
+
+
+def test_photo_without_face_is_named_and_old_avatar_kept(faces_dir, tmp_path):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("previous avatar")
+    blank = tmp_path / "wall.png"
+    cv2.imwrite(str(blank), np.full((256, 256, 3), 180, np.uint8))
+    photos = _photos(faces_dir, "facegeo_S3_man_phone")[:3] + [blank]
+    with pytest.raises(InputError, match="^wall.png: no face"):
+        build_avatar(photos, out, BuildOptions(face_model="builtin"))
+    _assert_untouched(tmp_path, out)
+
+
+def test_photos_of_very_different_size_are_refused(faces_dir, tmp_path):
+    photos = _photos(faces_dir, "facegeo_S1_lab")[:3] + _photos(faces_dir, "facegeo_S3_man_phone")[:1]
+    with pytest.raises(InputError, match="^v1.png: 256×256"):
+        build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    _assert_untouched(tmp_path, tmp_path / "out")
+
+
+@pytest.mark.slow
+def test_another_persons_photo_is_named(faces_dir, tmp_path):
+    stranger = faces_dir / "multiview" / "photomaker_scarlett" / "scarlett_0.jpg"
+    photos = _photos(faces_dir, "facegeo_S1_lab")[:5] + [stranger]
+    with pytest.raises(InputError, match="^scarlett_0.jpg: the face does not match"):
+        build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    _assert_untouched(tmp_path, tmp_path / "out")
+
+
+def test_same_angle_warns_and_keeps_the_coarse_fit(faces_dir, tmp_path):
+    src = _photos(faces_dir, "facegeo_S3_man_phone")[0]
+    photos = [_copy(src, tmp_path / f"same{i}.png") for i in range(3)]
+    doc = build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    assert not doc["refined"]
+    assert any("same angle" in w for w in doc["warnings"])
+    assert doc["reprojection_error_iod_after"] == doc["reprojection_error_iod_before"]
+    assert (tmp_path / "out" / "regular.glb").is_file()
