@@ -56,6 +56,27 @@ class Bridge:
         self.end_reason: str | None = None
         self._done = asyncio.Event()
 
+    async def admit(self, max_sessions: int) -> bool:
+        """Count this session against its tenant's cap; False (and not counted) when full.
+        Members whose session hash is gone (a gateway that died) are pruned before refusing."""
+        key = bus.tenant_sessions_key(self.info.tenant)
+        await self.r.sadd(key, self.info.session_id)
+        await self.r.expire(key, bus.SESSION_TTL_S)
+        members = [m.decode() if isinstance(m, bytes) else m for m in await self.r.smembers(key)]
+        if len(members) <= max_sessions:
+            return True
+        pipe = self.r.pipeline(transaction=False)
+        for sid in members:
+            pipe.exists(bus.session_key(sid))
+        alive = await pipe.execute()
+        stale = [sid for sid, a in zip(members, alive, strict=True) if not a and sid != self.info.session_id]
+        if stale:
+            await self.r.srem(key, *stale)
+        if len(members) - len(stale) <= max_sessions:
+            return True
+        await self.r.srem(key, self.info.session_id)
+        return False
+
     async def run(self) -> str:
         """Serve the session; returns why it ended. Always removes the session's keys."""
         sid = self.info.session_id
@@ -95,6 +116,7 @@ class Bridge:
         sid = self.info.session_id
         pipe = self.r.pipeline()
         pipe.srem(bus.SESSIONS, sid)
+        pipe.srem(bus.tenant_sessions_key(self.info.tenant), sid)
         pipe.delete(bus.session_key(sid), bus.lease_key(sid), bus.lease_key(sid, "translation"),
                     *(bus.stream_key(sid, n) for n in ("in", "tracked", "out")))
         await pipe.execute()

@@ -12,6 +12,7 @@ Per session `sid`:
   mm:live:<sid>:tracked   stream tracking -> translation (split mode): "m" = BusTracked bytes
   mm:live:<sid>:out       stream -> gateway: "m" = ServerMessage bytes, forwarded verbatim
   mm:live:sessions        set of live session ids (what services scan to find work)
+  mm:live:tenant:<t>:sessions  set of a tenant's open session ids (the per-tenant cap)
 
 Streams are capped (XADD MAXLEN ~), so a slow reader never makes Redis grow; the reader takes
 everything waiting and keeps the newest frame (magicmirror.live.dropping).
@@ -32,6 +33,10 @@ FIELD = b"m"
 
 def session_key(sid: str) -> str:
     return f"{PREFIX}:session:{sid}"
+
+
+def tenant_sessions_key(tenant: str) -> str:
+    return f"{PREFIX}:tenant:{tenant}:sessions"
 
 
 def lease_key(sid: str, role: str = "tracking") -> str:

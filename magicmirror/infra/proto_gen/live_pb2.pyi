@@ -144,6 +144,7 @@ class Error(_message.Message):
         AVATAR_NOT_READY: _ClassVar[Error.Code]
         NO_SERVICE: _ClassVar[Error.Code]
         INTERNAL: _ClassVar[Error.Code]
+        TOO_MANY_SESSIONS: _ClassVar[Error.Code]
     CODE_UNSPECIFIED: Error.Code
     BAD_MESSAGE: Error.Code
     TOO_LARGE: Error.Code
@@ -151,6 +152,7 @@ class Error(_message.Message):
     AVATAR_NOT_READY: Error.Code
     NO_SERVICE: Error.Code
     INTERNAL: Error.Code
+    TOO_MANY_SESSIONS: Error.Code
     CODE_FIELD_NUMBER: _ClassVar[int]
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
     SEQ_FIELD_NUMBER: _ClassVar[int]

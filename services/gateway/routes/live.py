@@ -2,8 +2,8 @@
 
 The API key comes in the X-API-Key header or, since browsers cannot set WebSocket headers, the
 `key` query parameter. Refusals (no/unknown key, unknown or another tenant's avatar, an avatar
-still building or failed) are sent as one fatal Error message, then the socket closes with a
-4xxx code mirroring HTTP (4401, 4404, 4409). The per-session work is magicmirror.live.bridge.
+still building or failed, too many sessions) are sent as one fatal Error message, then the socket
+closes with a 4xxx code mirroring HTTP (4401, 4404, 4409, 4429). The per-session work is magicmirror.live.bridge.
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ class LiveGatewaySettings(BaseSettings):
     translation: str = Field("inline", description="inline: tracking translates; service: the "
                              "translation service does (see docs/architecture-live.md)")
     no_owner_s: float = Field(3.0, description="end a session no service has held for this long")
+    max_sessions_per_tenant: int = Field(8, description="open live sessions one tenant may hold")
 
     def limits(self) -> Limits:
         return Limits(self.max_message_bytes, self.max_width, self.max_height)
@@ -85,6 +86,10 @@ async def live_session(websocket: WebSocket, avatar_id: str,
     bridge = Bridge(r, info, settings.limits(), websocket.send_bytes, _receiver(websocket),
                     no_owner_s=settings.no_owner_s)
     try:
+        if not await bridge.admit(settings.max_sessions_per_tenant):
+            return await _refuse(websocket, pb.Error.TOO_MANY_SESSIONS, 4429,
+                                 f"this key's tenant already has {settings.max_sessions_per_tenant} "
+                                 "live sessions open; close one first")
         reason = await bridge.run()
     finally:
         await r.aclose()

@@ -103,3 +103,30 @@ def test_key_and_tenant_are_checked(live, video_frames):
     assert no_key.close_code == 4401 and "missing API key" in no_key.errors[0].message
     other = live.run(live.ws_url(avatar, tenant="b"), video_frames[:2], wait_start_s=3)
     assert other.close_code == 4404 and other.results == []
+
+
+def test_sessions_per_tenant_are_capped(stack_factory, video_frames):
+    import asyncio
+
+    from websockets.asyncio.client import connect
+
+    from tests.integration.live.conftest import LiveStack
+
+    live = LiveStack(stack_factory(workers=0, MM_LIVE_MAX_SESSIONS_PER_TENANT="1"))
+    live.start_tracking()
+    avatar_a, avatar_b = live.avatar("a"), live.avatar("b")
+
+    async def scenario():
+        async with connect(live.ws_url(avatar_a)) as first:
+            pb.ServerMessage.FromString(await asyncio.wait_for(first.recv(), 10))  # SessionStart
+            second = await asyncio.to_thread(live.run, live.ws_url(avatar_a), video_frames[:3], 30,
+                                             wait_start_s=3)
+            other_tenant = await asyncio.to_thread(live.run, live.ws_url(avatar_b, tenant="b"),
+                                                   video_frames[:3], 30, wait_start_s=10)
+        third = await asyncio.to_thread(live.run, live.ws_url(avatar_a), video_frames[:3], 30)
+        return second, other_tenant, third
+
+    second, other_tenant, third = asyncio.run(scenario())
+    assert second.close_code == 4429 and second.errors[0].code == pb.Error.TOO_MANY_SESSIONS
+    assert other_tenant.start is not None and not other_tenant.errors
+    assert third.start is not None and not third.errors  # the first one's slot was freed
