@@ -1,7 +1,8 @@
 """Face perception: detection, 468 dense 3D landmarks, video tracking, head pose, iBUG-68 mapping.
 
 Exports Face, Roi (face.py); FaceDetector, Detection (detector.py); FaceLandmarker (landmarker.py);
-VideoFaceTracker (tracker.py); ibug68_points, IBUG68_FROM_MESH (ibug68.py);
+VideoFaceTracker (tracker.py); head_pose, default_camera_matrix (pose.py);
+ibug68_points, IBUG68_FROM_MESH (ibug68.py);
 create_landmarker (factory.py, the one place that finds the model files).
 """
 
@@ -10,6 +11,7 @@ from magicmirror.perception.face import Face, Roi
 from magicmirror.perception.factory import create_landmarker
 from magicmirror.perception.ibug68 import IBUG68_FROM_MESH, ibug68_points
 from magicmirror.perception.landmarker import FaceLandmarker
+from magicmirror.perception.pose import default_camera_matrix, head_pose
 from magicmirror.perception.tracker import VideoFaceTracker
 
 __all__ = [
@@ -21,5 +23,7 @@ __all__ = [
     "Roi",
     "VideoFaceTracker",
     "create_landmarker",
+    "default_camera_matrix",
+    "head_pose",
     "ibug68_points",
 ]
