@@ -136,6 +136,17 @@ def _motion(seq: list[np.ndarray]) -> float:
     return float(np.mean(steps)) if steps else float("nan")
 
 
+def _stillest(steps: list[float], window: int = 15) -> float | None:
+    """Least mean motion over any `window` consecutive frame-to-frame steps (the stillest moment
+    of a real video: an upper bound on the tracker's jitter, since the face may still move)."""
+    a = np.asarray(steps, float)
+    if len(a) < window:
+        return None
+    means = np.convolve(a, np.ones(window) / window, mode="valid")
+    means = means[np.isfinite(means)]
+    return round(float(means.min()), 5) if means.size else None
+
+
 def tracking_on_videos(landmarker) -> dict:
     """Per fixture video: frames decoded, frames with a tracked face, detector runs, and the mean ms
     of tracker.process per frame (first-frame detection included; OpenCV's decoder threads run
@@ -148,16 +159,23 @@ def tracking_on_videos(landmarker) -> dict:
         tracker = VideoFaceTracker(landmarker)
         n = with_face = 0
         seconds = 0.0
+        steps: list[float] = []  # frame-to-frame motion / IOD of the main face (nan across a gap)
+        previous = None
         for _, _, rgb in iter_frames(path):
             t0 = time.perf_counter()
             faces = tracker.process(rgb)
             seconds += time.perf_counter() - t0
             n += 1
             with_face += bool(faces)
+            current = faces[0].landmarks if faces else None
+            steps.append(_motion([previous, current]) if previous is not None and current is not None
+                         else float("nan"))
+            previous = current
         out[f"{path.parent.name}/{path.name}"] = {
             "frames": n, "frames_with_face": with_face, "detections_run": tracker.detections_run,
             "ms_per_frame_mean": round(seconds / max(n, 1) * 1e3, 2), "robustness_only": path.name in ROBUSTNESS_ONLY,
             "size": f"{rgb.shape[1]}x{rgb.shape[0]}" if n else "",
+            "stillest_window_motion_iod": _stillest(steps),
         }
     return out
 
@@ -196,6 +214,11 @@ def main() -> None:
             print(f"{name:>48}: {v['frames_with_face']}/{v['frames']} frames with a face, "
                   f"{v['detections_run']} detections, {v['ms_per_frame_mean']} ms/frame")
         print(f"face kept on every frame: {result['videos_face_on_every_frame']} videos")
+        stillest = [v["stillest_window_motion_iod"] for v in videos.values()
+                    if v["stillest_window_motion_iod"] is not None and not v["robustness_only"]]
+        result["videos_stillest_window_motion_iod_median"] = round(float(np.median(stillest)), 5)
+        print(f"stillest 15-frame window, median over videos: motion / IOD "
+              f"{result['videos_stillest_window_motion_iod_median'] * 100:.2f}%")
     print(f"wrote {write_result('perception', result)}")
 
 

@@ -43,6 +43,14 @@ def crop_roi(image: np.ndarray, roi: Roi, size: int = CROP) -> tuple[np.ndarray,
     return crop, m
 
 
+def check_rgb(image: np.ndarray) -> None:
+    """ValueError unless image is a non-empty (h, w, 3) uint8 array (what magicmirror.media gives)."""
+    if not (isinstance(image, np.ndarray) and image.dtype == np.uint8 and image.ndim == 3
+            and image.shape[2] == 3 and image.shape[0] > 0 and image.shape[1] > 0):
+        desc = f"{image.dtype} {image.shape}" if isinstance(image, np.ndarray) else type(image).__name__
+        raise ValueError(f"expected a non-empty (h, w, 3) uint8 RGB image, got {desc}")
+
+
 def detection_roi(det: Detection) -> Roi:
     """Landmark ROI of a detection: 1.5 × the box's longer side, eyes (keypoints 0 -> 1) level."""
     box = det.box
@@ -73,6 +81,7 @@ class FaceLandmarker:
 
     def find_faces(self, image: np.ndarray) -> list[Detection]:
         """Detections of all detectors, overlapping ones (IoU > 0.3) merged to the best, best first."""
+        check_rgb(image)
         found = [d for detector in self.detectors for d in detector.detect(image)]
         if len(self.detectors) < 2 or len(found) < 2:
             return found

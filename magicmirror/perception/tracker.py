@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from magicmirror.perception.face import Face, Roi, roi_from_landmarks
-from magicmirror.perception.landmarker import FaceLandmarker, detection_roi
+from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detection_roi
 
 
 @dataclass
@@ -43,6 +43,7 @@ class VideoFaceTracker:
 
     def process(self, frame: np.ndarray) -> list[Face]:
         """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none."""
+        check_rgb(frame)
         faces: list[Face] = []
         kept: list[_Track] = []
         for track in self._tracks:

@@ -102,3 +102,14 @@ def test_group_photo_finds_every_annotated_face(landmarker, faces_dir):
     faces = landmarker.detect(image)
     assert len(faces) == 7
     assert all(a.area >= b.area for a, b in zip(faces, faces[1:], strict=False))
+
+
+@pytest.mark.parametrize("bad", [np.zeros((10, 10, 3), np.float32), np.zeros((10, 10, 4), np.uint8),
+                                 np.zeros((0, 10, 3), np.uint8), np.zeros((10, 10), np.uint8)])
+def test_wrong_arrays_are_a_programming_error(landmarker, bad):
+    from magicmirror.perception import VideoFaceTracker
+
+    with pytest.raises(ValueError, match=r"\(h, w, 3\) uint8"):
+        landmarker.detect(bad)
+    with pytest.raises(ValueError):
+        VideoFaceTracker(landmarker).process(bad)
