@@ -1,0 +1,125 @@
+"""`magicmirror train`: generate (or load) the translation training data, train the VAE-CycleGAN,
+export ONNX weights. Builtin-pack weights go to magicmirror/data/translation/builtin (shipped);
+any other pack's to <cache>/translation/<name> (never shipped: ICT-derived weights stay local)."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+from dataclasses import asdict, fields
+from pathlib import Path
+
+import numpy as np
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel.pack import FaceModel, load_pack
+from magicmirror.settings import get_settings
+
+
+def resolve_face_model(name: str) -> FaceModel:
+    """'builtin' | 'ict' | 'synthetic' (tests) | a path to a pack .npz."""
+    if name == "synthetic":
+        from magicmirror.translation.synthetic import synthetic_face_model
+        return synthetic_face_model()
+    if name.endswith(".npz"):
+        return load_pack(Path(name))
+    try:
+        from magicmirror.facemodel import load_face_model
+    except ImportError as exc:
+        raise InputError(f"face model {name!r}: this build has no pack loader yet") from exc
+    return load_face_model(name)
+
+
+def load_caricature_folder(folder: Path, n_vertices: int) -> np.ndarray:
+    """Registered caricature meshes (.obj/.ply/.npy, the pack's topology) -> (m, n, 3) float32 cm."""
+    import trimesh
+
+    shapes = []
+    for path in sorted(folder.iterdir()):
+        if path.suffix == ".npy":
+            v = np.load(path, allow_pickle=False)
+        elif path.suffix in (".obj", ".ply"):
+            v = np.asarray(trimesh.load(path, process=False, force="mesh").vertices)
+        else:
+            continue
+        if v.shape != (n_vertices, 3):
+            raise InputError(f"{path}: {v.shape} vertices, the face model has ({n_vertices}, 3)")
+        shapes.append(v.astype(np.float32))
+    if not shapes:
+        raise InputError(f"{folder}: no .obj, .ply or .npy caricature meshes")
+    return np.stack(shapes)
+
+
+def cached_data(model: FaceModel, config, cache_dir: Path):
+    """Generate the training data once per (pack, config) and keep it in the cache."""
+    from magicmirror.translation.data import DomainSet, TranslationData, generate
+    from magicmirror.translation.export import triangles_checksum
+
+    key = hashlib.sha256(json.dumps([model.name, triangles_checksum(model.triangles),
+                                     float(np.abs(model.identity_modes).sum()), asdict(config)]).encode()).hexdigest()[:12]
+    path = cache_dir / "translation" / f"data-{model.name}-{key}.npz"
+    sets = [f.name for f in fields(TranslationData)]
+    if path.is_file():
+        with np.load(path) as d:
+            return TranslationData(*(DomainSet(d[f"{s}_v"], d[f"{s}_i"], d[f"{s}_e"]) for s in sets))
+    data = generate(model, config)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".part.npz")
+    np.savez(tmp, **{f"{s}_{k}": getattr(getattr(data, s), a) for s in sets
+                     for k, a in (("v", "vertices"), ("i", "identity"), ("e", "expression"))})
+    tmp.replace(path)
+    return data
+
+
+def run(args: argparse.Namespace) -> int:
+    from magicmirror.translation.data import DataConfig, DomainSet, TranslationData
+    from magicmirror.translation.export import export_models
+    from magicmirror.translation.serving import PACKAGED
+    from magicmirror.translation.training import TrainConfig, train_all
+
+    settings = get_settings()
+    model = resolve_face_model(args.face_model)
+    dconf = DataConfig(seed=args.seed) if not args.quick else DataConfig(
+        regular_identities=20, regular_expressions=10, caricature_base=200,
+        caricature_expr_identities=20, caricature_expressions=8, test_identities=4, test_expressions=4)
+    data = cached_data(model, dconf, settings.cache_dir)
+    if args.caricatures:
+        extra = load_caricature_folder(Path(args.caricatures), model.n_vertices)
+        base = data.caricature
+        data = TranslationData(data.regular, DomainSet(
+            np.concatenate([base.vertices, extra]), np.concatenate([base.identity, np.full(len(extra), -1, np.int32)]),
+            np.concatenate([base.expression, np.zeros((len(extra), base.expression.shape[1]), np.float32)])),
+            data.caricature_expr, data.regular_test)
+    scale = args.epoch_scale if not args.quick else 0.05
+    tconf = TrainConfig(threads=args.threads, seed=args.seed)
+    tconf.vae_epochs_x = max(1, round(tconf.vae_epochs_x * scale))
+    tconf.vae_epochs_y = max(1, round(tconf.vae_epochs_y * scale))
+    tconf.gan_epochs = max(1, round(tconf.gan_epochs * scale))
+    out = Path(args.out) if args.out else (PACKAGED / model.name if model.name == "builtin"
+                                           else settings.cache_dir / "translation" / model.name)
+    out.mkdir(parents=True, exist_ok=True)
+    log_path = out / "train_log.json"
+
+    def on_stage(stage: str, log: dict) -> None:
+        log_path.write_text(json.dumps({"data": asdict(dconf), **log}, indent=1) + "\n")
+        print(f"{stage} done: {json.dumps(log[stage][-1])}")
+
+    trained = train_all(model, data, tconf, on_stage)
+    export_models(out, trained.vae_x, trained.vae_y, trained.id_y, trained.g, model.triangles,
+                  {"face_model": model.name, "mu_smo": 1e-3, "data": asdict(dconf),
+                   "final_losses": {k: trained.log[k][-1] for k in ("vae_x", "vae_y", "cyclegan")}})
+    print(f"weights written to {out}")
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("train", help="train the 3D style translation (VAE-CycleGAN) for a face model")
+    p.add_argument("--face-model", default="builtin", help="builtin | ict | path to a pack .npz")
+    p.add_argument("--caricatures", help="folder of registered caricature meshes (.obj/.ply/.npy) to add to Y")
+    p.add_argument("--out", help="weights folder (default: shipped for builtin, the cache otherwise)")
+    p.add_argument("--epoch-scale", type=float, default=1.0, help="multiply the default epoch counts")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
+    p.set_defaults(func=run)

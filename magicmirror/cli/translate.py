@@ -1,0 +1,39 @@
+"""`magicmirror translate --avatar DIR --weights weights.json --out OUT [--strength S]`: per-frame
+caricature vertices (OUT/caricature_frames.npz) and an animated GLB (OUT/caricature.glb)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from magicmirror.errors import InputError
+from magicmirror.settings import get_settings
+
+
+def run(args: argparse.Namespace) -> int:
+    from magicmirror.facemodel.blendshapes import load_blendshapes
+    from magicmirror.translation.avatar import translate_avatar_sequence
+    from magicmirror.translation.serving import weights_dir_for
+
+    avatar = Path(args.avatar)
+    if not avatar.is_dir():
+        raise InputError(f"--avatar {avatar}: not a folder")
+    if not 0.0 <= args.strength <= 2.0:
+        raise InputError(f"--strength {args.strength}: must be in [0, 2]")
+    rig = load_blendshapes(avatar / "blendshapes.npz")
+    weights_dir = Path(args.model_weights) if args.model_weights else weights_dir_for(
+        rig.face_model, get_settings().cache_dir)
+    summary = translate_avatar_sequence(avatar, Path(args.weights), Path(args.out), args.strength, weights_dir)
+    print(json.dumps(summary))
+    return 0
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("translate", help="translate a tracked weight sequence to an animated caricature")
+    p.add_argument("--avatar", required=True, help="avatar folder (blendshapes.npz)")
+    p.add_argument("--weights", required=True, help="tracking's weights.json")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--strength", type=float, default=1.0, help="exaggeration in [0, 2]; 1 = trained mapping")
+    p.add_argument("--model-weights", help="translation weights folder (default: shipped / cache)")
+    p.set_defaults(func=run)

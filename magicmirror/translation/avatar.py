@@ -1,0 +1,150 @@
+"""Caricature assets of an avatar: its translated blendshape rig and translated weight sequences.
+
+Orchestration over the serving Translator (ONNX Runtime only); reads and writes avatar-folder files.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
+from magicmirror.translation.serving import Translator
+
+CARICATURE_GLB, CARICATURE_FRAMES, CARICATURE_ANIMATED_GLB = "caricature.glb", "caricature_frames.npz", "caricature.glb"
+
+
+def caricature_rig(translator: Translator, rig: BlendshapeModel, strength: float = 1.0
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Translate b0 and every b0 + delta_i (independently, no smoothing); the caricature rig is
+    b0' = T(b0), delta_i' = T(b0 + delta_i) − b0'. Returns b0' (n, 3), deltas' (k, n, 3), cm."""
+    shapes = np.concatenate([rig.b0[None], rig.b0[None] + rig.deltas]).astype(np.float32)
+    out = np.concatenate([translator.translate_batch(shapes[i:i + 64], strength)
+                          for i in range(0, len(shapes), 64)])
+    return out[0], out[1:] - out[0]
+
+
+def translate_weights(translator: Translator, rig: BlendshapeModel, weights: np.ndarray,
+                      strength: float = 1.0) -> np.ndarray:
+    """(F, k) per-frame weights -> (F, n, 3) caricature vertices, frame by frame with smoothing."""
+    translator.reset()
+    return np.stack([translator.translate(rig.evaluate(w), strength) for w in weights])
+
+
+def read_weights_json(path: Path, names: tuple[str, ...]) -> tuple[np.ndarray, float]:
+    """Per-frame weights from tracking's weights.json -> ((F, k) in the rig's name order, fps).
+
+    Accepts {"fps", "names", "frames": [{"weights": [...] | {name: w}}]} or a bare frame list;
+    shapes the file lacks are 0."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(f"--weights {path}: cannot be read as JSON ({exc})") from None
+    frames = doc.get("frames", []) if isinstance(doc, dict) else doc
+    file_names = doc.get("names") if isinstance(doc, dict) else None
+    fps = float(doc.get("fps", 30.0)) if isinstance(doc, dict) else 30.0
+    index = {n: i for i, n in enumerate(names)}
+    out = np.zeros((len(frames), len(names)), np.float32)
+    for f, frame in enumerate(frames):
+        w = frame.get("weights", frame) if isinstance(frame, dict) else frame
+        if isinstance(w, dict):
+            pairs = w.items()
+        elif file_names is not None and len(w) == len(file_names):
+            pairs = zip(file_names, w, strict=True)
+        elif len(w) == len(names):
+            pairs = zip(names, w, strict=True)
+        else:
+            raise InputError(f"--weights {path}: frame {f} has {len(w)} weights and no matching names")
+        for name, value in pairs:
+            if name in index:
+                out[f, index[name]] = float(value)
+    if not len(out):
+        raise InputError(f"--weights {path}: no frames")
+    return out, fps
+
+
+def read_obj_uv(path: Path) -> tuple[np.ndarray, np.ndarray] | None:
+    """(uv (n_uv, 2), triangle_uv (f, 3)) from an OBJ's vt / f v/vt records, or None without them."""
+    if not Path(path).is_file():
+        return None
+    uv, tri_uv = [], []
+    for line in Path(path).read_text().splitlines():
+        if line.startswith("vt "):
+            uv.append([float(t) for t in line.split()[1:3]])
+        elif line.startswith("f ") and "/" in line:
+            tri_uv.append([int(c.split("/")[1]) - 1 for c in line.split()[1:4]])
+    return (np.asarray(uv, np.float32), np.asarray(tri_uv, np.int32)) if uv and tri_uv else None
+
+
+def _texture_from_folder(avatar_dir: Path):
+    """(texture RGB, uv, triangle_uv) when DIR has texture.png and a UV'd regular.obj, else None."""
+    png, uvs = avatar_dir / "texture.png", read_obj_uv(avatar_dir / "regular.obj")
+    if not png.is_file() or uvs is None:
+        return None
+    import cv2
+
+    image = cv2.imread(str(png), cv2.IMREAD_COLOR)
+    return None if image is None else (cv2.cvtColor(image, cv2.COLOR_BGR2RGB), *uvs)
+
+
+def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = None,
+                      blendshapes: BlendshapeModel | None = None, texture=None,
+                      progress: Callable[[float], None] | None = None, strength: float = 1.0,
+                      weights_dir: Path | None = None) -> Path | None:
+    """Write DIR/caricature.glb: the caricature of b0 with ARKit-named morph targets that are the
+    translated blendshapes, textured like the regular avatar when a texture is known.
+
+    Either avatar_dir (reads blendshapes.npz, texture.png + regular.obj UVs) or the avatar build's
+    out_dir / blendshapes / texture (a TextureResult). Returns the path, or None with a warning when
+    no translation weights exist for the rig's face model (the avatar stays usable without it)."""
+    from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
+
+    folder = Path(out_dir if out_dir is not None else avatar_dir)
+    rig = blendshapes if blendshapes is not None else load_blendshapes(folder / "blendshapes.npz")
+    try:
+        translator = Translator.create(rig.face_model, weights_dir)
+    except InputError as exc:
+        warnings.warn(f"no caricature.glb: {exc}", stacklevel=2)
+        return None
+    b0, deltas = caricature_rig(translator, rig, strength)
+    if progress:
+        progress(0.8)
+    tex = ((texture.texture, texture.uv, texture.triangle_uv) if texture is not None
+           else _texture_from_folder(folder))
+    if tex is not None:
+        vertex_of, uv, tris = split_uv_seams(rig.triangles, tex[1], tex[2])
+        mesh = FaceMesh(b0[vertex_of], tris, deltas[:, vertex_of], rig.names, uv=uv, texture=tex[0])
+    else:
+        mesh = FaceMesh(b0, rig.triangles, deltas, rig.names)
+    path = folder / CARICATURE_GLB
+    write_glb(path, mesh, "caricature")
+    if progress:
+        progress(1.0)
+    return path
+
+
+def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Path, strength: float = 1.0,
+                              weights_dir: Path | None = None) -> dict:
+    """`magicmirror translate`: OUT/caricature_frames.npz (vertices (F, n, 3) cm) and an animated,
+    textured (when the avatar is) OUT/caricature.glb. Returns a summary."""
+    from magicmirror.formats.glb_animation import write_animated_glb
+
+    avatar_dir, out_dir = Path(avatar_dir), Path(out_dir)
+    rig = load_blendshapes(avatar_dir / "blendshapes.npz")
+    weights, fps = read_weights_json(weights_json, rig.names)
+    translator = Translator.create(rig.face_model, weights_dir, strength=strength)
+    frames = translate_weights(translator, rig, weights, strength)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    tmp = out_dir / (CARICATURE_FRAMES + ".part.npz")
+    np.savez_compressed(tmp, vertices=frames.astype(np.float32), fps=np.float32(fps))
+    tmp.replace(out_dir / CARICATURE_FRAMES)
+    tex = _texture_from_folder(avatar_dir)
+    extra = {} if tex is None else {"texture": tex[0], "uv": tex[1], "triangle_uv": tex[2]}
+    write_animated_glb(out_dir / CARICATURE_ANIMATED_GLB, frames, rig.triangles, fps, **extra)
+    return {"frames": int(len(frames)), "fps": fps, "n_vertices": int(frames.shape[1]),
+            "textured": tex is not None, "out": str(out_dir)}

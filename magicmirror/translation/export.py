@@ -1,0 +1,81 @@
+"""Export trained translation networks to ONNX (serving needs only ONNX Runtime) + metadata.
+
+A weights folder holds:
+  encoder_g.onnx  vertices (b, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x))
+  decoder.onnx    code (b, latent_y) -> vertices (b, n, 3) float32 cm: D_Y
+  identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
+                  (E_Y then the Fig. 8 head), used by the quality benchmark
+  meta.json       face model, vertex count, triangle checksum, latent sizes, μ_smo, configs, losses
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from magicmirror.translation.networks import IdentityHead, LatentMap, MeshVAE
+
+FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "meta.json")
+
+
+class EncoderG(torch.nn.Module):
+    def __init__(self, vae_x: MeshVAE, g: LatentMap):
+        super().__init__()
+        self.vae_x, self.g = vae_x, g
+
+    def forward(self, vertices: torch.Tensor) -> torch.Tensor:
+        return self.g(self.vae_x.encode(vertices)[0])
+
+
+class Decoder(torch.nn.Module):
+    def __init__(self, vae_y: MeshVAE):
+        super().__init__()
+        self.vae_y = vae_y
+
+    def forward(self, code: torch.Tensor) -> torch.Tensor:
+        return self.vae_y.decode(code)
+
+
+class IdentityNet(torch.nn.Module):
+    def __init__(self, vae_y: MeshVAE, head: IdentityHead):
+        super().__init__()
+        self.vae_y, self.head = vae_y, head
+
+    def forward(self, vertices: torch.Tensor) -> torch.Tensor:
+        return self.head(self.vae_y.encode(vertices)[0])
+
+
+def triangles_checksum(triangles: np.ndarray) -> str:
+    return hashlib.sha256(np.ascontiguousarray(triangles, dtype=np.int32).tobytes()).hexdigest()[:16]
+
+
+def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: tuple[str, str]) -> None:
+    module.eval()
+    torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=[names[1]],
+                      dynamic_axes={names[0]: {0: "batch"}, names[1]: {0: "batch"}},
+                      opset_version=17, dynamo=False)
+
+
+def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityHead, g: LatentMap,
+                  triangles: np.ndarray, meta: dict) -> Path:
+    """Write the four files into out_dir (created), via temporary names then renames."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    n = int(vae_x.mean.shape[0])
+    x = vae_x.mean[None].clone()
+    with torch.no_grad():
+        code = g(vae_x.encode(x)[0])
+    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code")),
+             "decoder.onnx": (Decoder(vae_y), code, ("code", "vertices")),
+             "identity.onnx": (IdentityNet(vae_y, id_y), x, ("vertices", "feature"))}
+    for name, (module, example, io) in parts.items():
+        tmp = out_dir / (name + ".part")
+        _export(module, example, tmp, io)
+        tmp.replace(out_dir / name)
+    full = {**meta, "n_vertices": n, "triangles_sha256": triangles_checksum(triangles),
+            "latent_x": vae_x.latent, "latent_y": vae_y.latent}
+    (out_dir / "meta.json").write_text(json.dumps(full, indent=1) + "\n")
+    return out_dir

@@ -1,0 +1,58 @@
+"""Quality metrics of the translation (issue 6 acceptance): identity consistency, expression
+transfer (landmark-angle correlation) and exaggeration."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _cos(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    a = a / (np.linalg.norm(a, axis=-1, keepdims=True) + 1e-12)
+    b = b / (np.linalg.norm(b, axis=-1, keepdims=True) + 1e-12)
+    return a @ b.T
+
+
+def identity_consistency(features: np.ndarray) -> dict[str, float]:
+    """features (p, e, d): p people × e expressions. Mean cosine similarity over same-person pairs
+    (within) and over different-person pairs (across), plus the 5th / 95th percentiles."""
+    p, e, d = features.shape
+    flat = features.reshape(p * e, d)
+    sim = _cos(flat, flat)
+    person = np.repeat(np.arange(p), e)
+    same = person[:, None] == person[None, :]
+    upper = np.triu(np.ones_like(sim, dtype=bool), 1)
+    within, across = sim[same & upper], sim[~same & upper]
+    return {"within_mean": float(within.mean()), "within_p5": float(np.percentile(within, 5)),
+            "across_mean": float(across.mean()), "across_p95": float(np.percentile(across, 95))}
+
+
+def angle_correlation(theta_in: np.ndarray, theta_out: np.ndarray) -> float:
+    """Mean over shapes of the Pearson correlation of Θ(input) and Θ(output), (m, a) each."""
+    a = theta_in - theta_in.mean(1, keepdims=True)
+    b = theta_out - theta_out.mean(1, keepdims=True)
+    r = (a * b).sum(1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(b, axis=1) + 1e-12)
+    return float(r.mean())
+
+
+def expression_change_correlation(theta_in: np.ndarray, theta_out: np.ndarray, person: np.ndarray,
+                                  neutral: np.ndarray) -> float:
+    """Stricter: correlation of the change ΔΘ from each person's neutral shape, input vs output,
+    pooled over all expressive shapes. person (m,) ids; neutral (m,) bool marks neutral shapes."""
+    din, dout = [], []
+    for pid in np.unique(person):
+        rows = person == pid
+        ref = rows & neutral
+        if not ref.any():
+            continue
+        k = np.flatnonzero(rows & ~neutral)
+        din.append(theta_in[k] - theta_in[ref][0])
+        dout.append(theta_out[k] - theta_out[ref][0])
+    a, b = np.concatenate(din).ravel(), np.concatenate(dout).ravel()
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+def exaggeration_ratio(inputs: np.ndarray, outputs: np.ndarray, mean: np.ndarray) -> float:
+    """Mean RMS distance of the outputs from the mean face over that of the inputs, (m, n, 3)."""
+    def rms(v: np.ndarray) -> np.ndarray:
+        return np.sqrt(((v - mean) ** 2).sum(-1).mean(-1))
+    return float(rms(outputs).mean() / rms(inputs).mean())

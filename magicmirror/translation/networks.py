@@ -1,0 +1,183 @@
+"""PyTorch networks of the VAE-CycleGAN (paper Fig. 5 and 8): mesh VAEs with Chebyshev graph
+convolutions and mesh pooling, the identity head, the latent mappings G / F and the mesh
+discriminators. Training-only: serving runs the ONNX exports (magicmirror.translation.serving).
+
+Vertices are (batch, n, 3) float32 centimetres in the model frame; each VAE normalizes with its
+own domain's mean shape and scale, stored as buffers so the exports take and return centimetres.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import torch
+from torch import nn
+
+from magicmirror.translation.hierarchy import Hierarchy, Operator
+
+
+class Gather(nn.Module):
+    """y[r] = Σ_w weight[r, w] · x[index[r, w]] for vertex-major x (n_in, batch, c).
+
+    The networks keep features vertex-major, (n, batch, c), so that the graph operators are plain
+    (rows, n) × (n, batch·c) products with no transposes. Training multiplies by the equivalent
+    sparse CSR matrix (several times faster forward + backward on a CPU than gather + scatter-add);
+    the ONNX export uses gather, which ONNX Runtime runs fast for any topology. Both give the same
+    numbers to float rounding."""
+
+    def __init__(self, op: Operator, n_in: int):
+        super().__init__()
+        self.register_buffer("index", torch.from_numpy(op.index.reshape(-1).copy()))
+        self.register_buffer("weight", torch.from_numpy(op.weight.copy())[:, :, None, None])
+        self.rows, self.width = op.index.shape
+        rows = torch.arange(self.rows).repeat_interleave(self.width)
+        coo = torch.sparse_coo_tensor(torch.stack([rows, self.index]),
+                                      torch.from_numpy(op.weight.reshape(-1).copy()), (self.rows, n_in))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "sparse CSR support is in beta"
+            self._matrix = coo.coalesce().to_sparse_csr()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, b, c = x.shape
+        if torch.onnx.is_in_onnx_export():
+            g = torch.index_select(x, 0, self.index).reshape(self.rows, self.width, b, c)
+            return (g * self.weight).sum(1)
+        return (self._matrix @ x.reshape(n, b * c)).reshape(self.rows, b, c)
+
+
+class ChebConv(nn.Module):
+    """Chebyshev spectral graph convolution of order K (Defferrard et al.) on one mesh level."""
+
+    def __init__(self, laplacian: Operator, c_in: int, c_out: int, k: int):
+        super().__init__()
+        self.lap = Gather(laplacian, laplacian.index.shape[0])
+        self.k = k
+        self.linear = nn.Linear(k * c_in, c_out)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        terms = [x]
+        if self.k > 1:
+            terms.append(self.lap(x))
+        for _ in range(2, self.k):
+            terms.append(2 * self.lap(terms[-1]) - terms[-2])
+        return self.linear(torch.cat(terms, dim=-1))
+
+
+class MeshVAE(nn.Module):
+    """Encoder: ChebConv → ELU → pool per level; dense → (μ, log σ²). Decoder mirrors it.
+
+    hierarchy: the pooling levels; channels: one per pooling level (16, 32, 64); latent: 200 (X)
+    or 350 (Y); mean (n, 3) and scale (float) normalize the domain."""
+
+    def __init__(self, hierarchy: Hierarchy, mean: np.ndarray, scale: float, latent: int,
+                 channels: tuple[int, ...] = (16, 32, 64), k: int = 6):
+        super().__init__()
+        levels = len(hierarchy.down)
+        chans = (list(channels) + [channels[-1]] * levels)[:levels]
+        self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("scale", torch.tensor(float(scale)))
+        self.latent = latent
+        self.enc_convs = nn.ModuleList()
+        self.enc_pools = nn.ModuleList()
+        c = 3
+        for lvl in range(levels):
+            self.enc_convs.append(ChebConv(hierarchy.laplacians[lvl], c, chans[lvl], k))
+            self.enc_pools.append(Gather(hierarchy.down[lvl], hierarchy.sizes[lvl]))
+            c = chans[lvl]
+        self.bottleneck = (hierarchy.sizes[-1], c)
+        flat = hierarchy.sizes[-1] * c
+        self.fc_mu = nn.Linear(flat, latent)
+        self.fc_logvar = nn.Linear(flat, latent)
+        self.fc_dec = nn.Linear(latent, flat)
+        self.dec_ups = nn.ModuleList()
+        self.dec_convs = nn.ModuleList()
+        for lvl in reversed(range(levels)):
+            c_out = chans[lvl - 1] if lvl > 0 else chans[0]
+            self.dec_ups.append(Gather(hierarchy.up[lvl], hierarchy.sizes[lvl + 1]))
+            self.dec_convs.append(ChebConv(hierarchy.laplacians[lvl], c, c_out, k))
+            c = c_out
+        self.out_conv = ChebConv(hierarchy.laplacians[0], c, 3, k)
+        self.act = nn.ELU()
+
+    def encode(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(b, n, 3) cm -> μ, log σ² each (b, latent)."""
+        h = ((vertices - self.mean) / self.scale).transpose(0, 1)
+        for conv, pool in zip(self.enc_convs, self.enc_pools, strict=True):
+            h = pool(self.act(conv(h)))
+        h = h.transpose(0, 1).reshape(vertices.shape[0], -1)
+        return self.fc_mu(h), self.fc_logvar(h)
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """(b, latent) -> (b, n, 3) cm."""
+        h = self.fc_dec(z).reshape(z.shape[0], *self.bottleneck).transpose(0, 1)
+        for up, conv in zip(self.dec_ups, self.dec_convs, strict=True):
+            h = self.act(conv(up(h)))
+        return self.mean + self.scale * self.out_conv(h).transpose(0, 1)
+
+    def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        mu, logvar = self.encode(vertices)
+        z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar) if self.training else mu
+        return self.decode(z), mu, logvar
+
+
+class IdentityHead(nn.Module):
+    """Fig. 8's face-recognition branch: latent μ -> 128-d feature; plus the softmax layer (α, β)
+    and the feature centres C of Eq. 15."""
+
+    def __init__(self, latent: int, identities: int, feature: int = 128, hidden: int = 256):
+        super().__init__()
+        self.net = nn.Sequential(nn.Linear(latent, hidden), nn.ReLU(), nn.Linear(hidden, feature))
+        self.classifier = nn.Linear(feature, identities)
+        self.centres = nn.Parameter(torch.zeros(identities, feature))
+
+    def forward(self, mu: torch.Tensor) -> torch.Tensor:
+        return self.net(mu)
+
+
+class LatentMap(nn.Module):
+    """G: X̄ -> Ȳ or F: Ȳ -> X̄, an MLP with a linear skip path (the mapping is near-linear)."""
+
+    def __init__(self, d_in: int, d_out: int, hidden: int = 512):
+        super().__init__()
+        self.skip = nn.Linear(d_in, d_out)
+        self.net = nn.Sequential(nn.Linear(d_in, hidden), nn.LeakyReLU(0.2),
+                                 nn.Linear(hidden, hidden), nn.LeakyReLU(0.2), nn.Linear(hidden, d_out))
+
+    def forward(self, z: torch.Tensor) -> torch.Tensor:
+        return self.skip(z) + self.net(z)
+
+
+class MeshDiscriminator(nn.Module):
+    """D_X / D_Y on decoded meshes: normalize, one ChebConv + pool, then an MLP to a logit."""
+
+    def __init__(self, hierarchy: Hierarchy, mean: np.ndarray, scale: float, channels: int = 8,
+                 hidden: int = 256, k: int = 3):
+        super().__init__()
+        self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
+        self.register_buffer("scale", torch.tensor(float(scale)))
+        self.conv = ChebConv(hierarchy.laplacians[0], 3, channels, k)
+        self.pool = Gather(hierarchy.down[0], hierarchy.sizes[0])
+        self.mlp = nn.Sequential(nn.Linear(hierarchy.sizes[1] * channels, hidden), nn.LeakyReLU(0.2),
+                                 nn.Linear(hidden, 1))
+
+    def forward(self, vertices: torch.Tensor) -> torch.Tensor:
+        h = ((vertices - self.mean) / self.scale).transpose(0, 1)
+        h = self.pool(torch.nn.functional.leaky_relu(self.conv(h), 0.2))
+        return self.mlp(h.transpose(0, 1).reshape(vertices.shape[0], -1)).squeeze(-1)
+
+
+class ShapeMap(nn.Module):
+    """The ablation of 6.2: G or F directly on vertex coordinates (no VAE embedding)."""
+
+    def __init__(self, mean_in: np.ndarray, mean_out: np.ndarray, scale: float, hidden: int = 512):
+        super().__init__()
+        n = mean_in.shape[0]
+        self.register_buffer("mean_in", torch.as_tensor(mean_in, dtype=torch.float32))
+        self.register_buffer("mean_out", torch.as_tensor(mean_out, dtype=torch.float32))
+        self.scale = float(scale)
+        self.map = LatentMap(3 * n, 3 * n, hidden)
+
+    def forward(self, vertices: torch.Tensor) -> torch.Tensor:
+        h = ((vertices - self.mean_in) / self.scale).reshape(vertices.shape[0], -1)
+        return self.mean_out + self.scale * self.map(h).reshape(vertices.shape)

@@ -1,0 +1,104 @@
+"""Per-frame 3D style translation with ONNX Runtime only (no torch): encode → G → smooth → decode.
+
+`Translator.create(name)` loads a weights folder (magicmirror.translation.export) once per process
+and returns a per-session object holding the Eq. 22 smoother's state; several sessions share the
+inference sessions. Vertices are (n, 3) float32 cm in the model frame with the pose removed.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+from magicmirror.errors import InputError
+from magicmirror.translation.smoothing import LatentSmoother, apply_strength
+
+PACKAGED = Path(__file__).resolve().parents[1] / "data" / "translation"
+
+
+def weights_dir_for(face_model_name: str, cache_dir: Path | None = None) -> Path:
+    """The shipped folder for the builtin pack, else <cache_dir>/translation/<name> (trained at
+    set-up or on demand, never shipped)."""
+    shipped = PACKAGED / face_model_name
+    if (shipped / "meta.json").is_file() or cache_dir is None:
+        return shipped
+    return Path(cache_dir) / "translation" / face_model_name
+
+
+def _session(path: Path, threads: int) -> ort.InferenceSession:
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = threads
+    options.inter_op_num_threads = 1
+    options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.add_session_config_entry("session.intra_op.allow_spinning", "0")
+    return ort.InferenceSession(str(path), options, providers=["CPUExecutionProvider"])
+
+
+@lru_cache(maxsize=8)
+def _load(weights_dir: str, threads: int) -> tuple[dict, ort.InferenceSession, ort.InferenceSession]:
+    d = Path(weights_dir)
+    if not (d / "meta.json").is_file():
+        raise InputError(f"{d}: no translation weights (run `magicmirror train --face-model ...`)")
+    meta = json.loads((d / "meta.json").read_text())
+    return meta, _session(d / "encoder_g.onnx", threads), _session(d / "decoder.onnx", threads)
+
+
+class Translator:
+    """One session's translator. translate() keeps the smoothing history; reset() clears it."""
+
+    def __init__(self, meta: dict, encoder: ort.InferenceSession, decoder: ort.InferenceSession,
+                 mu_smo: float, strength: float):
+        self.meta = meta
+        self._encoder, self._decoder = encoder, decoder
+        self.smoother = LatentSmoother(mu_smo)
+        self.strength = strength
+
+    @classmethod
+    def create(cls, face_model_name: str, weights_dir: Path | None = None, *, mu_smo: float | None = None,
+               strength: float = 1.0, threads: int = 1) -> Translator:
+        d = Path(weights_dir) if weights_dir is not None else weights_dir_for(face_model_name)
+        meta, enc, dec = _load(str(d.resolve()), threads)
+        if meta.get("face_model") != face_model_name:
+            raise InputError(f"{d}: weights are for face model {meta.get('face_model')!r}, not {face_model_name!r}")
+        apply_strength(np.zeros((1, 3)), np.zeros((1, 3)), strength)  # validates the range
+        return cls(meta, enc, dec, float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength)
+
+    @property
+    def n_vertices(self) -> int:
+        return int(self.meta["n_vertices"])
+
+    def _check(self, vertices: np.ndarray) -> np.ndarray:
+        v = np.asarray(vertices, dtype=np.float32)
+        if v.shape[-2:] != (self.n_vertices, 3) or not np.all(np.isfinite(v)):
+            raise InputError(f"vertices {v.shape}: expected finite (…, {self.n_vertices}, 3) for "
+                             f"face model {self.meta['face_model']}")
+        return v
+
+    def encode(self, vertices: np.ndarray) -> np.ndarray:
+        """(m, n, 3) cm -> (m, latent_y) translated codes G(E_X(x))."""
+        return self._encoder.run(None, {"vertices": self._check(vertices)})[0]
+
+    def decode(self, codes: np.ndarray) -> np.ndarray:
+        """(m, latent_y) -> (m, n, 3) cm caricatures D_Y(ȳ)."""
+        return self._decoder.run(None, {"code": np.asarray(codes, dtype=np.float32)})[0]
+
+    def translate(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
+        """One frame (n, 3) cm -> its caricature (n, 3) cm, smoothed in Ȳ with this session's history."""
+        x = self._check(vertices)
+        code = self.smoother(self.encode(x[None])[0])
+        y = self.decode(code[None])[0]
+        return apply_strength(x, y, self.strength if strength is None else strength)
+
+    def translate_batch(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
+        """Independent shapes (m, n, 3) -> (m, n, 3), no temporal smoothing (e.g. blendshapes)."""
+        x = self._check(vertices)
+        y = self.decode(self.encode(x))
+        s = self.strength if strength is None else strength
+        return np.stack([apply_strength(a, b, s) for a, b in zip(x, y, strict=True)])
+
+    def reset(self) -> None:
+        self.smoother.reset()

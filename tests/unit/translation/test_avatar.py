@@ -1,0 +1,54 @@
+import json
+
+import numpy as np
+import pytest
+
+from magicmirror.cli.main import main
+from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
+from magicmirror.translation.avatar import (
+    caricature_avatar,
+    read_weights_json,
+    translate_avatar_sequence,
+)
+
+
+@pytest.fixture()
+def avatar_dir(tiny_model, tmp_path):
+    m = tiny_model
+    rig = BlendshapeModel(b0=m.neutral + m.identity_modes[0], deltas=m.expression_modes, names=m.expression_names,
+                          triangles=m.triangles, landmark_triangles=m.landmark_triangles,
+                          landmark_barycentric=m.landmark_barycentric,
+                          albedo=np.ones(m.n_vertices, np.float32), face_model=m.name)
+    d = tmp_path / "avatar"
+    d.mkdir()
+    save_blendshapes(rig, d / "blendshapes.npz")
+    return d
+
+
+def test_caricature_avatar_translates_each_blendshape(avatar_dir, tiny_trained, parse_glb):
+    _, _, weights = tiny_trained
+    path = caricature_avatar(avatar_dir, weights_dir=weights)
+    doc, _ = parse_glb(path.read_bytes())
+    mesh = doc["meshes"][0]
+    assert mesh["extras"]["targetNames"][:2] == ["browDown_L", "browDown_R"]
+    assert len(mesh["primitives"][0]["targets"]) == 6
+
+
+def test_caricature_avatar_without_weights_warns(avatar_dir, tmp_path):
+    with pytest.warns(UserWarning):
+        assert caricature_avatar(avatar_dir, weights_dir=tmp_path / "none") is None
+
+
+def test_translate_sequence_and_cli(avatar_dir, tiny_trained, tmp_path):
+    _, _, weights = tiny_trained
+    frames = [{"weights": {"browDown_L": float(t), "cheekPuff_L": 0.5}} for t in np.linspace(0, 1, 7)]
+    wj = tmp_path / "weights.json"
+    wj.write_text(json.dumps({"fps": 25, "frames": frames}))
+    w, fps = read_weights_json(wj, ("browDown_L", "cheekPuff_L", "other"))
+    assert fps == 25 and w.shape == (7, 3) and w[-1, 0] == 1.0 and np.all(w[:, 2] == 0)
+    out = tmp_path / "out"
+    summary = translate_avatar_sequence(avatar_dir, wj, out, 1.0, weights)
+    v = np.load(out / "caricature_frames.npz")["vertices"]
+    assert summary["frames"] == 7 and v.shape == (7, 42, 3) and (out / "caricature.glb").stat().st_size > 0
+    assert main(["translate", "--avatar", str(avatar_dir), "--weights", str(wj), "--out", str(out),
+                 "--strength", "3"]) == 2

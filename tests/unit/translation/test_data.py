@@ -1,0 +1,55 @@
+import numpy as np
+
+from magicmirror.translation.data import (
+    DataConfig,
+    Style,
+    exaggerate,
+    generate,
+    region_weights,
+    sample_expressions,
+    umbrella_laplacian,
+)
+
+SMALL = DataConfig(regular_identities=4, regular_expressions=6, caricature_base=20, caricature_expr_identities=5,
+                   caricature_expressions=4, test_identities=2, test_expressions=3, seed=3)
+
+
+def test_generate_is_seeded_and_sized(tiny_model):
+    a, b = generate(tiny_model, SMALL), generate(tiny_model, SMALL)
+    np.testing.assert_array_equal(a.caricature.vertices, b.caricature.vertices)
+    assert a.regular.vertices.shape == (24, tiny_model.n_vertices, 3)
+    assert len(a.caricature) == 20 and len(a.caricature_expr) == 20 and len(a.regular_test) == 6
+    assert set(a.regular.identity) == set(range(4))
+    c = generate(tiny_model, DataConfig(**{**SMALL.__dict__, "seed": 4}))
+    assert not np.allclose(a.regular.vertices, c.regular.vertices)
+
+
+def test_caricatures_deviate_more_from_the_mean(tiny_model):
+    d = generate(tiny_model, SMALL)
+
+    def rms(v):
+        return np.sqrt(((v - tiny_model.neutral) ** 2).sum(-1).mean(-1)).mean()
+    assert rms(d.caricature.vertices) > 1.5 * rms(d.regular.vertices)
+
+
+def test_exaggerate_identity_cases(tiny_model):
+    names, regions = region_weights(tiny_model)
+    lap = umbrella_laplacian(tiny_model.n_vertices, tiny_model.triangles)
+    mean = tiny_model.neutral.astype(np.float64)
+    shape = mean + tiny_model.identity_modes[0]
+    plain = Style(1.0, np.zeros(len(names)), np.ones(3), 0.0)
+    np.testing.assert_allclose(exaggerate(mean, shape, regions, lap, plain), shape, atol=1e-5)
+    double = Style(2.0, np.zeros(len(names)), np.ones(3), 0.0)
+    np.testing.assert_allclose(exaggerate(mean, shape, regions, lap, double) - mean, 2 * (shape - mean), atol=1e-5)
+    np.testing.assert_allclose(exaggerate(mean, mean, regions, lap, Style(2.0, np.ones(len(names)), np.ones(3), 1.5)),
+                               mean, atol=1e-5)
+
+
+def test_expressions_are_sparse_and_bounded():
+    from magicmirror.facemodel.arkit import NAMES
+    w = sample_expressions(NAMES, 200, np.random.default_rng(0))
+    assert np.all(w[0] == 0) and np.all((w >= 0) & (w <= 1))
+    active = (w[1:] > 0).sum(1)
+    assert active.min() >= 1 and active.max() <= 7
+    jaw, close = NAMES.index("jawOpen"), NAMES.index("mouthClose")
+    assert np.all(w[:, jaw] >= w[:, close])

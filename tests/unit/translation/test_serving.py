@@ -1,0 +1,58 @@
+"""ONNX serving against the PyTorch networks, per-session smoothing, the shipped builtin weights."""
+
+import sys
+
+import numpy as np
+import pytest
+
+from magicmirror.errors import InputError
+from magicmirror.translation.serving import PACKAGED, Translator
+
+
+def test_onnx_matches_pytorch(tiny_trained):
+    torch = pytest.importorskip("torch")
+    trained, data, weights = tiny_trained
+    x = data.regular_test.vertices[:4]
+    with torch.no_grad():
+        code = trained.g(trained.vae_x.encode(torch.from_numpy(x))[0])
+        ref = trained.vae_y.decode(code).numpy()
+    t = Translator.create("synthetic", weights)
+    np.testing.assert_allclose(t.encode(x), code.numpy(), atol=1e-4)
+    np.testing.assert_allclose(t.translate_batch(x), ref, atol=1e-4)
+
+
+def test_session_state_and_strength(tiny_trained):
+    _, data, weights = tiny_trained
+    seq = data.regular_test.vertices[:5]
+    a, b = Translator.create("synthetic", weights), Translator.create("synthetic", weights)
+    out_a = [a.translate(v) for v in seq]
+    out_b = [b.translate(v) for v in seq[:2]]
+    np.testing.assert_array_equal(out_a[1], out_b[1])  # independent sessions
+    plain = a.translate_batch(seq)
+    np.testing.assert_allclose(out_a[0], plain[0], atol=1e-5)  # first frame is not smoothed
+    a.reset()
+    np.testing.assert_allclose(a.translate(seq[0], strength=0.0), seq[0], atol=1e-6)
+    with pytest.raises(InputError):
+        a.translate(seq[0][:-1])
+    with pytest.raises(InputError):
+        Translator.create("builtin", weights)  # weights are for another face model
+
+
+def test_serving_does_not_import_torch():
+    import subprocess
+    code = ("import sys; from magicmirror.translation import Translator, caricature_avatar; "
+            "sys.exit(1 if 'torch' in sys.modules else 0)")
+    assert subprocess.run([sys.executable, "-c", code]).returncode == 0
+
+
+@pytest.mark.skipif(not (PACKAGED / "builtin" / "meta.json").is_file(), reason="builtin weights not trained yet")
+def test_shipped_builtin_weights_translate_the_builtin_face():
+    from magicmirror.facemodel import load_builtin
+    model = load_builtin()
+    t = Translator.create("builtin")
+    assert t.n_vertices == model.n_vertices
+    x = model.shape(identity=np.full(model.identity_modes.shape[0], 0.5, np.float32))
+    y = t.translate(x)
+    assert y.shape == x.shape and np.all(np.isfinite(y))
+    rms = lambda v: np.sqrt(((v - model.neutral) ** 2).sum(-1).mean())  # noqa: E731
+    assert rms(y) > rms(x)  # a caricature is farther from the mean face
