@@ -39,15 +39,18 @@ def uv_to_pixels(uv: np.ndarray, size: int) -> np.ndarray:
 def uv_quality(vertices: np.ndarray, triangles: np.ndarray, uv: np.ndarray,
                triangle_uv: np.ndarray) -> tuple[float, float, bool]:
     """(overlap share, stretch ratio, inside [0, 1]) of a layout; see MAX_OVERLAP, MAX_STRETCH."""
-    inside = bool(np.all(uv[np.unique(triangle_uv)] >= -1e-6) and np.all(uv[np.unique(triangle_uv)] <= 1 + 1e-6))
-    count = coverage_count(uv_to_pixels(uv, _CHECK_SIZE), triangle_uv, _CHECK_SIZE, _CHECK_SIZE)
-    covered = int((count > 0).sum())
-    overlap = float((count > 1).sum() / max(covered, 1))
+    used = uv[np.unique(triangle_uv)]
+    inside = bool(np.all(used >= -1e-6) and np.all(used <= 1 + 1e-6))
     p = vertices[triangles]
     area3 = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
     q = uv[triangle_uv]
     e1, e2 = q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]
     area2 = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    if area2.sum() > 1.0 + MAX_OVERLAP:
+        overlap = float(area2.sum() - 1.0)  # more area than the unit square holds: overlapping for sure
+    else:
+        count = coverage_count(uv_to_pixels(uv, _CHECK_SIZE), triangle_uv, _CHECK_SIZE, _CHECK_SIZE)
+        overlap = float((count > 1).sum() / max(int((count > 0).sum()), 1))
     ok = (area3 > 1e-12) & (area2 > 1e-12)
     if ok.sum() < max(1, 0.9 * len(triangles)):
         return overlap, np.inf, inside
