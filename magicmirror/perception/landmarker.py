@@ -63,7 +63,8 @@ class FaceLandmarker:
     """Faces and their 468 landmarks in still images; the building block of VideoFaceTracker.
 
     detectors: all run on every image and their detections are merged; the short-range model misses
-    faces under about a tenth of the frame, which the full-range model finds.
+    faces under about a tenth of the frame, which the full-range model finds. A LiteRT interpreter
+    is not thread-safe: use one FaceLandmarker per thread (create_landmarker takes ~50 ms).
     """
 
     def __init__(self, landmark_model: str | Path | bytes, detectors: list[FaceDetector],
