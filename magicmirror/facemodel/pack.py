@@ -78,6 +78,14 @@ class FaceModel:
             (self.landmark_triangles.shape == (468,), "landmark_triangles must be (468,)"),
             (self.landmark_barycentric.shape == (468, 3), "landmark_barycentric must be (468, 3)"),
         ]
+        checks += [
+            (int(self.triangle_uv.max(initial=0)) < len(self.uv) and int(self.triangle_uv.min(initial=0)) >= 0,
+             "triangle_uv index out of range"),
+            (int(self.landmark_triangles.max(initial=0)) < len(self.triangles)
+             and int(self.landmark_triangles.min(initial=0)) >= 0, "landmark_triangles index out of range"),
+            (bool(np.allclose(self.landmark_barycentric.sum(axis=-1), 1.0, atol=1e-3)),
+             "landmark_barycentric rows must sum to 1"),
+        ]
         for ok, message in checks:
             if not ok:
                 raise InputError(f"face model {self.name}: {message}")
