@@ -136,6 +136,8 @@ def summary_json(result: StaticResult, model: FaceModel, names: list[str], timin
         "reprojection_error_iod": round(result.reprojection_error_iod_after, 5),
         "reprojection_error_iod_before": round(result.reprojection_error_iod_before, 5),
         "reprojection_error_iod_after": round(result.reprojection_error_iod_after, 5),
+        "photo_consistency_before": round(result.photo_consistency_before, 5),
+        "photo_consistency_after": round(result.photo_consistency_after, 5),
         "lighting_residual": round(result.lighting_residual, 5),
         "views": views, "texture": texture.summary() if texture is not None else None,
         "timings_s": {k: round(v, 3) for k, v in timings.items()}, "warnings": warnings,

@@ -151,3 +151,13 @@ def align_patches(view: GreyView, pts: np.ndarray, ref_n: np.ndarray, lambda_reg
         du -= np.clip(step, -2.0, 2.0)
     val_n, _ = _normalize(sample_bilinear(view.grey, pts + du[:, None, :]))
     return du, (val_n * ref_n).mean(axis=1)
+
+
+def photo_consistency(views: list[GreyView], cameras: list[ViewCamera], vertices: np.ndarray,
+                      normals: np.ndarray, visible: np.ndarray, patch: int = 7) -> float:
+    """Mean patch correlation (ZNCC) between each vertex's best view and its other views, with no
+    displacement: how well the mesh and cameras explain the photos (1 = perfectly)."""
+    d = solve_displacements(views, cameras, vertices, normals, visible, 0.0, patch=patch, iterations=0,
+                            min_ncc=-np.inf, max_shift=np.inf)
+    others = d.ncc[np.count_nonzero(visible.any(axis=0)):]  # the best-view rows come first
+    return float(others.mean()) if len(others) else float("nan")

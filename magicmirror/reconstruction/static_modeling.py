@@ -27,6 +27,7 @@ from magicmirror.reconstruction.coarse_fit import (
 )
 from magicmirror.reconstruction.deformation_transfer import transfer_expressions
 from magicmirror.reconstruction.displacement import (
+    photo_consistency,
     prepare_view,
     sample_bilinear,
     solve_displacements,
@@ -78,7 +79,9 @@ class ViewReport:
 class StaticResult:
     """b0 (n, 3) float32 cm; deltas (k, n, 3) float32; names; albedo (n,) float32; cameras (refined) and
     coarse_cameras per view; focal_factor f / longer side; views; refined: whether Eqs. 2–3 ran;
-    reprojection_error_iod_before/after: mean over views; timings (stage -> s); warnings."""
+    reprojection_error_iod_before/after: mean over views; photo_consistency_before/after: mean patch
+    ZNCC across views of the refined vertices (displacement.photo_consistency) with the coarse mesh
+    and cameras / with b0 and the adjusted cameras; timings (stage -> s); warnings."""
 
     b0: np.ndarray
     deltas: np.ndarray
@@ -93,6 +96,8 @@ class StaticResult:
     reprojection_error_iod_after: float
     lighting_residual: float
     n_correspondences: int = 0
+    photo_consistency_before: float = float("nan")
+    photo_consistency_after: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
@@ -156,7 +161,10 @@ def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, vis
     weights = np.concatenate([np.ones(m), landmark_weights()])
     b0 = deform_to_points(v, model.triangles, C, ba.points, weights)
     timings["laplacian"] = time.perf_counter() - t0
-    return b0, ba.cameras, ba.focal_factor, int(rows.sum()), timings
+    consistency = (photo_consistency(views, coarse.cameras, v[sample], normals[sample], visible[:, sample], p.patch),
+                   photo_consistency(views, ba.cameras, b0[sample], vertex_normals(b0, model.triangles)[sample],
+                                     visible[:, sample], p.patch))
+    return b0, ba.cameras, ba.focal_factor, int(rows.sum()), consistency, timings
 
 
 def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: list[str], model: FaceModel,
@@ -188,12 +196,13 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
 
     parallax_warning = check_parallax(coarse.cameras, names, p.min_parallax_deg)
     b0, cameras, focal = coarse.vertices, coarse.cameras, coarse.focal_factor
-    n_corr = 0
+    n_corr, consistency = 0, (float("nan"), float("nan"))
     if parallax_warning:
         warnings.append(parallax_warning)
     else:
         report("refinement", 0.0)
-        b0, cameras, focal, n_corr, t_ref = _refine(images, landmarks, model, coarse, normals, visible, p)
+        b0, cameras, focal, n_corr, consistency, t_ref = _refine(images, landmarks, model, coarse, normals,
+                                                                 visible, p)
         timings.update(t_ref)
         report("refinement", 1.0)
 
@@ -217,4 +226,6 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
         b0=b0.astype(np.float32), deltas=deltas, names=tuple(model.expression_names), albedo=lighting.albedo,
         cameras=cameras, coarse_cameras=coarse.cameras, focal_factor=focal, views=views, refined=refined,
         reprojection_error_iod_before=float(before.mean()), reprojection_error_iod_after=float(after.mean()),
-        lighting_residual=lighting.residual, n_correspondences=n_corr, timings=timings, warnings=warnings)
+        lighting_residual=lighting.residual, n_correspondences=n_corr,
+        photo_consistency_before=consistency[0], photo_consistency_after=consistency[1] if refined else consistency[0],
+        timings=timings, warnings=warnings)

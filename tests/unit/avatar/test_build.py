@@ -47,6 +47,8 @@ def test_acceptance(faces_dir, tmp_path, photo_set, pack):
     assert doc["refined"], doc["warnings"]
     assert doc["reprojection_error_iod_after"] <= 0.03
     assert doc["reprojection_error_iod_after"] < doc["reprojection_error_iod_before"]
+    # Eqs. 2-3 make the views agree photometrically, not only at the landmarks
+    assert doc["photo_consistency_after"] > doc["photo_consistency_before"] + 0.02
     assert set(stages) >= {"landmarks", "coarse_fit", "lighting", "refinement", "blendshapes", "write"}
     assert all(f == sorted(f) and 0.0 <= f[0] and f[-1] == 1.0 for f in stages.values())
 
