@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from magicmirror.perception.ibug68 import (
     IBUG68_FROM_MESH,
@@ -65,7 +64,10 @@ def test_fit_recovers_a_planted_map():
 def test_ground_truth_error_within_six_percent(landmarker, faces_dir):
     """Acceptance: mean 68-point error / inter-ocular distance on the 300-W and 300-VW .pts faces,
     each scored with the map refitted without its own sequence, is at most 6%."""
-    pytest.importorskip("bench.perception_accuracy")
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[3]))  # the repo root holds bench/
     from bench.perception_accuracy import leave_one_out, load_groundtruth, match_faces
 
     samples = load_groundtruth(faces_dir / "groundtruth")
