@@ -44,14 +44,16 @@ def test_killed_tracking_instance_hands_the_session_over_within_3_s(live, video_
     victim = next(p for p in live.tracking if f"-{p.pid}-" in owner)
     killed_at = time.perf_counter()
     victim.kill()
+    deadline = time.monotonic() + 3.0
+    while (new_owner := wait_for_owner(live)) == owner and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert new_owner != owner and f"-{victim.pid}-" not in new_owner
     thread.join(30)
     report = holder["report"]
     after = [t for t in report.result_times if t > killed_at]
     assert after, f"no results after the kill:\n{live.stack.logs()}"
     resumed_s = after[0] - killed_at
     assert resumed_s < 3.0, resumed_s
-    new_owner = wait_for_owner(live) if live.owner_of_only_session() else None
-    assert new_owner is None or new_owner != owner
     assert not report.errors, report.errors
     # the counts continue across the move: later results report at least the earlier drops
     assert report.results[-1].dropped >= max(r.dropped for r in report.results if r.seq < report.results[-1].seq)
