@@ -75,9 +75,15 @@ class DeformationTransfer:
         rows = np.repeat(np.arange(3 * len(kept)), 4)
         data = G[kept].transpose(0, 2, 1).reshape(-1)
         self.A = sp.csr_matrix((data, (rows, np.repeat(cols, 3, axis=0).reshape(-1))), shape=(3 * len(kept), n + f))
-        AtA = (self.A.T @ self.A).tocsc()
+        AtA = (self.A.T @ self.A).tocsr()
         self.anchor = _ANCHOR * float(AtA.diagonal().mean())
-        self.solver = spla.splu((AtA + self.anchor * sp.identity(n + f, format="csc")).tocsc())
+        AtA = (AtA + self.anchor * sp.identity(n + f, format="csr")).tocsr()
+        # Each fourth vertex appears in its own triangle only, so its block is diagonal: eliminate the
+        # fourth vertices exactly (Schur complement) and factorize the n × n vertex system.
+        self.dd_inv = 1.0 / AtA[n:, n:].diagonal()
+        self.vd = AtA[:n, n:].tocsr()
+        schur = AtA[:n, :n] - self.vd @ sp.diags(self.dd_inv) @ AtA[n:, :n]
+        self.solver = spla.splu(schur.tocsc())
         self.n, self.kept = n, kept
         self.target4 = _fourth_vertices(self.target, self.triangles)
         self.source4 = _fourth_vertices(self.source, self.triangles)
@@ -96,8 +102,10 @@ class DeformationTransfer:
                                     self.target4 + self.size_ratio * (_fourth_vertices(src[e], self.triangles)
                                                                       - self.source4)])
             rhs[:, 3 * e:3 * e + 3] = self.A.T @ q + self.anchor * naive
-        x = self.solver.solve(rhs)
-        deltas = x[: self.n].reshape(self.n, k, 3).transpose(1, 0, 2) - self.target[None]
+        b = rhs[: self.n] - self.vd @ (self.dd_inv[:, None] * rhs[self.n:])
+        # One column at a time: SuperLU's multi-column solve measured 6x slower than this loop here.
+        x = np.stack([self.solver.solve(np.ascontiguousarray(b[:, c])) for c in range(b.shape[1])], axis=1)
+        deltas = x.reshape(self.n, k, 3).transpose(1, 0, 2) - self.target[None]
         return TransferResult(deltas=deltas.astype(np.float32))
 
 
