@@ -32,7 +32,12 @@ INTEROCULAR_CM = 6.3
 # Neutral-mouth targets: lips just touching, corners 1 mm below the stomion.
 LIP_CONTACT_CM = 0.0
 CORNER_DROP_CM = 0.10
-NEUTRALIZERS = ("jawOpen", "mouthClose", "mouthSmile", "mouthUpperUp", "mouthLowerDown", "mouthStretch")
+# Adult averages: mouth width (cheilion to cheilion) ~0.83 x interpupillary distance; palpebral
+# fissure height ~0.32 x its width. The astronaut's broad smile widens the mouth and narrows the eyes.
+MOUTH_WIDTH_IOD = 0.83
+EYE_APERTURE_RATIO = 0.32
+NEUTRALIZERS = ("mouthClose", "mouthSmile", "mouthUpperUp", "mouthLowerDown", "mouthStretch",
+                "mouthPucker", "eyeSquint", "cheekSquint")
 
 
 def landmarks_to_model(points: np.ndarray) -> np.ndarray:
@@ -68,7 +73,11 @@ def _neutral_residuals(v: np.ndarray, a: Anatomy) -> np.ndarray:
     gap_z = v[a.upper_lip_inner, 2] - v[a.lower_lip_inner, 2]
     stomion = v[[an.STOMION_UP, an.STOMION_DOWN], 1].mean()
     corners = v[[an.MOUTH_CORNER_L, an.MOUTH_CORNER_R], 1] - (stomion - CORNER_DROP_CM)
-    return np.concatenate([gap, 0.3 * gap_z, 2.0 * corners])
+    width = v[an.MOUTH_CORNER_L, 0] - v[an.MOUTH_CORNER_R, 0] - MOUTH_WIDTH_IOD * INTEROCULAR_CM
+    eye = a.left
+    aperture = (v[eye.upper_lid, 1].max() - v[eye.lower_lid, 1].min()) / np.linalg.norm(
+        v[eye.eye_outer] - v[eye.eye_inner]) - EYE_APERTURE_RATIO
+    return np.concatenate([gap, 0.3 * gap_z, 2.0 * corners, [width, 3.0 * aperture]])
 
 
 def neutralize(shape: np.ndarray, shapes: dict[str, np.ndarray], a: Anatomy) -> tuple[np.ndarray, dict[str, float]]:
