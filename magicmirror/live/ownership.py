@@ -4,7 +4,8 @@ An instance claims a session with SET NX PX (atomic: exactly one wins), renews e
 `renew_s` with a compare-and-extend script, and gives it up with compare-and-delete. If the
 instance dies its lease expires after `lease_s` and another instance's scan claims the session;
 the first frame after that comes from the new owner, so a session moves within
-lease_s + scan_s + (time to load the avatar), about 2 s with the defaults.
+lease_s + scan_s + stagger (at most max_stagger_s) + (time to load the avatar), about 2 s
+with the defaults.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ class LeaseTiming:
     # An instance owning k sessions waits k * stagger_s before claiming an unowned one, so
     # the least loaded instance usually wins and sessions spread over instances.
     stagger_s: float = 0.15
+    max_stagger_s: float = 0.6  # so a busy survivor still takes a dead instance's sessions in time
 
 
 class Leases:

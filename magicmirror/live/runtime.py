@@ -123,8 +123,10 @@ class Instance:
             return
         unowned = [sid for sid in self.leases.unowned() if sid not in self.workers]
         self._first_seen = {sid: self._first_seen.get(sid, now) for sid in unowned}
-        delay = len(self.workers) * self.timing.stagger_s
         for sid in unowned:
+            # Recomputed per claim: each session taken makes this instance wait longer for the
+            # next, so an idle instance's scan gets there first.
+            delay = min(len(self.workers) * self.timing.stagger_s, self.timing.max_stagger_s)
             if now - self._first_seen[sid] < delay or len(self.workers) >= self.max_sessions:
                 continue
             info = bus.load_session(self.r, sid)

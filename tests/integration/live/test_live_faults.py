@@ -89,3 +89,32 @@ def test_redis_restart_sessions_resume_within_3_s(live, video_frames):
     assert after, f"no results after Redis came back:\n{live.stack.logs()}"
     assert after[0] - back_at < 3.0, after[0] - back_at
     assert not [e for e in report.errors if e.fatal], report.errors
+
+
+def test_two_instances_share_sessions_each_with_one_owner(live, video_frames):
+    live.start_tracking()
+    avatars = [live.avatar() for _ in range(4)]
+
+    async def four():
+        return await asyncio.gather(*(stream(live.ws_url(a), video_frames[:60], 15) for a in avatars))
+
+    holder: dict = {}
+    thread = threading.Thread(target=lambda: holder.update(reports=asyncio.run(four())), daemon=True)
+    thread.start()
+    owners: dict[str, set[str]] = {}
+    deadline = time.monotonic() + 6.0
+    from magicmirror.live import bus
+
+    while time.monotonic() < deadline and thread.is_alive():
+        for sid in live.stack.r.smembers(bus.SESSIONS):
+            holder_id = live.stack.r.get(bus.lease_key(sid))
+            if holder_id:
+                owners.setdefault(sid, set()).add(holder_id)
+        time.sleep(0.1)
+    thread.join(30)
+    assert len(owners) == 4
+    assert all(len(o) == 1 for o in owners.values()), owners  # nobody handed over, nobody shared
+    assert len(set().union(*owners.values())) == 2  # both instances took sessions
+    for report in holder["reports"]:
+        seqs = [r.seq for r in report.results]
+        assert seqs == sorted(set(seqs)) and seqs  # each frame answered at most once
