@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-_lock = threading.Lock()
+_lock = threading.RLock()  # check_photo holds it while the landmarker is created
 _landmarker = None
 
 TRAGION_R, TRAGION_L, FOREHEAD, CHIN = 234, 454, 10, 152
