@@ -24,6 +24,7 @@ models: $(MODELS_STAMP)
 
 $(MODELS_STAMP): $(STAMP) magicmirror/assets/fetch.py
 	$(PY) -m magicmirror.cli.main models fetch
+	$(PY) -m magicmirror.cli.main pack build-ict --if-present
 	touch $@
 
 proto: setup

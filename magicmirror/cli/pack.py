@@ -13,6 +13,9 @@ def _run(args) -> int:
 
         return generate([str(args.out)] if args.out else [])
     if args.action == "build-ict":
+        if args.if_present and not library.ict_source_path().is_file():
+            print(f"skipped: no ICT-FaceKit source at {library.ict_source_path()} (MM_ICT_PATH)")
+            return 0
         path = library.build_ict_cache(force=args.force)
         print(f"ok {path}")
         return 0
@@ -28,5 +31,7 @@ def register(subparsers) -> None:
     p.add_argument("action", choices=["build-builtin", "build-ict", "info"])
     p.add_argument("--out", type=Path, help="build-builtin: output .npz (default: the packaged file)")
     p.add_argument("--force", action="store_true", help="build-ict: rebuild even if cached")
+    p.add_argument("--if-present", action="store_true",
+                   help="build-ict: succeed quietly when the ICT-FaceKit source is absent (set-up)")
     p.add_argument("--name", help="info: builtin | ict | path (default: the default model)")
     p.set_defaults(func=_run)

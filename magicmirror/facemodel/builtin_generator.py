@@ -36,6 +36,10 @@ CORNER_DROP_CM = 0.10
 # fissure height ~0.32 x its width. The astronaut's broad smile widens the mouth and narrows the eyes.
 MOUTH_WIDTH_IOD = 0.83
 EYE_APERTURE_RATIO = 0.32
+# MediaPipe's contour sets (its LEFT is the subject's left, as here); irises (468-477) are not in the mesh.
+CONTOURS = {"lips": "FACEMESH_LIPS", "left_eye": "FACEMESH_LEFT_EYE", "right_eye": "FACEMESH_RIGHT_EYE",
+            "left_brow": "FACEMESH_LEFT_EYEBROW", "right_brow": "FACEMESH_RIGHT_EYEBROW",
+            "nose": "FACEMESH_NOSE", "oval": "FACEMESH_FACE_OVAL"}
 NEUTRALIZERS = ("mouthClose", "mouthSmile", "mouthUpperUp", "mouthLowerDown", "mouthStretch",
                 "mouthPucker", "eyeSquint", "cheekSquint")
 
@@ -116,6 +120,7 @@ def generate(raw_landmarks: np.ndarray, conn: Connections) -> FaceModel:
     ids, id_names = identity_modes(neutral, a, sigma)
     tri_of, bary = vertex_correspondence(triangles, len(neutral))
     regions = {k: v.tolist() for k, v in landmark_regions(neutral, a).items()}
+    contours = {name: conn.vertices(key).tolist() for name, key in CONTOURS.items()}
     return FaceModel(
         neutral=neutral.astype(np.float32),
         identity_modes=ids.astype(np.float32),
@@ -132,7 +137,7 @@ def generate(raw_landmarks: np.ndarray, conn: Connections) -> FaceModel:
                       "model on skimage.data.astronaut() (public domain); modes authored by magicmirror",
             "license": "MIT (magicmirror); topology Apache-2.0 (MediaPipe)",
             "identity_names": id_names, "mirror_pairing": sigma.tolist(),
-            "neutralization_weights": neutral_weights, "regions": regions, "landmark_regions": regions, "interocular_cm": INTEROCULAR_CM,
+            "neutralization_weights": neutral_weights, "regions": regions, "landmark_regions": regions, "contours": contours, "interocular_cm": INTEROCULAR_CM,
         },
     )
 

@@ -210,3 +210,24 @@ def test_generator_reproduces_the_committed_pack(model):
     np.testing.assert_allclose(fresh.neutral, model.neutral, atol=1e-3)
     np.testing.assert_allclose(fresh.expression_modes, model.expression_modes, atol=1e-3)
     np.testing.assert_allclose(fresh.identity_modes, model.identity_modes, atol=1e-3)
+
+
+def test_contours_are_the_published_sets_on_the_right_sides(model):
+    c = {k: np.asarray(v) for k, v in model.meta["contours"].items()}
+    x = model.neutral[:, 0]
+    assert (x[c["left_eye"]] > 0).all() and (x[c["right_eye"]] < 0).all()
+    assert (x[c["left_brow"]] > 0).all() and (x[c["right_brow"]] < 0).all()
+    assert len(c["oval"]) == 36 and len(c["lips"]) == 40
+
+
+def test_validation_rejects_broken_packs(model):
+    from dataclasses import replace
+
+    from magicmirror.errors import InputError
+
+    with pytest.raises(InputError, match="triangle_uv index"):
+        replace(model, triangle_uv=model.triangle_uv + len(model.uv)).validate()
+    with pytest.raises(InputError, match="sum to 1"):
+        replace(model, landmark_barycentric=model.landmark_barycentric * 2).validate()
+    with pytest.raises(InputError, match="identity_modes"):
+        replace(model, identity_modes=model.identity_modes[:, :10]).validate()
