@@ -120,7 +120,8 @@ def fit_albedo(images: list[np.ndarray], cameras: list[ViewCamera], vertices: np
     return fit_lighting(intensity.astype(np.float64), visible, normals_cam)
 
 
-def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, visible, p: StaticParams):
+def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, visible, p: StaticParams,
+            report: Progress):
     """Eqs. 2–3 and the Laplacian deformation -> (b0, cameras, focal_factor, n_correspondences, timings)."""
     timings = {}
     t0 = time.perf_counter()
@@ -133,6 +134,7 @@ def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, vis
     disp = solve_displacements(views, coarse.cameras, v[sample], normals[sample], visible[:, sample],
                                p.lambda_reg, patch=p.patch, iod_px=coarse.iod_px)
     timings["displacement"] = time.perf_counter() - t0
+    report("refinement", 0.3)
 
     t0 = time.perf_counter()
     # Keep points with a correspondence in at least two views; index them 0..m-1, landmarks after.
@@ -152,6 +154,7 @@ def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, vis
     points0 = np.concatenate([v[sample[keep]], coarse.landmarks3d])
     ba = bundle_adjust(points0, coarse.cameras, coarse.focal_factor, obs, coarse.iod_px)
     timings["bundle_adjustment"] = time.perf_counter() - t0
+    report("refinement", 0.8)
 
     t0 = time.perf_counter()
     n = len(v)
@@ -202,7 +205,7 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
     else:
         report("refinement", 0.0)
         b0, cameras, focal, n_corr, consistency, t_ref = _refine(images, landmarks, model, coarse, normals,
-                                                                 visible, p)
+                                                                 visible, p, report)
         timings.update(t_ref)
         report("refinement", 1.0)
 
