@@ -97,7 +97,11 @@ def wait_ready(url: str, children: list[Child], timeout_s: float = 60.0) -> bool
 
 
 def main() -> int:
-    settings = GatewaySettings()  # validates keys: refuses the development default in production
+    try:
+        settings = GatewaySettings()  # validates keys: refuses the development default in production
+    except ValueError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     configure_logging("launcher", settings.log_level)
     workers = int(os.environ.get("MM_WORKERS", "1"))
     settings.data_dir.mkdir(parents=True, exist_ok=True)
