@@ -6,8 +6,8 @@ with g the gradient of the view chosen on both sides (the mean of the two views'
 a seam, the template's zero gradient next to unseen texels) and f the chosen colour (the template
 colour where unseen). The small screening weight lam only pins the overall level: colour offsets
 between views spread over ~1/sqrt(lam) texels, so seams vanish and unseen regions are filled
-smoothly from their borders. Solved coarse-to-fine: a direct sparse solve on a coarse grid, then
-Jacobi-preconditioned conjugate gradients warm-started at each finer level.
+smoothly from their borders. Solved in two levels: a direct sparse solve on a coarse grid, its
+correction upsampled per label region, then Jacobi-preconditioned conjugate gradients.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from magicmirror.texture.labeling import grid_edges
 
 SCREEN = 2e-4          # lam at the finest level
 DIRECT_MAX = 60_000    # unknowns solved directly
-CG_ITERATIONS = 20
+CG_ITERATIONS = 12   # seam residual within 6% of the converged solve (facegeo_S1_lab, 1024)
 
 
 def _system(colour, labels, domain, template, lam):
@@ -72,15 +72,20 @@ def _pcg(A, b, x, iterations):
     return x
 
 
-def _coarsen(colour, labels, domain):
-    v, h, w, _ = colour.shape
-    hc, wc = (h + 1) // 2, (w + 1) // 2
+def _coarsen(colour, labels, domain, factor):
+    """The problem on a grid `factor` times coarser: block means of the views, block-centre labels."""
+    start = factor // 2
+    coarse_labels = labels[start::factor, start::factor]
+    hc, wc = coarse_labels.shape
     small = np.stack([cv2.resize(c, (wc, hc), interpolation=cv2.INTER_AREA) for c in colour])
-    return small, labels[::2, ::2], domain[::2, ::2]
+    return small, coarse_labels, domain[start::factor, start::factor]
 
 
 def _solve(colour, labels, domain, template, lam):
-    """(h, w, 3) solution on the domain (zeros elsewhere) and the chosen colours f as an image."""
+    """(h, w, 3) solution on the domain (zeros elsewhere) and the chosen colours f as an image.
+
+    Small problems are solved directly; larger ones get their initial guess from the same problem
+    on a grid coarse enough to be solved directly, then conjugate-gradient iterations."""
     h, w = labels.shape
     A, rhs, f, nodes = _system(colour, labels, domain, template, lam)
     f_img = np.zeros((h * w, 3), np.float32)
@@ -88,8 +93,11 @@ def _solve(colour, labels, domain, template, lam):
     if nodes.size <= DIRECT_MAX:
         x = spla.splu(A.tocsc().astype(np.float64)).solve(rhs.astype(np.float64))
     else:
-        small, coarse_labels, coarse_domain = _coarsen(colour, labels, domain)
-        cu, cf = _solve(small, coarse_labels, coarse_domain, template, 4.0 * lam)
+        factor = 2
+        while nodes.size / factor**2 > DIRECT_MAX:
+            factor *= 2
+        small, coarse_labels, coarse_domain = _coarsen(colour, labels, domain, factor)
+        cu, cf = _solve(small, coarse_labels, coarse_domain, template, factor**2 * lam)
         delta = _upsample_correction(cu - cf, coarse_labels, coarse_domain, labels)
         x = _pcg(A, rhs, f + delta.reshape(-1, 3)[nodes], CG_ITERATIONS)
     out = np.zeros((h * w, 3), np.float32)
