@@ -17,7 +17,7 @@ from magicmirror.facemodel.arkit import NAMES, mirror
 from magicmirror.facemodel.deform import Biharmonic
 from magicmirror.facemodel.symmetry import mirror_field
 
-JAW_OPEN_RAD = 0.30  # ~17 degrees: a wide but natural mouth opening at weight 1
+JAW_OPEN_RAD = 0.27  # ~15 degrees: a wide but natural mouth opening at weight 1
 
 
 class ExpressionAuthor:
@@ -159,7 +159,10 @@ class ExpressionAuthor:
         a, L = self.a, self.a.left
         sw = self.side_weight(+1)
         jaw_w = self.jaw_weight()
-        jaw_open = self.rotate_x(jaw_w, JAW_OPEN_RAD)
+        # Opening, the lips part more than the chin drops: the upper lip rises a little and the
+        # lower lip is stretched down beyond the rigid jaw motion.
+        jaw_open = self.rotate_x(jaw_w, JAW_OPEN_RAD) + self.lips_move(
+            np.array([0.0, 0.20, 0.0]), np.array([0.0, -0.30, -0.05]))
         lips = a.lips
         normal_out = np.array([0.55, 0.0, 0.45])
         shapes = {

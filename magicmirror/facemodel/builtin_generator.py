@@ -29,8 +29,9 @@ from magicmirror.facemodel.topology import Connections, triangulate_edges
 from magicmirror.facemodel.uv import face_uv
 
 INTEROCULAR_CM = 6.3
-# Neutral-mouth targets: lips just touching, corners 1 mm below the stomion.
-LIP_CONTACT_CM = 0.0
+# Neutral-mouth targets: corners 1 mm below the stomion, and the inner-lip points 2 mm apart, which is
+# where MediaPipe puts them on closed relaxed lips (they trace the inner edge of the vermilion).
+LIP_CONTACT_CM = 0.20
 CORNER_DROP_CM = 0.10
 # Adult averages: mouth width (cheilion to cheilion) ~0.83 x interpupillary distance; palpebral
 # fissure height ~0.32 x its width. The astronaut's broad smile widens the mouth and narrows the eyes.

@@ -85,7 +85,11 @@ def test_neutral_scale_and_symmetry(model, sigma):
 
 def test_neutral_mouth_is_closed_and_relaxed(model):
     v = model.neutral
-    assert abs(v[an.STOMION_UP, 1] - v[an.STOMION_DOWN, 1]) < 0.1
+    # closed relaxed lips: MediaPipe's inner-lip points sit a few mm apart there (the astronaut shows
+    # her teeth: 0.75 cm before neutralization)
+    assert 0.05 < v[an.STOMION_UP, 1] - v[an.STOMION_DOWN, 1] < 0.4
+    width = v[an.MOUTH_CORNER_L, 0] - v[an.MOUTH_CORNER_R, 0]
+    assert 4.6 < width < 5.8  # adult mouth width ~0.83 x the 6.3 cm inter-ocular distance
     stomion = v[[an.STOMION_UP, an.STOMION_DOWN], 1].mean()
     assert v[an.MOUTH_CORNER_L, 1] < stomion + 0.05
 
