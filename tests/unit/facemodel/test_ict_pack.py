@@ -31,6 +31,12 @@ def test_structure(ict, tmp_path):
     assert ict.expression_names == NAMES and ict.expression_modes.shape == (53, 9409, 3)
     assert ict.triangle_uv.shape == ict.triangles.shape
     assert 0.0 <= ict.uv.min() and ict.uv.max() <= 1.0
+    mesh = trimesh.Trimesh(ict.neutral, ict.triangles, process=False)
+    assert mesh.is_winding_consistent and len(mesh.split(only_watertight=False)) == 1
+    assert (mesh.face_normals[:, 2] * mesh.area_faces).sum() > 0.3 * mesh.area  # outward, facing +Z
+    e = ict.uv[ict.triangle_uv]
+    e1, e2 = e[:, 1] - e[:, 0], e[:, 2] - e[:, 0]
+    assert (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] > 0).mean() > 0.99  # UVs counter-clockwise too
     save_pack(ict, tmp_path / "ict.npz")
     again = load_pack(tmp_path / "ict.npz")
     np.testing.assert_array_equal(again.landmark_triangles, ict.landmark_triangles)
