@@ -23,7 +23,7 @@ export class LiveSession {
   private encoding = false;
 
   constructor(private url: string, private video: HTMLVideoElement, private cb: LiveCallbacks,
-              private fps = 30, private maxWidth = 640) {}
+              private fps = 30, private maxWidth = 480) {}
 
   start() {
     const ws = new WebSocket(this.url);
@@ -69,7 +69,7 @@ export class LiveSession {
       this.canvas.width = w;
       this.canvas.height = h;
       this.canvas.getContext("2d")!.drawImage(v, 0, 0, w, h);
-      const blob = await new Promise<Blob | null>((r) => this.canvas.toBlob(r, "image/jpeg", 0.75));
+      const blob = await new Promise<Blob | null>((r) => this.canvas.toBlob(r, "image/jpeg", 0.7));
       if (!blob) return;
       const bytes = new Uint8Array(await blob.arrayBuffer());
       const seq = ++this.seq;

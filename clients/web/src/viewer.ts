@@ -15,6 +15,7 @@ export class Viewer {
   /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
   private sourceVertex: Int32Array | null = null;
   renders = 0;
+  private renderPending = false;
 
   constructor(private canvas: HTMLCanvasElement) {
     this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
@@ -22,6 +23,7 @@ export class Viewer {
     this.camera = new THREE.PerspectiveCamera(30, 4 / 3, 0.01, 10);
     this.camera.position.set(0, 0, 0.6);
     this.controls = new OrbitControls(this.camera, canvas);
+    this.controls.addEventListener("change", () => this.requestRender());
     this.scene.background = new THREE.Color(0x202428);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 2.0));
     const key = new THREE.DirectionalLight(0xffffff, 1.5);
@@ -29,7 +31,17 @@ export class Viewer {
     this.scene.add(key, this.head);
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
-    this.renderer.setAnimationLoop(() => this.render());
+  }
+
+  /** Renders on the next animation frame, once however often it is asked: the CPU the page does
+   * not spend redrawing an unchanged scene goes to encoding webcam frames. */
+  requestRender() {
+    if (this.renderPending) return;
+    this.renderPending = true;
+    requestAnimationFrame(() => {
+      this.renderPending = false;
+      this.render();
+    });
   }
 
   private resize() {
@@ -37,10 +49,10 @@ export class Viewer {
     this.renderer.setSize(w, h, false);
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.requestRender();
   }
 
   private render() {
-    this.controls.update();
     this.renderer.render(this.scene, this.camera);
     this.renders++;
   }
@@ -70,6 +82,8 @@ export class Viewer {
     const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
     this.camera.position.set(0, 0, r * 4.5);
     this.controls.target.set(0, 0, 0);
+    this.controls.update();
+    this.requestRender();
   }
 
   /** vertices: model-frame cm (n*3). rotation: row-major model->camera (OpenCV), used for head turn. */
@@ -103,6 +117,7 @@ export class Viewer {
       m.premultiply(mirror).multiply(mirror);
       this.head.quaternion.setFromRotationMatrix(m);
     }
+    this.requestRender();
   }
 
   snapshotPixels(): Uint8Array {
