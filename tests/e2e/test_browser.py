@@ -1,0 +1,123 @@
+"""End to end through Debian's Chromium: the page creates an avatar from photos, then runs a live
+session fed by Chromium's fake webcam (a real face video converted to .y4m)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import pytest
+
+from tests.e2e.y4m import video_to_y4m
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
+
+REPO = Path(__file__).resolve().parents[2]
+DIST = REPO / "clients" / "web" / "dist" / "index.html"
+SCREENSHOTS = Path(os.environ.get("MM_E2E_SCREENSHOTS", REPO / "var" / "e2e-screenshots"))
+KEY = "e2e-key"
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    if not CHROMIUM:
+        pytest.skip("Debian's chromium is not installed (make test installs it where apt-get works)")
+    if not DIST.is_file():
+        pytest.skip("the web client is not built (make web)")
+    port = _free_port()
+    data = tmp_path_factory.mktemp("e2e-data")
+    env = {**os.environ, "MM_PORT": str(port), "MM_DATA_DIR": str(data), "MM_API_KEYS": f"{KEY}:e2e"}
+    env.pop("REDIS_URL", None)
+    log = (data / "launcher.log").open("wb")
+    proc = subprocess.Popen([sys.executable, "-m", "services.launcher"], env=env, stdout=log,
+                            stderr=subprocess.STDOUT, cwd=REPO)
+    url = f"http://127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        try:
+            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
+                break
+        except httpx.HTTPError:
+            pass
+        assert proc.poll() is None, (data / "launcher.log").read_text()[-3000:]
+        time.sleep(0.3)
+    else:
+        proc.terminate()
+        pytest.fail("the services did not become ready in 120 s")
+    yield url
+    proc.terminate()
+    try:
+        proc.wait(30)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+@pytest.fixture(scope="module")
+def browser(faces_dir, tmp_path_factory):
+    from playwright.sync_api import sync_playwright
+
+    y4m = tmp_path_factory.mktemp("webcam") / "webcam.y4m"
+    frames = video_to_y4m(faces_dir / "videos/liveportrait/d12.mp4", y4m)
+    assert frames > 100
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=[
+            "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
+            f"--use-file-for-fake-video-capture={y4m}",
+        ])
+        yield b
+        b.close()
+
+
+def test_create_avatar_then_live_session(stack, browser, faces_dir):
+    SCREENSHOTS.mkdir(parents=True, exist_ok=True)
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
+    errors: list[str] = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(f"{stack}/?key={KEY}")
+    page.wait_for_selector("text=No avatars yet", timeout=15_000)
+
+    photos = sorted((faces_dir / "multiview/facegeo_S3_man_phone").glob("*.png"))
+    page.set_input_files("#photo-input", [str(p) for p in photos])
+    page.wait_for_function("document.querySelectorAll('#photo-list li').length === 6")
+    page.wait_for_function(
+        "[...document.querySelectorAll('#photo-list li div')].every(d => d.textContent.startsWith('face found'))",
+        timeout=30_000)
+    page.screenshot(path=str(SCREENSHOTS / "1-photos.png"))
+    page.click("#create-submit")
+    page.wait_for_function("document.querySelector('#job-stage').textContent === 'Avatar ready.'",
+                           timeout=240_000)
+    progress = page.eval_on_selector("#job-progress", "e => e.value")
+    assert progress == pytest.approx(1.0)
+
+    page.wait_for_function("document.querySelector('#live-avatar').options.length === 1")
+    page.click("#live-start")
+    page.wait_for_function("window.mm.live && window.mm.live.rate.rate(performance.now()) > 0", timeout=60_000)
+    time.sleep(6)  # steady state
+    rate = page.evaluate("window.mm.live.rate.rate(performance.now())")
+    a = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
+    time.sleep(0.5)
+    b = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
+    page.screenshot(path=str(SCREENSHOTS / "2-live.png"))
+    shown_fps = float(page.text_content("#hud-fps").split()[0])
+    print(f"e2e live: {rate:.1f} results/s, HUD shows {shown_fps:.1f} fps")
+    assert rate >= 20, f"only {rate:.1f} results per second"
+    assert sum(abs(x - y) for x, y in zip(a, b)) > 0, "the 3D canvas did not change between frames"
+    face = sum(1 for i in range(0, len(a), 4) if abs(a[i] - 32) + abs(a[i + 1] - 36) + abs(a[i + 2] - 40) > 30)
+    assert face > 0.5 * len(a) / 4, "the centre of the 3D view is background, not the face"
+    page.click("#live-stop")
+    assert not errors, errors
