@@ -91,48 +91,57 @@ def tangent_grid(vertices: np.ndarray, normals: np.ndarray, spacing: np.ndarray,
 def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertices: np.ndarray,
                         normals: np.ndarray, visible: np.ndarray, lambda_reg: float, patch: int = 7,
                         iterations: int = 8, min_ncc: float = 0.6, max_shift: float = 0.08,
-                        iod_px: np.ndarray | None = None) -> Displacements:
+                        iod_px: np.ndarray | None = None,
+                        coarse_views: list[GreyView] | None = None) -> Displacements:
     """Eq. 2 for the vertices given (m, 3) with unit normals (m, 3) and visibility (views, m).
 
     lambda_reg weighs ‖Δu‖² (working px²) against the mean squared normalized-patch residual.
     Pairs whose final correlation is below min_ncc or whose shift exceeds max_shift × IOD are dropped.
+    coarse_views: the same views blurred more (same scale); when given, Gauss-Newton runs on them
+    first and continues on `views` from there (a wider basin for larger coarse-fit errors).
     """
     nv, m = visible.shape
     cos = np.stack([np.einsum("md,md->m", normals, cam.view_direction(vertices)) for cam in cameras])
     best = np.argmax(np.where(visible, cos, -np.inf), axis=0)  # (m,)
     has = visible.any(axis=0)
-    spacing = np.array([cameras[b].to_camera(v)[2] / (cameras[b].K[0, 0] * views[b].scale)
-                        for b, v in zip(best, vertices, strict=True)])
+    depth = np.stack([cam.to_camera(vertices)[:, 2] for cam in cameras])  # (views, m)
+    focal = np.array([cam.K[0, 0] * view.scale for cam, view in zip(cameras, views, strict=True)])
+    spacing = depth[best, np.arange(m)] / focal[best]  # one working pixel in the best view, cm
     grid = tangent_grid(vertices, normals, spacing, patch)  # (m, P², 3)
-    ref = np.empty((m, patch * patch))
-    for j in range(nv):
-        sel = has & (best == j)
-        ref[sel] = sample_bilinear(views[j].grey, cameras[j].project(grid[sel])[0] * views[j].scale)
-    ref_n, ref_sd = _normalize(ref)
+    levels = [views] if coarse_views is None else [coarse_views, views]
+    refs = []
+    for level in levels:
+        ref = np.zeros((m, patch * patch))
+        for j in range(nv):
+            sel = has & (best == j)
+            ref[sel] = sample_bilinear(level[j].grey, cameras[j].project(grid[sel])[0] * level[j].scale)
+        refs.append(_normalize(ref))
+    ref_sd = refs[-1][1]
     iod = np.ones(nv) if iod_px is None else iod_px
-    out = [[np.flatnonzero(has), best[has], np.stack([cameras[b].project(v)[0] for b, v in
-                                                       zip(best[has], vertices[has], strict=True)]).reshape(-1, 2),
-            np.zeros(has.sum()), np.ones(has.sum())]]
+    centres = np.stack([cam.project(vertices)[0] for cam in cameras])  # (views, m, 2)
+    idx_best = np.flatnonzero(has)
+    out = [[idx_best, best[has], centres[best[has], idx_best], np.zeros(has.sum()), np.ones(has.sum())]]
     for j in range(nv):
         idx = np.flatnonzero(visible[j] & (best != j) & (ref_sd > 0.01))
         if len(idx) == 0:
             continue
         s = views[j].scale
         pts = cameras[j].project(grid[idx])[0] * s  # (k, P², 2) working px
-        du, ncc = align_patches(views[j], pts, ref_n[idx], lambda_reg, iterations)
+        du = np.zeros((len(idx), 2))
+        for level, (ref_n, _) in zip(levels, refs, strict=True):
+            du, ncc = align_patches(level[j], pts, ref_n[idx], lambda_reg, iterations, du)
         shift = np.linalg.norm(du, axis=1) / s
         ok = (ncc > min_ncc) & (shift < max_shift * iod[j])
-        centre = cameras[j].project(vertices[idx[ok]])[0] + du[ok] / s
-        out.append([idx[ok], np.full(ok.sum(), j), centre, shift[ok], ncc[ok]])
+        out.append([idx[ok], np.full(ok.sum(), j), centres[j, idx[ok]] + du[ok] / s, shift[ok], ncc[ok]])
     cols = [np.concatenate([o[c] for o in out]) for c in range(5)]
     return Displacements(cols[0].astype(np.int64), cols[1].astype(np.int64), cols[2], cols[3], cols[4])
 
 
 def align_patches(view: GreyView, pts: np.ndarray, ref_n: np.ndarray, lambda_reg: float,
-                  iterations: int) -> tuple[np.ndarray, np.ndarray]:
-    """Shifts (k, 2) working px minimizing mean‖N(I(pts + Δu)) − ref‖² + λ‖Δu‖²; returns them and ZNCC."""
-    k, q = ref_n.shape
-    du = np.zeros((k, 2))
+                  iterations: int, du0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Shifts (k, 2) working px minimizing mean‖N(I(pts + Δu)) − ref‖² + λ‖Δu‖², from du0 (default 0);
+    returns them and the final ZNCC. pts (k, P², 2) working px; ref_n (k, P²) normalized patches."""
+    du = np.zeros((len(ref_n), 2)) if du0 is None else np.array(du0, np.float64)
     for _ in range(iterations):
         p = pts + du[:, None, :]
         val_n, sd = _normalize(sample_bilinear(view.grey, p))

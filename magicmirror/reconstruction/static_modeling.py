@@ -46,7 +46,8 @@ Progress = Callable[[str, float], None]
 class StaticParams:
     """n_identity: identity modes fitted; lambda_reg: Eq. 2's λ_reg (per working px², against the mean
     squared normalized patch residual); refine_vertices: most vertices refined by Eq. 2 (a subsample);
-    working_iod_px: inter-ocular distance the photos are resized to for Eq. 2; min_parallax_deg: below
+    working_iod_px: inter-ocular distance the photos are resized to for Eq. 2; coarse_blur: blur (working
+    px) of the first Gauss-Newton level, 0 for one level; min_parallax_deg: below
     this spread of view directions the refinement is skipped; landmark_sigma: landmark noise / IOD;
     identity_max_chroma: a photo whose face colour departs this far (CIELAB a*b*) from the others' is
     another person (input_checks.check_same_person)."""
@@ -58,6 +59,7 @@ class StaticParams:
     min_parallax_deg: float = 8.0
     landmark_sigma: float = 0.02
     patch: int = 7
+    coarse_blur: float = 2.5
     seed: int = 0
     identity_max_chroma: float = 12.0
 
@@ -131,8 +133,10 @@ def _refine(images, landmarks, model: FaceModel, coarse: CoarseFit, normals, vis
     sample = np.sort(rng.choice(multi, min(p.refine_vertices, len(multi)), replace=False))
     scales = np.minimum(1.0, p.working_iod_px / coarse.iod_px)
     views = [prepare_view(img, s, blur=1.0) for img, s in zip(images, scales, strict=True)]
+    coarse_views = [prepare_view(img, s, blur=p.coarse_blur) for img, s in zip(images, scales, strict=True)] \
+        if p.coarse_blur > 0 else None
     disp = solve_displacements(views, coarse.cameras, v[sample], normals[sample], visible[:, sample],
-                               p.lambda_reg, patch=p.patch, iod_px=coarse.iod_px)
+                               p.lambda_reg, patch=p.patch, iod_px=coarse.iod_px, coarse_views=coarse_views)
     timings["displacement"] = time.perf_counter() - t0
     report("refinement", 0.3)
 

@@ -50,3 +50,19 @@ def test_zero_expression_transfers_to_zero(builtin):
     neutral = builtin.neutral.astype(np.float64)
     out = transfer_expressions(neutral, np.zeros((1,) + neutral.shape), neutral * 1.1, builtin.triangles)
     assert np.abs(out).max() < 1e-6
+
+
+def test_ict_template_onto_itself(tmp_path_factory):
+    """The same on the 9,409-vertex ICT face when the ICT source is present (built at set-up)."""
+    import pytest
+
+    from magicmirror.errors import InputError
+    from magicmirror.facemodel.library import load_face_model
+
+    try:
+        ict = load_face_model("ict")
+    except InputError as exc:
+        pytest.skip(f"ICT-FaceKit not available: {exc}")
+    neutral = ict.neutral.astype(np.float64)
+    out = transfer_expressions(neutral, ict.expression_modes, neutral, ict.triangles)
+    assert np.abs(out - ict.expression_modes).max() < 1e-5
