@@ -186,8 +186,10 @@ class ExpressionAuthor:
             "mouthDimple_L": self.corner(+1, np.array([0.35, 0.0, -0.40])),
             "mouthStretch_L": self.corner(+1, np.array([0.50, -0.30, -0.15]))
             + self.lips_move(np.zeros(3), np.array([0.0, -0.15, 0.0]), sw),
-            "mouthPress_L": self.lips_move(np.array([0.0, -0.10, -0.12]), np.array([0.0, 0.12, -0.12]), sw,
-                                           corners=np.array([[0.1, 0, 0], [0, 0, 0], [0.1, 0, 0], [0, 0, 0]])),
+            # ARKit: "upward compression of the lower lip" on that side, lips pressed together.
+            "mouthPress_L": self.lips_move(np.array([0.0, -0.10, -0.12]), np.array([0.0, 0.25, -0.15]), sw,
+                                           corners=np.array([[0.1, 0, 0], [0, 0, 0], [0.1, 0, 0], [0, 0, 0]]))
+            + self.region_push(an.CHIN, np.array([0.0, 0.12, 0.05]), 2.0, still=a.upper_lip) * sw[:, None],
             "mouthLowerDown_L": self.lips_move(np.zeros(3), np.array([0.0, -0.45, -0.05]), sw),
             "mouthUpperUp_L": self.lips_move(np.array([0.0, 0.55, 0.10]), np.zeros(3), sw),
             "jawOpen": jaw_open,
