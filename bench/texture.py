@@ -89,7 +89,10 @@ def main(argv: list[str] | None = None) -> int:
         "acceptance": {"fill_ge_0.98": result.fill_fraction >= 0.98,
                        "views_used_ge_3": len(result.views_used) >= 3,
                        "seam_reduction_ge_0.30": reduction >= 0.30,
-                       "time_le_10s": float(np.median(times)) <= 10.0},
+                       "time_le_10s_wall": float(np.median(times)) <= 10.0,
+                       "time_le_10s_cpu": float(np.median(cpu)) <= 10.0},
+        "note": "wall time on the shared 2-core machine includes waiting for the CPU (see load_average_1min); "
+                "cpu is the process's own CPU time, single-threaded",
     }
     path = write_result("texture", data)
     for k, v in data.items():

@@ -16,7 +16,7 @@ RENDER_YAWS = {"front": 0.0, "left": 40.0, "right": -40.0}  # left = the subject
 
 
 def orbit_camera(vertices: np.ndarray, yaw_deg: float, size: int = 512, pitch_deg: float = 0.0,
-                 fill: float = 0.8) -> ViewCamera:
+                 fill: float = 1.3) -> ViewCamera:
     """A square camera looking at the mesh's bounding-box centre from yaw (about +Y, positive
     towards the subject's left, +X) and pitch (positive from above), framing it to `fill`."""
     lo, hi = vertices.min(axis=0), vertices.max(axis=0)

@@ -39,7 +39,9 @@ class StyleParams:
     """smooth_passes: bilateral passes (0 = none); smooth_sigma: colour sigma (0-255 scale);
     levels_l / levels_ab: quantization steps of L and of a, b (0 = none); line_strength in [0, 1]
     (0 = no ink); line_block: adaptive-threshold window (px at 512); saturation: chroma gain;
-    transfer: blend in [0, 1] towards the reference's Lab statistics (ref_mean, ref_std (3,))."""
+    transfer: blend in [0, 1] towards the reference's Lab statistics (ref_mean, ref_std (3,));
+    auto_tone: stretch lightness and neutralize a colour cast first (drawn caricatures are bright
+    and clean even when the photos are dim or tinted)."""
 
     smooth_passes: int = 2
     smooth_sigma: float = 40.0
@@ -51,6 +53,7 @@ class StyleParams:
     transfer: float = 0.0
     ref_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ref_std: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    auto_tone: bool = True
 
 
 NAMED_STYLES: dict[str, StyleParams] = {
@@ -103,6 +106,8 @@ class BuiltinStylizer:
         for _ in range(p.smooth_passes):
             img = cv2.bilateralFilter(img, max(3, int(round(5 * scale)) | 1), p.smooth_sigma, 5.0 * scale)
         lab = cv2.cvtColor(img, cv2.COLOR_RGB2LAB).astype(np.float32)
+        if p.auto_tone:
+            lab = _auto_tone(lab)
         if p.transfer > 0:
             lab = _transfer(lab, p)
         lab[..., 1:] = 128.0 + (lab[..., 1:] - 128.0) * p.saturation
@@ -119,6 +124,19 @@ class BuiltinStylizer:
 def _quantize(x: np.ndarray, step: float, centred: bool = False) -> np.ndarray:
     """Uniform quantization; centred keeps 0 a level (neutral a, b stay grey)."""
     return np.round(x / step) * step if centred else (np.floor(x / step) + 0.5) * step
+
+
+def _auto_tone(lab: np.ndarray) -> np.ndarray:
+    """Lightness 2nd-98th percentile to [25, 240]; the median chroma of the brighter half (the
+    lit face, mostly) moved to a warm neutral skin tone."""
+    L = lab[..., 0]
+    lo, hi = np.percentile(L, [2, 98])
+    out = lab.copy()
+    out[..., 0] = np.clip((L - lo) * (215.0 / max(hi - lo, 1.0)) + 25.0, 0, 255)
+    bright = L >= np.median(L)
+    cast = np.median(lab[bright][:, 1:], axis=0) - np.array([136.0, 140.0], np.float32)
+    out[..., 1:] -= cast
+    return out
 
 
 def _transfer(lab: np.ndarray, p: StyleParams) -> np.ndarray:
