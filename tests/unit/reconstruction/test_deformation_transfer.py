@@ -9,7 +9,9 @@ from magicmirror.reconstruction.deformation_transfer import (
 def _gradient_error(neutral_s, deformed_s, neutral_t, deformed_t, triangles):
     Qs = deformation_gradients(neutral_s, deformed_s, triangles)
     Qt = deformation_gradients(neutral_t, deformed_t, triangles)
-    return np.linalg.norm(Qt - Qs, axis=(-2, -1)).mean(), np.linalg.norm(Qs - np.eye(3), axis=(-2, -1)).mean()
+    # root mean square over triangles and expressions: the energy deformation transfer minimizes
+    rms = lambda x: float(np.sqrt((np.linalg.norm(x, axis=(-2, -1)) ** 2).mean()))  # noqa: E731
+    return rms(Qt - Qs), rms(Qs - np.eye(3))
 
 
 def test_transfer_onto_template_reproduces_every_expression(builtin):
@@ -32,8 +34,9 @@ def test_uniform_scale_target_keeps_gradients_exactly(builtin):
 
 def test_scaled_sheared_target_matches_gradients_within_tolerance(builtin):
     """A sheared target cannot take the source's gradients exactly (its triangles are not similar to
-    the source's); the stated tolerance: mean ‖T − Q‖_F at most 25% of the expressions' mean
-    ‖Q − I‖_F, and no worse than copying the source deltas."""
+    the source's); the stated tolerance: RMS ‖T − Q‖_F at most 15% of the expressions' RMS
+    ‖Q − I‖_F, and no worse than copying the source deltas (which is a feasible point of the same
+    least-squares problem)."""
     neutral = builtin.neutral.astype(np.float64)
     A = np.array([[1.15, 0.2, 0.0], [0.0, 0.9, 0.1], [0.0, 0.0, 1.1]])
     target = neutral @ A.T
@@ -42,8 +45,8 @@ def test_scaled_sheared_target_matches_gradients_within_tolerance(builtin):
     out = transfer_expressions(neutral, ex[moving], target, builtin.triangles)
     err, scale = _gradient_error(neutral, neutral + ex[moving], target, target + out, builtin.triangles)
     naive, _ = _gradient_error(neutral, neutral + ex[moving], target, target + ex[moving], builtin.triangles)
-    assert err <= 0.25 * scale, (err, scale)
-    assert err <= naive * 1.0001, (err, naive)
+    assert err <= 0.15 * scale, (err, scale)
+    assert err < 0.9 * naive, (err, naive)
 
 
 def test_zero_expression_transfers_to_zero(builtin):
