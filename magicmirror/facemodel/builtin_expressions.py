@@ -102,7 +102,8 @@ class ExpressionAuthor:
         low_disp[:, 1] = lower * np.interp(np.arange(len(side.lower_lid)),
                                            np.linspace(0, len(side.lower_lid) - 1, len(gap)), -gap[:, 1])
         if upper < 0:  # opening: lift straight up, not along the (downward) gap direction
-            up_disp = np.column_stack([np.zeros(len(gap)), -upper * -gap[:, 1], np.zeros(len(gap))])
+            up_disp = np.zeros_like(gap)
+            up_disp[:, 1] = -upper * np.abs(gap[:, 1])
         up_disp[:, 0] += shift_x
         low_disp[:, 0] += shift_x
         handles = [(side.upper_lid, up_disp), (side.lower_lid, low_disp),
