@@ -28,6 +28,10 @@ def avatar_key(avatar_id: str) -> str:
     return f"{KEY_PREFIX}:avatar:{avatar_id}"
 
 
+def avatar_jobs_key(avatar_id: str) -> str:
+    return f"{KEY_PREFIX}:avatar:{avatar_id}:jobs"
+
+
 def tenant_avatars_key(tenant: str) -> str:
     return f"{KEY_PREFIX}:tenant:{tenant}:avatars"
 
@@ -91,6 +95,13 @@ class AvatarStore:
             setattr(avatar, name, value)
         self.r.hset(avatar_key(avatar_id), mapping=avatar.to_redis())
 
+    def add_job(self, avatar_id: str, job_id: str) -> None:
+        """Remember a job made for this avatar (its build, its video jobs) so deletion finds it."""
+        self.r.sadd(avatar_jobs_key(avatar_id), job_id)
+
+    def job_ids(self, avatar_id: str) -> list[str]:
+        return sorted(self.r.smembers(avatar_jobs_key(avatar_id)))
+
     def list(self, tenant: str, limit: int = 1000) -> list[Avatar]:
         ids = self.r.zrevrange(tenant_avatars_key(tenant), 0, limit - 1)
         out = []
@@ -102,6 +113,6 @@ class AvatarStore:
 
     def delete(self, avatar: Avatar) -> None:
         pipe = self.r.pipeline()
-        pipe.delete(avatar_key(avatar.avatar_id))
+        pipe.delete(avatar_key(avatar.avatar_id), avatar_jobs_key(avatar.avatar_id))
         pipe.zrem(tenant_avatars_key(avatar.tenant), avatar.avatar_id)
         pipe.execute()

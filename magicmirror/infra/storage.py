@@ -4,7 +4,8 @@ Keys are slash-separated relative paths ("avatars/<id>/regular.glb"). Writers ne
 half-written artifact: a file is written to a temporary name and renamed into place, and a set of
 files (an avatar folder) is built in a staging folder and renamed into place as a whole, so a
 reader sees either the previous complete set or the new complete set. Staging folders are named
-after the job that writes them, so a retry removes what a crashed attempt left behind.
+after the job and attempt that write them, so a retry removes what a crashed attempt left behind
+while a stalled earlier attempt can never publish a later attempt's files.
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ class Storage(Protocol):
     def delete_prefix(self, prefix: str) -> None: ...
     def local_path(self, key: str) -> Path | None: ...
     def publish_folder(self, folder: Path, prefix: str) -> None: ...
-    def staging_dir(self, owner: str) -> Path: ...
-    def discard_staging(self, owner: str) -> None: ...
+    def staging_dir(self, owner: str, attempt: int = 0) -> Path: ...
+    def discard_staging(self, owner: str, attempt: int | None = None) -> None: ...
 
 
 class LocalStorage:
@@ -113,18 +114,30 @@ class LocalStorage:
         elif base.is_file():
             base.unlink()
 
-    def staging_dir(self, owner: str) -> Path:
-        """A fresh empty staging folder for `owner` (a job id); a previous attempt's is removed."""
-        self.discard_staging(owner)
-        path = self.root / STAGING / f"job-{check_key(owner)}"
+    def staging_dir(self, owner: str, attempt: int = 0) -> Path:
+        """A fresh empty staging folder for `owner` (a job id) and `attempt`. Folders of this and
+        earlier attempts are removed first (what a crashed attempt left); a later attempt's, owned
+        by a worker that took the job over, is left alone."""
+        for path in self._staging_of(owner):
+            if int(path.suffix[1:]) <= attempt:
+                shutil.rmtree(path, ignore_errors=True)
+        path = self.root / STAGING / f"{check_key(owner)}.{attempt}"
         try:
             path.mkdir(parents=True)
         except OSError as exc:
             raise StorageError(f"cannot create a staging folder: {exc.strerror or exc}") from exc
         return path
 
-    def discard_staging(self, owner: str) -> None:
-        shutil.rmtree(self.root / STAGING / f"job-{check_key(owner)}", ignore_errors=True)
+    def discard_staging(self, owner: str, attempt: int | None = None) -> None:
+        """Remove the staging folder of one attempt, or of every attempt when `attempt` is None."""
+        for path in self._staging_of(owner):
+            if attempt is None or int(path.suffix[1:]) == attempt:
+                shutil.rmtree(path, ignore_errors=True)
+
+    def _staging_of(self, owner: str) -> list[Path]:
+        prefix = f"{check_key(owner)}."
+        return [p for p in (self.root / STAGING).iterdir()
+                if p.name.startswith(prefix) and p.name[len(prefix):].isdigit()]
 
     def publish_folder(self, folder: Path, prefix: str) -> None:
         """Move a complete staging folder to `prefix` in one rename, replacing what was there."""

@@ -37,7 +37,7 @@ def parse_api_keys(spec: str | None, env: str = "development") -> dict[str, str]
         keys[key] = tenant
     if env != "development":
         if not keys:
-            raise KeyConfigError("MM_API_KEYS must be set outside development (MM_ENV=development)")
+            raise KeyConfigError(f"MM_API_KEYS must be set when MM_ENV={env} (only development has a default key)")
         if DEV_API_KEY in keys:
             raise KeyConfigError(f"the development key {DEV_API_KEY!r} is refused when MM_ENV={env}")
         short = [t for k, t in keys.items() if len(k) < 16]

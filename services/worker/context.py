@@ -35,8 +35,12 @@ class JobContext:
             log.warning("job %s: progress not recorded (%s)", self.job.job_id, exc)
 
     def staging(self) -> Path:
-        """A fresh, empty folder to build this job's artifacts in (a crashed attempt's is removed)."""
-        return self.storage.staging_dir(self.job.job_id)
+        """A fresh, empty folder to build this attempt's artifacts in (a crashed attempt's is removed)."""
+        return self.storage.staging_dir(self.job.job_id, self.job.attempts)
+
+    def discard_staging(self) -> None:
+        """Remove this attempt's staging folder (what was not published)."""
+        self.storage.discard_staging(self.job.job_id, self.job.attempts)
 
 
 class Handler:
@@ -49,4 +53,4 @@ class Handler:
         raise NotImplementedError
 
     def on_failed(self, ctx: JobContext, error: str) -> None:
-        ctx.storage.discard_staging(ctx.job.job_id)
+        ctx.storage.discard_staging(ctx.job.job_id)  # every attempt's: the job is over

@@ -104,9 +104,11 @@ class Worker:
             result = handler.run(ctx)
         except LeaseLost as exc:
             log.warning("job %s: %s; abandoning it", job.job_id, exc)
+            ctx.discard_staging()
             return
         except Exception as exc:  # a handler failure is recorded on the job, never crashes the worker
             self._record_failure(ctx, handler, exc)
+            ctx.discard_staging()
             return
         finally:
             beat.stopped.set()

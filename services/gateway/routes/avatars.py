@@ -105,6 +105,7 @@ def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, b
         job.args = {"photos": [f"{prefix}/{name}" for name, _ in photos], **options}
         avatar.job_id = job.job_id
         services.avatars.create(avatar)
+        services.avatars.add_job(avatar.avatar_id, job.job_id)
         services.queue.enqueue(job)
     except BaseException:
         # Nothing is left behind when any step fails: no uploads, no record, no job.
@@ -148,10 +149,15 @@ def get_avatar_asset(avatar_id: str, name: str, services: ServicesDep, tenant: T
 
 
 @router.delete("/{avatar_id}", status_code=204, responses={404: {}},
-               summary="Delete an avatar, its assets and its jobs' outputs")
+               summary="Delete an avatar, its assets, its jobs and their uploads and outputs",
+               description="A job still running for the avatar is cancelled: its worker loses the "
+                           "job's lease at its next progress report and publishes nothing.")
 def delete_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> None:
     avatar = owned_avatar(services, tenant, avatar_id)
+    job_ids = services.avatars.job_ids(avatar_id)
     services.avatars.delete(avatar)
+    for job_id in job_ids:
+        services.queue.jobs.delete(job_id)
+        services.storage.delete_prefix(upload_prefix(job_id))
+        services.storage.delete_prefix(f"jobs/{job_id}")
     services.storage.delete_prefix(avatar_prefix(avatar_id))
-    if avatar.job_id:
-        services.storage.delete_prefix(upload_prefix(avatar.job_id))

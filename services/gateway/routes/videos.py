@@ -60,6 +60,7 @@ def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: U
         services.storage.publish_folder(staging, prefix)
         job.args = {"video": f"{prefix}/{name}", "avatar_id": avatar_id,
                     "fps": info.fps, "frames": info.frame_count}
+        services.avatars.add_job(avatar_id, job.job_id)
         services.queue.enqueue(job)
     except BaseException:
         services.storage.discard_staging(owner)

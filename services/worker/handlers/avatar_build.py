@@ -62,7 +62,7 @@ class AvatarBuildHandler(Handler):
         if ctx.avatars.get(avatar_id) is None:  # deleted while building: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while it was being built")
         ctx.storage.publish_folder(out, avatar_prefix(avatar_id))
-        ctx.storage.discard_staging(job.job_id)
+        ctx.discard_staging()
         ctx.avatars.update(avatar_id, state=AvatarState.ready, assets=assets, error=None,
                            blendshape_names=list(doc.get("blendshape_names", [])))
         return {"assets": assets, "prefix": avatar_prefix(avatar_id), "warnings": doc.get("warnings", [])}

@@ -160,6 +160,8 @@ class VideoHandler(Handler):
         write_preview(track, video, pack, staging, lambda s, f: ctx.progress(s, 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
+        if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing
+            raise InputError(f"avatar {avatar_id} was deleted while the video was processed")
         ctx.storage.publish_folder(staging, f"jobs/{job.job_id}")
         return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": len(track.times),
                 "lost_frames": int(sum(track.lost)), "caricature": translator is not None}

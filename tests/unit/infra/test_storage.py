@@ -44,13 +44,17 @@ def test_publish_replaces_a_folder_whole(tmp_path):
 
 def test_staging_for_a_retry_starts_empty_and_sweep_removes_stale(tmp_path):
     store = LocalStorage(tmp_path)
-    (store.staging_dir("job1") / "partial").write_bytes(b"crashed attempt")
-    assert list(store.staging_dir("job1").iterdir()) == []
+    (store.staging_dir("job1", 1) / "partial").write_bytes(b"crashed attempt")
+    assert list(store.staging_dir("job1", 2).iterdir()) == []
+    assert store.staging_entries() == ["job1.2"]
+    store.staging_dir("job1", 3)  # a later attempt (another worker) ...
+    store.discard_staging("job1", 2)  # ... is untouched when a stalled attempt cleans up
+    assert store.staging_entries() == ["job1.3"]
     old = store.staging_dir("job2")
     past = time.time() - 7200
     os.utime(old, (past, past))
     assert store.sweep_staging(older_than_s=3600) == 1
-    assert store.staging_entries() == ["job-job1"]
+    assert store.staging_entries() == ["job1.3"]
 
 
 def test_unwritable_target_raises_storage_error(tmp_path):

@@ -125,11 +125,18 @@ def test_video_for_a_building_avatar_is_409_and_unknown_ids_404(client, photos):
     assert client.get("/v1/jobs/unknown", headers=auth()).status_code == 404
 
 
-def test_delete_removes_record_and_uploads(client, photos):
+def test_delete_removes_record_jobs_uploads_and_outputs(client, photos):
+    before = _leftovers(client)
     ids = client.post("/v1/avatars", files=photos, headers=auth()).json()
+    storage = client.app.state.services.storage
+    storage.put_bytes(f"avatars/{ids['avatar_id']}/regular.glb", b"glTF")
     assert client.delete(f"/v1/avatars/{ids['avatar_id']}", headers=auth()).status_code == 204
     assert client.get(f"/v1/avatars/{ids['avatar_id']}", headers=auth()).status_code == 404
-    assert client.app.state.services.storage.list(f"uploads/{ids['job_id']}") == []
+    assert client.get(f"/v1/jobs/{ids['job_id']}", headers=auth()).status_code == 404
+    assert storage.list(f"uploads/{ids['job_id']}") == [] and storage.list("avatars") == []
+    keys, stored = _leftovers(client)
+    # The queue keeps the entry until a worker claims it, finds no job and acks it.
+    assert ([k for k in keys if k != "mm:queue:static"], stored) == before
 
 
 def test_health_ready_metrics_and_openapi(client):
