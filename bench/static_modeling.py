@@ -44,17 +44,19 @@ def run(pack: str, photos: list[Path], runs: int, work: Path) -> dict:
 
     load_face_model(pack)  # building the ICT cache is set-up, not part of a build
     landmarker = create_landmarker(threads=1)
-    stage_times, walls, docs = [], [], []
+    stage_times, walls, cpus, docs = [], [], [], []
     for i in range(runs):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         doc = build_avatar(photos, work / f"{pack}{i}", BuildOptions(face_model=pack), landmarker=landmarker)
         walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
         stage_times.append(doc["timings_s"])
         docs.append(doc)
     stages = {k: float(np.median([t.get(k, 0.0) for t in stage_times])) for k in stage_times[0]}
     last = docs[-1]
     return {"pack": pack, "n_vertices": last["n_vertices"], "runs": runs,
             "wall_s_median": float(np.median(walls)), "wall_s_all": [round(w, 3) for w in walls],
+            "cpu_s_median": float(np.median(cpus)),
             "stages_s_median": {k: round(v, 3) for k, v in stages.items()},
             "reprojection_error_iod_before": last["reprojection_error_iod_before"],
             "reprojection_error_iod_after": last["reprojection_error_iod_after"],
@@ -78,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         for pack in args.packs.split(","):
             r = run(pack, photos, args.runs, work)
             results.append(r)
-            print(f"{pack}: {r['n_vertices']} vertices, wall {r['wall_s_median']:.2f} s (median of {r['runs']}; "
+            print(f"{pack}: {r['n_vertices']} vertices, wall {r['wall_s_median']:.2f} s, CPU {r['cpu_s_median']:.2f} s "
+                  f"(median of {r['runs']}; "
                   f"budget {BUDGET_S:.0f} s for builtin); error/IOD {r['reprojection_error_iod_before']:.4f} -> "
                   f"{r['reprojection_error_iod_after']:.4f}")
             for stage, s in r["stages_s_median"].items():
@@ -88,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
         "budget_s": BUDGET_S, "threads": 1, "results": results,
         "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
         "note": "wall includes reading photos, landmarks, static modeling and writing the folder; the "
-                "machine is shared by several engineers, so compare stages within one run"})
+                "machine is shared by several engineers (see load_average), so compare stages within one "
+                "run; cpu_s (process time) is less sensitive to the sharing"})
     print(f"wrote {path}")
     return 0
 
