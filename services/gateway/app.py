@@ -50,6 +50,34 @@ def body_limit_for(settings: GatewaySettings):
     return limit
 
 
+def api_description(settings: GatewaySettings) -> str:
+    """The OpenAPI description: authentication, errors and the limits this deployment enforces."""
+    lim = settings.limits
+    return f"""Photos and video to an animated, textured 3D caricature.
+
+**Authentication**: every `/v1` call needs an `X-API-Key` header. Each key belongs to one tenant;
+avatars and jobs of other tenants answer 404, a missing or unknown key 401.
+
+**Errors**: `{{"detail": "<what is wrong and what to do>"}}` — 401 key, 404 unknown id, 409 not
+ready yet, 413 too large or too many, 422 unusable input, 429 rate limit (see `Retry-After`),
+503 the job store is unavailable (retry), 507 storage is full or unwritable.
+
+**Limits** (MM_LIMIT_* settings):
+
+| limit | value |
+|---|---|
+| photos per avatar | {lim.min_photos}–{lim.max_photos} |
+| bytes per photo | {lim.max_photo_bytes:,} |
+| pixels per photo | {lim.max_photo_pixels:,} |
+| bytes per video | {lim.max_video_bytes:,} |
+| video length | {lim.max_video_seconds:g} s |
+| pixels per video frame | {lim.max_video_pixels:,} |
+| requests per minute per key | {lim.requests_per_minute or "unlimited"} |
+
+Jobs report `state` (queued, running, done, failed), `stage` and `progress`; follow them with
+`GET /v1/jobs/{{id}}/events` (server-sent events, resumable with `Last-Event-ID`)."""
+
+
 def include_live_routes(app: FastAPI) -> None:
     """The live WebSocket route belongs to the live pipeline; mounted when that module exists."""
     try:
@@ -69,11 +97,8 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
         yield
         app.state.services.redis.close()
 
-    app = FastAPI(
-        title="Magic Mirror", version="0.1.0", lifespan=lifespan,
-        description="Photos and video to an animated, textured 3D caricature. Every /v1 call needs "
-                    "an `X-API-Key` header; ids of other keys' tenants answer 404.",
-    )
+    app = FastAPI(title="Magic Mirror", version="0.1.0", lifespan=lifespan,
+                  description=api_description(settings))
     app.state.settings = settings
     app.state.metrics = metrics.Metrics()
     install_error_handlers(app)

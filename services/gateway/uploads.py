@@ -65,21 +65,29 @@ class BodyLimit:
         refused = False
 
         async def counting_receive():
+            # Past the limit: answer 413 ourselves and tell the app the client went away, so
+            # the rest of the body is never read (raising here would surface as a parse error).
             nonlocal received, refused
+            if refused:
+                return {"type": "http.disconnect"}
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > limit:
                     refused = True
-                    raise TooLarge(_too_large(limit))
+                    await self._refuse(send, limit)
+                    return {"type": "http.disconnect"}
             return message
 
+        async def guarded_send(message):
+            if not refused:
+                await send(message)
+
         try:
-            await self.app(scope, counting_receive, send)
-        except TooLarge:
+            await self.app(scope, counting_receive, guarded_send)
+        except Exception:
             if not refused:
                 raise
-            await self._refuse(send, limit)
 
     async def _refuse(self, send, limit: int) -> None:
         body = json.dumps({"detail": _too_large(limit)}).encode()
@@ -89,7 +97,7 @@ class BodyLimit:
 
 
 def _too_large(limit: int) -> str:
-    return f"request body larger than {limit / 1e6:.0f} MB for this endpoint; send fewer or smaller files"
+    return f"request body larger than {limit / 1e6:.1f} MB for this endpoint; send fewer or smaller files"
 
 
 def remove_tree(path: Path) -> None:

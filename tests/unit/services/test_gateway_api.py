@@ -3,6 +3,7 @@ limits with messages saying what to fix, and nothing left behind on rejection.""
 
 from __future__ import annotations
 
+import json
 import struct
 import zlib
 
@@ -188,3 +189,52 @@ def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp
     assert reply.status_code == 202, reply.text
     job = client.get(f"/v1/jobs/{reply.json()['job_id']}", headers=auth()).json()
     assert (job["kind"], job["state"], job["avatar_id"]) == ("video.translate", "queued", ids["avatar_id"])
+
+
+def test_job_events_resume_after_last_event_id(client):
+    from magicmirror.infra.jobs import Job
+
+    queue = client.app.state.services.queue
+    job = queue.enqueue(Job(kind="canary", tenant="tenant-a"))
+    claim = queue.claim("w", block_ms=100)
+    queue.progress(claim, "half", 0.5)
+    queue.complete(claim)
+
+    def events(headers):
+        text = client.get(f"/v1/jobs/{job.job_id}/events", headers={**auth(), **headers}).text
+        blocks = [b for b in text.split("\n\n") if "data: " in b]
+        return [(b.split("id: ")[1].split("\n")[0], b.split("data: ")[1]) for b in blocks]
+
+    everything = events({})
+    assert [json.loads(d)["state"] for _, d in everything] == ["queued", "running", "running", "done"]
+    rest = events({"Last-Event-ID": everything[1][0]})
+    assert [json.loads(d)["progress"] for _, d in rest] == [0.5, 1.0]
+
+
+def test_a_chunked_body_over_the_limit_is_refused(make_client):
+    client = make_client(max_photo_bytes=100_000, max_photos=2)
+
+    def body():
+        yield (b'--zzz\r\nContent-Disposition: form-data; name="photo"; filename="a.png"\r\n'
+               b"Content-Type: image/png\r\n\r\n")
+        for _ in range(40):  # 40 × 64 kB, no Content-Length: the middleware must count
+            yield b"x" * 65536
+
+    reply = client.post("/v1/photos/check", content=body(), headers={
+        **auth(), "Content-Type": "multipart/form-data; boundary=zzz"})
+    assert reply.status_code == 413 and "larger than 1.1 MB" in reply.json()["detail"]
+
+
+def test_the_built_web_client_is_served_at_the_root(redis_server, tmp_path):
+    from fastapi.testclient import TestClient
+
+    from services.common.settings import GatewaySettings
+    from services.gateway.app import create_app
+
+    dist = tmp_path / "dist"
+    dist.mkdir()
+    (dist / "index.html").write_text("<html>magic mirror client</html>")
+    settings = GatewaySettings(redis_url=redis_server.url, data_dir=tmp_path / "data", web_dist=dist)
+    with TestClient(create_app(settings)) as client:
+        assert "magic mirror client" in client.get("/").text
+        assert client.get("/healthz").json() == {"status": "ok"}  # routes still win
