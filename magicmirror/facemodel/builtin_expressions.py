@@ -18,6 +18,7 @@ from magicmirror.facemodel.deform import Biharmonic
 from magicmirror.facemodel.symmetry import mirror_field
 
 JAW_OPEN_RAD = 0.27  # ~15 degrees: a wide but natural mouth opening at weight 1
+JAW_CORNER_SHARE = 0.35
 
 
 class ExpressionAuthor:
@@ -55,15 +56,22 @@ class ExpressionAuthor:
         return 0.5 * (1.0 + np.tanh(s * self.v[:, 0] / softness))
 
     def jaw_weight(self) -> np.ndarray:
-        """(n,) 1 on the mandible (lower lip, chin, jaw line), 0 on the upper lip and above."""
+        """(n,) 1 on the mandible (lower lip, chin, jaw line), 0 on the upper lip and above; the mouth
+        corners, shared by both lips, follow the jaw a third of the way."""
         a, v = self.a, self.v
         corner_y = v[[an.MOUTH_CORNER_L, an.MOUTH_CORNER_R], 1].mean()
         values = np.zeros((self.n, 1))
         known = np.zeros(self.n, dtype=bool)
         lower = np.concatenate([a.lower_lip, np.nonzero(v[:, 1] < corner_y - 1.2)[0]])
         upper = np.concatenate([a.upper_lip, np.nonzero(v[:, 1] > corner_y + 0.9)[0]])
+        corners = [an.MOUTH_CORNER_L, an.MOUTH_CORNER_R, an.INNER_CORNER_L, an.INNER_CORNER_R]
         values[lower] = 1.0
-        known[lower] = known[upper] = True
+        # Along the lower lip the share falls elliptically towards the corners: an oval opening.
+        half_width = abs(v[an.MOUTH_CORNER_L, 0])
+        t = np.clip(np.abs(v[a.lower_lip, 0]) / half_width, 0.0, 1.0)
+        values[a.lower_lip, 0] = JAW_CORNER_SHARE + (1 - JAW_CORNER_SHARE) * np.sqrt(1 - t**2)
+        values[corners] = JAW_CORNER_SHARE
+        known[lower] = known[upper] = known[corners] = True
         return np.clip(self.bi.fill(values, known)[:, 0], 0.0, 1.0)
 
     def jaw_pivot(self) -> np.ndarray:
@@ -162,8 +170,10 @@ class ExpressionAuthor:
         jaw_w = self.jaw_weight()
         # Opening, the lips part more than the chin drops: the upper lip rises a little and the
         # lower lip is stretched down beyond the rigid jaw motion.
+        # The corners draw in a little as the mouth becomes an oval.
+        inward = np.array([[-0.3, 0, 0], [0.3, 0, 0], [-0.3, 0, 0], [0.3, 0, 0]])
         jaw_open = self.rotate_x(jaw_w, JAW_OPEN_RAD) + self.lips_move(
-            np.array([0.0, 0.20, 0.0]), np.array([0.0, -0.30, -0.05]))
+            np.array([0.0, 0.20, 0.0]), np.array([0.0, -0.30, -0.05]), corners=inward)
         lips = a.lips
         normal_out = np.array([0.55, 0.0, 0.45])
         shapes = {
@@ -203,7 +213,8 @@ class ExpressionAuthor:
             "mouthPucker": self._purse(forward=0.80, inward=0.75, open_=0.0),
             "mouthRollLower": self.lips_move(np.zeros(3), np.array([0.0, 0.35, -0.50])),
             "mouthRollUpper": self.lips_move(np.array([0.0, -0.35, -0.50]), np.zeros(3)),
-            "mouthShrugLower": self.lips_move(np.zeros(3), np.array([0.0, 0.40, 0.20]))
+            # the lower lip pushes the closed upper lip up and both pout forward
+            "mouthShrugLower": self.lips_move(np.array([0.0, 0.12, 0.12]), np.array([0.0, 0.25, 0.30]))
             + self.region_push(an.CHIN, np.array([0.0, 0.3, 0.1]), 2.0, still=a.upper_lip),
             "mouthShrugUpper": self.lips_move(np.array([0.0, 0.35, 0.12]), np.zeros(3)),
         }

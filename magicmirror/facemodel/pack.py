@@ -8,6 +8,8 @@ only this structure.
 from __future__ import annotations
 
 import json
+import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -96,18 +98,24 @@ _ARRAYS = ("neutral", "identity_modes", "expression_modes", "triangles", "uv", "
 
 
 def save_pack(model: FaceModel, path: Path) -> None:
-    """Write a pack atomically (temporary file, then rename)."""
+    """Write a pack atomically (a uniquely named temporary file beside it, then rename), so that
+    concurrent writers of the same cache file cannot clash and readers never see half a file."""
     model.validate()
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".part")
-    with tmp.open("wb") as f:
-        np.savez_compressed(
-            f,
-            **{k: getattr(model, k) for k in _ARRAYS},
-            expression_names=np.array(model.expression_names),
-            meta=np.array(json.dumps(model.meta)),
-        )
-    tmp.replace(path)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".part")
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(
+                f,
+                **{k: getattr(model, k) for k in _ARRAYS},
+                expression_names=np.array(model.expression_names),
+                meta=np.array(json.dumps(model.meta)),
+            )
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def load_pack(path: Path) -> FaceModel:
