@@ -33,6 +33,7 @@ def atomic_folder(out_dir: Path) -> Iterator[Path]:
     out_dir = Path(out_dir).resolve()
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", suffix=".part", dir=out_dir.parent))
+    os.chmod(tmp, 0o755)  # mkdtemp makes it private; the avatar folder is an ordinary folder
     try:
         yield tmp
         if out_dir.exists():

@@ -124,3 +124,15 @@ def test_same_angle_warns_and_keeps_the_coarse_fit(faces_dir, tmp_path):
     assert any("same angle" in w for w in doc["warnings"])
     assert doc["reprojection_error_iod_after"] == doc["reprojection_error_iod_before"]
     assert (tmp_path / "out" / "regular.glb").is_file()
+
+
+def test_same_angle_without_fixtures(astronaut, tmp_path):
+    """The same check on scikit-image's astronaut (always available): one photo three times."""
+    photos = []
+    for i in range(3):
+        photos.append(tmp_path / f"astro{i}.png")
+        cv2.imwrite(str(photos[-1]), cv2.cvtColor(astronaut, cv2.COLOR_RGB2BGR))
+    doc = build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    assert not doc["refined"] and any("same angle" in w for w in doc["warnings"])
+    assert read_blendshapes(tmp_path / "out").deltas.shape == (53, 468, 3)
+    assert oct((tmp_path / "out").stat().st_mode & 0o777) == oct(0o755)
