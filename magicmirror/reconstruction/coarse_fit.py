@@ -51,15 +51,6 @@ def intrinsics(focal_factor: float, width: int, height: int) -> np.ndarray:
     return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
 
 
-def project(points: np.ndarray, rvecs: np.ndarray, tvecs: np.ndarray, focal: np.ndarray,
-            centres: np.ndarray) -> np.ndarray:
-    """(v, m, 3) or (m, 3) model points, (v, 3) rvecs, (v, 3) t, (v,) focal px, (v, 2) -> (v, m, 2) px."""
-    R = Rotation.from_rotvec(rvecs).as_matrix()  # (v, 3, 3)
-    pts = np.broadcast_to(points, (len(rvecs),) + points.shape[-2:])
-    cam = np.einsum("vij,vmj->vmi", R, pts) + tvecs[:, None, :]
-    return cam[..., :2] / cam[..., 2:3] * focal[:, None, None] + centres[:, None, :]
-
-
 def _init_pose(L0: np.ndarray, lm2d: np.ndarray, K: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     inner = np.setdiff1d(np.arange(468), FACE_OVAL)
     rvec0 = Rotation.from_matrix(FRONTAL).as_rotvec()
