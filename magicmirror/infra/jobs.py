@@ -127,5 +127,10 @@ class JobStore:
                 out.append((entry_id, json.loads(fields["data"])))
         return out
 
+    def expire(self, job_id: str, seconds: int, pipe: redis.client.Pipeline | None = None) -> None:
+        target = pipe if pipe is not None else self.r
+        target.expire(job_key(job_id), seconds)
+        target.expire(events_key(job_id), seconds)
+
     def delete(self, job_id: str) -> None:
         self.r.delete(job_key(job_id), events_key(job_id))

@@ -44,8 +44,9 @@ class Claim:
 
 class JobQueue:
     def __init__(self, client: redis.Redis, name: str = "static",
-                 visibility_timeout_s: float = 30.0) -> None:
+                 visibility_timeout_s: float = 30.0, retention_s: int | None = None) -> None:
         self.r = client
+        self.retention_s = retention_s  # finished jobs and their events expire after this
         self.name = name
         self.stream = f"{KEY_PREFIX}:queue:{name}"
         self.dead_letter = f"{self.stream}:dead"
@@ -85,6 +86,16 @@ class JobQueue:
             lag = len(self.r.xrange(self.stream, min=f"({last}", max="+", count=10_000))
         return {"lag": int(lag or 0), "pending": int(group.get("pending", 0)),
                 "dead": int(self.r.xlen(self.dead_letter))}
+
+    def prune_consumers(self, idle_s: float = 3600.0) -> list[str]:
+        """Forget consumers (old worker processes) idle for idle_s with nothing pending."""
+        self.ensure_group()
+        gone = []
+        for consumer in self.r.xinfo_consumers(self.stream, GROUP):
+            if consumer["pending"] == 0 and consumer["idle"] > idle_s * 1000:
+                self.r.xgroup_delconsumer(self.stream, GROUP, consumer["name"])
+                gone.append(consumer["name"])
+        return gone
 
     # -- claiming -----------------------------------------------------------------------------
 
@@ -175,6 +186,8 @@ class JobQueue:
                     return False
                 pipe.multi()
                 self.jobs.save(claim.job, pipe)
+                if self.retention_s and claim.job.state.finished:
+                    self.jobs.expire(claim.job.job_id, self.retention_s, pipe)
                 pipe.xack(self.stream, GROUP, claim.entry_id)
                 if extra and extra[0] == "requeue":
                     pipe.xadd(self.stream, {"job_id": extra[1]})

@@ -29,6 +29,7 @@ class CommonSettings(BaseSettings):
     queue_name: str = "static"
     visibility_timeout_s: float = Field(30.0, description="a silent worker's job is reclaimed after this")
     max_attempts: int = Field(3, description="attempts per job before it fails for good")
+    job_retention_s: int = Field(30 * 86400, description="finished jobs and their events are kept this long")
 
     @property
     def storage_dir(self) -> Path:

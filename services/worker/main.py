@@ -59,7 +59,8 @@ class Worker:
     def __init__(self, settings: WorkerSettings, client: redis.Redis | None = None) -> None:
         self.settings = settings
         self.r = client or connect(settings.require_redis_url())
-        self.queue = JobQueue(self.r, settings.queue_name, settings.visibility_timeout_s)
+        self.queue = JobQueue(self.r, settings.queue_name, settings.visibility_timeout_s,
+                              settings.job_retention_s)
         self.storage = LocalStorage(settings.storage_dir)
         self.avatars = AvatarStore(self.r)
         self.handlers: dict[str, Handler] = handlers()
@@ -155,6 +156,12 @@ def main() -> int:
     removed = worker.storage.sweep_staging(older_than_s=max(3600.0, 4 * settings.visibility_timeout_s))
     if removed:
         log.info("removed %d stale staging entries", removed)
+    try:
+        pruned = worker.queue.prune_consumers()
+        if pruned:
+            log.info("forgot %d idle consumers of stopped workers", len(pruned))
+    except UNAVAILABLE:
+        pass  # Redis not up yet: the loop below waits for it
     worker.run_forever()
     log.info("worker %s stopped", worker.consumer)
     return 0

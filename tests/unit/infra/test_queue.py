@@ -128,3 +128,23 @@ def test_queued_jobs_survive_a_redis_restart(tmp_path):
     claimed = [q.claim("w1", block_ms=100).job.job_id for _ in range(3)]
     server.stop()
     assert claimed == ids
+
+
+def test_finished_jobs_expire_after_the_retention(r):
+    q = JobQueue(r, "q10", retention_s=100)
+    job = q.enqueue(_job())
+    claim = q.claim("w1", block_ms=100)
+    assert r.ttl(f"mm:job:{job.job_id}") == -1  # running jobs never expire
+    q.complete(claim)
+    assert 0 < r.ttl(f"mm:job:{job.job_id}") <= 100 and 0 < r.ttl(f"mm:job:{job.job_id}:events") <= 100
+
+
+def test_idle_consumers_without_pending_entries_are_pruned(r):
+    q = JobQueue(r, "q11", visibility_timeout_s=60)
+    q.enqueue(_job())
+    q.enqueue(_job())
+    assert q.claim("busy", block_ms=100) is not None
+    q.complete(q.claim("idle", block_ms=100))
+    time.sleep(0.05)
+    assert q.prune_consumers(idle_s=0.01) == ["idle"]
+    assert [c["name"] for c in r.xinfo_consumers(q.stream, "workers")] == ["busy"]
