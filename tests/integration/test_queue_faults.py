@@ -144,3 +144,23 @@ def test_two_workers_share_the_queue_and_no_job_runs_twice(stack_factory):
         assert_canary_intact(stack, job.job_id, 2, idle=False)
     assert stack.storage.staging_entries() == []
     assert len(owners) == 2, f"one worker did everything: {owners}"
+
+
+def test_a_redis_restart_in_the_middle_of_a_job_does_not_lose_it(stack_factory):
+    stack = stack_factory(gateway=True, workers=1)
+    job = enqueue_canary(stack, steps=8, step_s=0.3)
+    deadline = time.monotonic() + 20
+    while stack.r.hget(f"mm:job:{job.job_id}", "stage") != "step 2/8":
+        assert time.monotonic() < deadline, stack.logs()
+        time.sleep(0.02)
+    stack.redis.stop()
+    reply = httpx.get(stack.url(f"/v1/jobs/{job.job_id}"), headers=stack.headers("a"))
+    assert reply.status_code == 503 and reply.headers["Retry-After"] == "2"
+    assert "try again" in reply.json()["detail"]
+    time.sleep(1.5)
+    stack.redis.start()
+    done = wait_state(stack, job.job_id, {"done", "failed"})
+    assert done["state"] == "done", done
+    assert_canary_intact(stack, job.job_id, 8)
+    with stack.client("a") as client:
+        assert client.get(f"/v1/jobs/{job.job_id}").json()["state"] == "done"
