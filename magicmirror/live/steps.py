@@ -30,7 +30,7 @@ def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
     try:
         with Image.open(io.BytesIO(frame.image)) as img:
             w, h = img.size
-    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError, Image.DecompressionBombError) as exc:
         raise InputError(f"{name}: not a readable JPEG/WebP ({exc})") from None
     if (w, h) != (frame.width, frame.height):
         raise InputError(f"{name}: image is {w}x{h} but the frame says {frame.width}x{frame.height}")
