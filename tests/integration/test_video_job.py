@@ -30,12 +30,16 @@ def test_video_job_outputs_weights_animated_glb_and_preview(stack, faces_dir, tm
         assert set(done["assets"]) == {"weights.json", "weights.csv", "caricature_animated.glb", "preview.mp4"}
         paths = {p.name: p for p in mm.download_job_assets(job["job_id"], tmp_path)}
     doc = json.loads(paths["weights.json"].read_text())
-    names = doc["blendshape_names"]
+    names = doc["names"]
     assert len(doc["frames"]) == frames and "jawOpen" in names
     assert all(0.0 <= w <= 1.0 for f in doc["frames"] for w in f["weights"])
     assert sum(f["lost"] for f in doc["frames"]) < frames * 0.1
     jaw = [f["weights"][names.index("jawOpen")] for f in doc["frames"]]
     assert max(jaw) - min(jaw) > 0.05  # a talking face opens its mouth
+    from magicmirror.translation.avatar import read_weights_json
+
+    weights, fps = read_weights_json(paths["weights.json"], tuple(names))  # `magicmirror translate` reads it
+    assert weights.shape == (frames, len(names)) and fps == doc["fps"]
     rows = list(csv.reader(io.StringIO(paths["weights.csv"].read_text())))
     assert rows[0][:3] == ["frame", "time_s", "lost"] and len(rows) == frames + 1
     scene = trimesh.load(paths["caricature_animated.glb"])

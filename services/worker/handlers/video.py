@@ -1,10 +1,13 @@
 """The offline video job (the paper's title task): a face video → the avatar's caricature acting it.
 
-Per frame, the live pipeline's named steps (magicmirror.live.steps: landmarks → track → F(w)) and,
-where a trained translator exists for the avatar's face model, translation to the caricature
-domain; then the outputs: weights.json and weights.csv (per-frame ARKit-named weights and head
-pose), caricature_animated.glb (morph-target animation) and preview.mp4 (input | caricature render).
-Args: video (storage key), avatar_id. Outputs go to `jobs/<job_id>/`, published in one rename.
+Per frame, the live pipeline's named steps (magicmirror.live.steps: landmarks → track); then the
+weight sequence is translated to caricature vertices with temporal smoothing
+(magicmirror.translation.avatar.translate_weights) where a trained translator exists for the
+avatar's face model (else the regular face F(w) is used); then the outputs: weights.json (the
+format `magicmirror track` writes and `magicmirror translate` reads) and weights.csv,
+caricature_animated.glb (morph-target animation, textured like the avatar when it has a texture)
+and preview.mp4 (input | caricature render). Args: video (storage key), avatar_id. Outputs go to
+`jobs/<job_id>/`, published in one rename.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ GREY = np.full((8, 8, 3), 200, np.uint8)
 @dataclass
 class Track:
     """Per-frame results of a video: weights (F, k), rotations (F, 3, 3), translations (F, 3) cm,
-    lost (F,) bool, caricature vertices (F, n, 3) cm model frame; lost frames repeat the last pose."""
+    lost (F,) bool; lost frames repeat the last pose and weights."""
 
     names: tuple[str, ...]
     fps: float
@@ -39,21 +42,36 @@ class Track:
     rotations: list[np.ndarray] = field(default_factory=list)
     translations: list[np.ndarray] = field(default_factory=list)
     lost: list[bool] = field(default_factory=list)
-    vertices: list[np.ndarray] = field(default_factory=list)
 
 
-def make_translator(face_model: str):
-    """The caricature translator for the face model, or None (then outputs stay regular)."""
+def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
+    """(F, k) weights -> ((F, n, 3) float32 cm vertices, translated?): the caricature where a
+    trained translator exists for the face model, else the regular face F(w)."""
     try:
+        from magicmirror.translation.avatar import translate_weights
         from magicmirror.translation.serving import Translator
 
-        return Translator.create(face_model, threads=1)
+        translator = Translator.create(model.face_model, threads=1)
     except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
-        log.warning("no caricature translator for %s (%s); the outputs use the regular face", face_model, exc)
-        return None
+        log.warning("no caricature translator for %s (%s); the outputs use the regular face",
+                    model.face_model, exc)
+        return model.evaluate(weights.astype(np.float32)).astype(np.float32), False
+    return translate_weights(translator, model, weights).astype(np.float32), True
 
 
-def track_video(path: Path, model, translator, progress) -> Track:
+def avatar_texture(avatar_dir: Path, pack) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(texture RGB, uv, triangle_uv): the avatar's own (texture.png + regular.obj UVs) when it has
+    one, else a flat grey on the face model's UVs."""
+    from magicmirror.translation.avatar import read_obj_uv
+
+    png, uvs = avatar_dir / "texture.png", read_obj_uv(avatar_dir / "regular.obj")
+    image = cv2.imread(str(png), cv2.IMREAD_COLOR) if png.is_file() and uvs is not None else None
+    if image is None:
+        return GREY, pack.uv, pack.triangle_uv
+    return cv2.cvtColor(image, cv2.COLOR_BGR2RGB), *uvs
+
+
+def track_video(path: Path, model, progress) -> Track:
     from magicmirror.live import steps
     from magicmirror.live.pipeline import default_camera
     from magicmirror.perception import VideoFaceTracker, create_landmarker
@@ -70,15 +88,11 @@ def track_video(path: Path, model, translator, progress) -> Track:
         result, state = steps.track_frame(tracker, state, steps.find_landmarks(face_tracker, rgb), camera)
         if not result.lost:
             weights, R, t = result.weights, result.R, result.t
-        vertices = steps.regular_vertices(model, weights)
-        if translator is not None:
-            vertices = translator.translate(vertices)
         out.times.append(time_s)
         out.weights.append(np.asarray(weights, np.float64))
         out.rotations.append(np.asarray(R, np.float64))
         out.translations.append(np.asarray(t, np.float64))
         out.lost.append(bool(result.lost))
-        out.vertices.append(np.asarray(vertices, np.float32))
         if index % 10 == 0:
             progress("tracking", index / max(info.frame_count, index + 1))
     if not out.times:
@@ -95,7 +109,7 @@ def write_weights(track: Track, folder: Path) -> None:
               for i, (t, lost, weights, R, tr) in enumerate(zip(track.times, track.lost, track.weights,
                                                                 track.rotations, track.translations,
                                                                 strict=True))]
-    doc = {"fps": track.fps, "blendshape_names": list(track.names), "frames": frames}
+    doc = {"fps": track.fps, "names": list(track.names), "frames": frames}
     (folder / "weights.json").write_text(json.dumps(doc))
     with open(folder / "weights.csv", "w", newline="") as f:
         writer = csv.writer(f)
@@ -104,28 +118,30 @@ def write_weights(track: Track, folder: Path) -> None:
             writer.writerow([i, f"{t:.4f}", int(lost), *(f"{w:.5f}" for w in weights)])
 
 
-def write_preview(track: Track, video: Path, pack, folder: Path, progress) -> None:
-    """preview.mp4: each input frame beside the caricature rendered from the front, same height."""
+def write_preview(vertices: np.ndarray, fps: float, video: Path, triangles, texture, folder: Path,
+                  progress) -> None:
+    """preview.mp4: each input frame beside the caricature (vertices (F, n, 3) cm) rendered from
+    the front, at the same height; texture = (RGB, uv, triangle_uv)."""
     from magicmirror.texture.render import orbit_camera, render
 
-    camera = orbit_camera(track.vertices[0], 0.0, size=PREVIEW_HEIGHT)
+    camera = orbit_camera(vertices[0], 0.0, size=PREVIEW_HEIGHT)
     writer = None
     try:
         for index, _, rgb in iter_frames(video):
-            if index >= len(track.vertices):
+            if index >= len(vertices):
                 break
             scale = PREVIEW_HEIGHT / rgb.shape[0]
             left = cv2.resize(rgb, (max(2, round(rgb.shape[1] * scale / 2) * 2), PREVIEW_HEIGHT))
-            right, _ = render(track.vertices[index], pack.triangles, pack.uv, pack.triangle_uv, GREY, camera)
+            right, _ = render(vertices[index], triangles, texture[1], texture[2], texture[0], camera)
             frame = np.concatenate([left, right], axis=1)
             if writer is None:
                 writer = cv2.VideoWriter(str(folder / "preview.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                         track.fps, (frame.shape[1], frame.shape[0]))
+                                         fps, (frame.shape[1], frame.shape[0]))
                 if not writer.isOpened():
                     raise RuntimeError("OpenCV cannot write MP4 here (no encoder)")
             writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
             if index % 10 == 0:
-                progress("preview", index / len(track.vertices))
+                progress("preview", index / len(vertices))
     finally:
         if writer is not None:
             writer.release()
@@ -149,19 +165,22 @@ class VideoHandler(Handler):
             raise InputError("the avatar's blendshapes or the uploaded video are missing from storage")
         model = load_blendshapes(blendshapes)
         pack = load_face_model(model.face_model)
-        translator = make_translator(model.face_model)
-        track = track_video(video, model, translator, lambda s, f: ctx.progress(s, 0.05 + 0.6 * f))
+        track = track_video(video, model, lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
+        ctx.progress("translating", 0.6)
+        frames, translated = caricature_frames(model, np.stack(track.weights))
+        texture = avatar_texture(blendshapes.parent, pack)
         staging = ctx.staging()
         ctx.progress("writing weights", 0.66)
         write_weights(track, staging)
         ctx.progress("animated glb", 0.7)
-        write_animated_glb(staging / "caricature_animated.glb", np.stack(track.vertices), pack.triangles,
-                           track.fps, uv=pack.uv, triangle_uv=pack.triangle_uv)
-        write_preview(track, video, pack, staging, lambda s, f: ctx.progress(s, 0.72 + 0.26 * f))
+        write_animated_glb(staging / "caricature_animated.glb", frames, model.triangles, track.fps,
+                           texture=texture[0], uv=texture[1], triangle_uv=texture[2])
+        write_preview(frames, track.fps, video, model.triangles, texture, staging,
+                      lambda s, f: ctx.progress(s, 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while the video was processed")
         ctx.storage.publish_folder(staging, f"jobs/{job.job_id}")
         return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": len(track.times),
-                "lost_frames": int(sum(track.lost)), "caricature": translator is not None}
+                "lost_frames": int(sum(track.lost)), "caricature": translated}
