@@ -12,6 +12,7 @@ import numpy as np
 
 from magicmirror.errors import InputError
 from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture.face_region import frontal_face_triangles
 from magicmirror.texture.labeling import best_view_labels, graph_cut_labels, seam_energy
 from magicmirror.texture.poisson import poisson_fuse
 from magicmirror.texture.projection import TexelSurface, ViewSample, sample_view, texel_surface
@@ -128,7 +129,9 @@ def build_texture(images: list[np.ndarray], cameras: list[ViewCamera], vertices:
     vertices (n, 3) float cm model frame; triangles (f, 3) int counter-clockwise from outside;
     uv (n_uv, 2) in [0, 1] v up with triangle_uv (f, 3), or None for xatlas; style: a `--style`
     value (style_spec.py) or a Stylizer; size: texture side in texels; progress: called with 0..1;
-    face_triangles (f,) bool: the face region for fill_fraction (default: all triangles).
+    face_triangles (f,) bool: the face region for fill_fraction (default: the triangles seen from
+    straight ahead, face_region.frontal_face_triangles; pass the face-oval version when landmarks
+    are at hand).
     """
     report = progress or (lambda _f: None)
     vertices = np.asarray(vertices, np.float64)
@@ -138,6 +141,8 @@ def build_texture(images: list[np.ndarray], cameras: list[ViewCamera], vertices:
     timings: dict[str, float] = {}
     t = time.perf_counter()
     layout = choose_layout(vertices, triangles, uv, triangle_uv)
+    if face_triangles is None:
+        face_triangles = frontal_face_triangles(vertices, triangles)
     surface = texel_surface(vertices, triangles, layout, size, face_triangles)
     timings["uv"] = time.perf_counter() - t
     report(0.1)

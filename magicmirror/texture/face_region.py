@@ -14,9 +14,9 @@ FACE_OVAL = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 361, 288, 397, 365
              377, 152, 148, 176, 149, 150, 136, 172, 58, 132, 93, 234, 127, 162, 21, 54, 103, 67, 109)
 
 
-def frontal_face_triangles(vertices: np.ndarray, triangles: np.ndarray, oval: np.ndarray,
+def frontal_face_triangles(vertices: np.ndarray, triangles: np.ndarray, oval: np.ndarray | None = None,
                            resolution: int = 512) -> np.ndarray:
-    """(f,) bool: triangles visible from the front inside the polygon `oval`.
+    """(f,) bool: triangles visible from the front (inside the polygon `oval` when given).
 
     vertices (n, 3) cm model frame; triangles (f, 3); oval (k, 3) cm, the face-oval landmarks in
     loop order (e.g. FaceModel.landmark_vertices(b0)[FACE_OVAL]).
@@ -30,7 +30,10 @@ def frontal_face_triangles(vertices: np.ndarray, triangles: np.ndarray, oval: np
 
     raster = rasterize(to_pixels(vertices), triangles, resolution, resolution, depth=-vertices[:, 2])
     inside = np.zeros((resolution, resolution), np.uint8)
-    cv2.fillPoly(inside, [np.round(to_pixels(np.asarray(oval, np.float64)) - 0.5).astype(np.int32)], 1)
+    if oval is None:
+        inside[:] = 1
+    else:
+        cv2.fillPoly(inside, [np.round(to_pixels(np.asarray(oval, np.float64)) - 0.5).astype(np.int32)], 1)
     hit = raster.triangle[(inside > 0) & raster.mask]
     out = np.zeros(len(triangles), bool)
     out[np.unique(hit)] = True
