@@ -22,7 +22,9 @@ CM_TO_M = 0.01
 class FaceMesh:
     """vertices (n, 3) cm; triangles (f, 3) int, counter-clockwise from outside; deltas (k, n, 3) cm
     morph targets; names k target names; uv (n, 2) per-vertex texture coordinates in [0, 1], v up,
-    or None; texture (h, w, 3) uint8 RGB (row 0 at v = 1) or None."""
+    or None; texture (h, w, 3) uint8 RGB (row 0 at v = 1) or None; source_vertex (n,) int, the
+    model vertex each mesh vertex copies where uv seams split vertices, or None (same order): stored
+    in mesh.extras.sourceVertex so a client can drive the mesh with model-topology vertices."""
 
     vertices: np.ndarray
     triangles: np.ndarray
@@ -30,6 +32,7 @@ class FaceMesh:
     names: tuple[str, ...]
     uv: np.ndarray | None = None
     texture: np.ndarray | None = None
+    source_vertex: np.ndarray | None = None
 
 
 def split_uv_seams(triangles: np.ndarray, uv: np.ndarray, triangle_uv: np.ndarray
@@ -78,10 +81,15 @@ def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> i
     primitive = {"attributes": attributes, "indices": indices, "mode": 4,
                  "material": builder.add("materials", material)}
     gltf_mesh = {"name": name, "primitives": [primitive]}
+    extras: dict = {}
     if targets:
         primitive["targets"] = targets
         gltf_mesh["weights"] = [0.0] * len(targets)
-        gltf_mesh["extras"] = {"targetNames": list(mesh.names)}
+        extras["targetNames"] = list(mesh.names)
+    if mesh.source_vertex is not None:
+        extras["sourceVertex"] = np.asarray(mesh.source_vertex, np.int64).tolist()
+    if extras:
+        gltf_mesh["extras"] = extras
     node = builder.add("nodes", {"name": name, "mesh": builder.add("meshes", gltf_mesh)})
     return node
 
