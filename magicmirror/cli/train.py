@@ -72,6 +72,35 @@ def cached_data(model: FaceModel, config, cache_dir: Path):
     return data
 
 
+def save_checkpoint(trained, path: Path) -> None:
+    """The PyTorch modules (for the benchmark's ONNX-vs-PyTorch check and ablations); kept in the
+    cache, never shipped."""
+    import torch
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    torch.save({k: getattr(trained, k) for k in ("vae_x", "vae_y", "id_y", "g", "f", "config", "log")},
+               path.with_name(path.name + ".part"))
+    path.with_name(path.name + ".part").replace(path)
+
+
+def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None) -> int:
+    """Re-export ONNX from the last training's checkpoint (after an export-format change)."""
+    import torch
+
+    from magicmirror.translation.export import export_models
+    from magicmirror.translation.serving import PACKAGED
+
+    if not checkpoint.is_file():
+        raise InputError(f"{checkpoint}: no training checkpoint (run `magicmirror train` first)")
+    ck = torch.load(checkpoint, weights_only=False)
+    out = out or (PACKAGED / model.name if model.name == "builtin" else checkpoint.parent)
+    meta = json.loads((out / "meta.json").read_text()) if (out / "meta.json").is_file() else {
+        "face_model": model.name, "mu_smo": 1e-3}
+    export_models(out, ck["vae_x"], ck["vae_y"], ck["id_y"], ck["g"], model.triangles, meta)
+    print(f"weights written to {out}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from magicmirror.translation.data import DataConfig, DomainSet, TranslationData
     from magicmirror.translation.export import export_models
@@ -80,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
 
     settings = get_settings()
     model = resolve_face_model(args.face_model)
+    checkpoint = settings.cache_dir / "translation" / model.name / "checkpoint.pt"
+    if args.export_only:
+        return export_checkpoint(checkpoint, model, Path(args.out) if args.out else None)
     dconf = DataConfig(seed=args.seed) if not args.quick else DataConfig(
         regular_identities=20, regular_expressions=10, caricature_base=200,
         caricature_expr_identities=20, caricature_expressions=8, test_identities=4, test_expressions=4)
@@ -106,6 +138,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"{stage} done: {json.dumps(log[stage][-1])}")
 
     trained = train_all(model, data, tconf, on_stage)
+    save_checkpoint(trained, checkpoint)
     export_models(out, trained.vae_x, trained.vae_y, trained.id_y, trained.g, model.triangles,
                   {"face_model": model.name, "mu_smo": 1e-3, "data": asdict(dconf),
                    "final_losses": {k: trained.log[k][-1] for k in ("vae_x", "vae_y", "cyclegan")}})
@@ -122,4 +155,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
+    p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")
     p.set_defaults(func=run)

@@ -1,7 +1,8 @@
 """Export trained translation networks to ONNX (serving needs only ONNX Runtime) + metadata.
 
 A weights folder holds:
-  encoder_g.onnx  vertices (b, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x))
+  encoder_g.onnx  vertices (b, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x)), and
+                  residual (b, n, 3) cm: x outside the X VAE's linear span (MeshVAE.linear_residual)
   decoder.onnx    code (b, latent_y) -> vertices (b, n, 3) float32 cm: D_Y
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
@@ -27,8 +28,8 @@ class EncoderG(torch.nn.Module):
         super().__init__()
         self.vae_x, self.g = vae_x, g
 
-    def forward(self, vertices: torch.Tensor) -> torch.Tensor:
-        return self.g(self.vae_x.encode(vertices)[0])
+    def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.g(self.vae_x.encode(vertices)[0]), self.vae_x.linear_residual(vertices)
 
 
 class Decoder(torch.nn.Module):
@@ -53,11 +54,11 @@ def triangles_checksum(triangles: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(triangles, dtype=np.int32).tobytes()).hexdigest()[:16]
 
 
-def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: tuple[str, str]) -> None:
+def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: tuple[str, ...]) -> None:
     module.eval()
-    torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=[names[1]],
-                      dynamic_axes={names[0]: {0: "batch"}, names[1]: {0: "batch"}},
-                      opset_version=17, dynamo=False)
+    # The TorchScript exporter: the torch.export-based one needs onnxscript, which we do not ship.
+    torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=list(names[1:]),
+                      dynamic_axes={n: {0: "batch"} for n in names}, opset_version=17, dynamo=False)
 
 
 def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityHead, g: LatentMap,
@@ -68,7 +69,7 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
     x = vae_x.mean[None].clone()
     with torch.no_grad():
         code = g(vae_x.encode(x)[0])
-    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code")),
+    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code", "residual")),
              "decoder.onnx": (Decoder(vae_y), code, ("code", "vertices")),
              "identity.onnx": (IdentityNet(vae_y, id_y), x, ("vertices", "feature"))}
     for name, (module, example, io) in parts.items():

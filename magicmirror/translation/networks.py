@@ -99,21 +99,59 @@ class MeshVAE(nn.Module):
             c = c_out
         self.out_conv = ChebConv(hierarchy.laplacians[0], c, 3, k)
         self.act = nn.ELU()
+        # Linear paths beside the graph-convolution paths (ours): initialised to the training
+        # set's whitened principal components they make the VAE start as PCA, and the
+        # convolutions learn the non-linear residual. Measured: the reconstruction error after a
+        # few CPU epochs drops several-fold; the cost is two (3n × latent) products per shape.
+        n = hierarchy.sizes[0]
+        self.enc_skip = nn.Linear(3 * n, latent, bias=False)
+        self.dec_skip = nn.Linear(latent, 3 * n, bias=False)
+
+    @torch.no_grad()
+    def init_linear_paths(self, vertices: np.ndarray) -> None:
+        """Set the linear paths to the whitened PCA of vertices (m, n, 3) cm and zero the
+        convolution paths' last layers, so that the VAE starts as exactly that PCA."""
+        z = ((vertices - self.mean.numpy()) / float(self.scale)).reshape(len(vertices), -1)
+        _, s, vt = np.linalg.svd(z, full_matrices=False)
+        # Only components with real variance: whitening a rounding-noise direction would amplify
+        # any off-span input (a real avatar's face) by ~1e6 in that code entry.
+        k = int(min(self.latent, np.sum(s > 1e-4 * s[0])))
+        std = s[:k] / np.sqrt(max(1, len(z) - 1))
+        self.enc_skip.weight.zero_()
+        self.dec_skip.weight.zero_()
+        self.enc_skip.weight[:k] = torch.from_numpy((vt[:k] / std[:, None]).astype(np.float32))
+        self.dec_skip.weight[:, :k] = torch.from_numpy((vt[:k].T * std[None, :]).astype(np.float32))
+        for layer in (self.fc_mu, self.out_conv.linear):
+            layer.weight.zero_()
+            layer.bias.zero_()
+        # Start with a small posterior σ (e^-4): unit noise in whitened PCA space would be as
+        # large as the data's own variation.
+        self.fc_logvar.weight.zero_()
+        self.fc_logvar.bias.fill_(-8.0)
 
     def encode(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(b, n, 3) cm -> μ, log σ² each (b, latent)."""
-        h = ((vertices - self.mean) / self.scale).transpose(0, 1)
+        x = (vertices - self.mean) / self.scale
+        h = x.transpose(0, 1)
         for conv, pool in zip(self.enc_convs, self.enc_pools, strict=True):
             h = pool(self.act(conv(h)))
         h = h.transpose(0, 1).reshape(vertices.shape[0], -1)
-        return self.fc_mu(h), self.fc_logvar(h)
+        return self.fc_mu(h) + self.enc_skip(x.reshape(x.shape[0], -1)), self.fc_logvar(h)
+
+    def linear_residual(self, vertices: torch.Tensor) -> torch.Tensor:
+        """(b, n, 3) cm -> the part of each shape outside the linear (PCA) paths' span, cm: the
+        personal detail the domain's shape space cannot represent (zero on training shapes)."""
+        x = ((vertices - self.mean) / self.scale).reshape(vertices.shape[0], -1)
+        back = self.dec_skip(self.enc_skip(x))
+        return vertices - self.mean - self.scale * back.reshape(vertices.shape)
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         """(b, latent) -> (b, n, 3) cm."""
         h = self.fc_dec(z).reshape(z.shape[0], *self.bottleneck).transpose(0, 1)
         for up, conv in zip(self.dec_ups, self.dec_convs, strict=True):
             h = self.act(conv(up(h)))
-        return self.mean + self.scale * self.out_conv(h).transpose(0, 1)
+        skip = self.dec_skip(z).reshape(z.shape[0], -1, 3)
+        return self.mean + self.scale * (self.out_conv(h).transpose(0, 1) + skip)
 
     def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         mu, logvar = self.encode(vertices)

@@ -1,5 +1,9 @@
 """Per-frame 3D style translation with ONNX Runtime only (no torch): encode → G → smooth → decode.
 
+The caricature is D_Y(ȳ*) plus the input's residual outside the X VAE's linear shape space, so a
+real avatar keeps the personal detail the generated training space cannot represent (zero for
+faces inside that space).
+
 `Translator.create(name)` loads a weights folder (magicmirror.translation.export) once per process
 and returns a per-session object holding the Eq. 22 smoother's state; several sessions share the
 inference sessions. Vertices are (n, 3) float32 cm in the model frame with the pose removed.
@@ -80,7 +84,11 @@ class Translator:
 
     def encode(self, vertices: np.ndarray) -> np.ndarray:
         """(m, n, 3) cm -> (m, latent_y) translated codes G(E_X(x))."""
-        return self._encoder.run(None, {"vertices": self._check(vertices)})[0]
+        return self._encode(self._check(vertices))[0]
+
+    def _encode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out = self._encoder.run(None, {"vertices": x})
+        return out[0], (out[1] if len(out) > 1 else np.zeros_like(x))  # older exports: no residual
 
     def decode(self, codes: np.ndarray) -> np.ndarray:
         """(m, latent_y) -> (m, n, 3) cm caricatures D_Y(ȳ)."""
@@ -89,14 +97,15 @@ class Translator:
     def translate(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
         """One frame (n, 3) cm -> its caricature (n, 3) cm, smoothed in Ȳ with this session's history."""
         x = self._check(vertices)
-        code = self.smoother(self.encode(x[None])[0])
-        y = self.decode(code[None])[0]
+        code, residual = self._encode(x[None])
+        y = self.decode(self.smoother(code[0])[None])[0] + residual[0]
         return apply_strength(x, y, self.strength if strength is None else strength)
 
     def translate_batch(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
         """Independent shapes (m, n, 3) -> (m, n, 3), no temporal smoothing (e.g. blendshapes)."""
         x = self._check(vertices)
-        y = self.decode(self.encode(x))
+        code, residual = self._encode(x)
+        y = self.decode(code) + residual
         s = self.strength if strength is None else strength
         return np.stack([apply_strength(a, b, s) for a, b in zip(x, y, strict=True)])
 

@@ -19,7 +19,13 @@ from magicmirror.translation import losses as L
 from magicmirror.translation.data import DomainSet, TranslationData
 from magicmirror.translation.hierarchy import build_hierarchy
 from magicmirror.translation.landmarks import EXPRESSION_LANDMARKS, landmark_gather
-from magicmirror.translation.networks import IdentityHead, LatentMap, MeshDiscriminator, MeshVAE
+from magicmirror.translation.networks import (
+    IdentityHead,
+    LatentMap,
+    MeshDiscriminator,
+    MeshVAE,
+    ShapeMap,
+)
 
 
 @dataclass
@@ -48,6 +54,7 @@ class TrainConfig:
     use_ang: bool = True
     use_pair: bool = True
     ids_per_batch: int = 10
+    pca_init: bool = True        # ours: start the VAEs as PCA (networks.MeshVAE.init_linear_paths)
     seed: int = 0
     threads: int = 2
     progress: bool = True
@@ -101,14 +108,18 @@ def train_vae(model: FaceModel, vertices: np.ndarray, labels: np.ndarray, latent
     mean = vertices.mean(0)
     hierarchy = build_hierarchy(model.neutral, model.triangles)
     vae = MeshVAE(hierarchy, mean, _scale(vertices, mean), latent, config.channels, config.cheb_k)
+    if config.pca_init:
+        vae.init_linear_paths(vertices[rng.permutation(len(vertices))[:4000]])
     lab = labels[labels >= 0]
     remap = np.full(labels.max(initial=0) + 1, -1, np.int64)
     remap[np.unique(lab)] = np.arange(len(np.unique(lab)))
     head = IdentityHead(latent, max(1, len(np.unique(lab))))
     lm = _lm_module(model)
     which = torch.as_tensor(EXPRESSION_LANDMARKS)
-    params = list(vae.parameters()) + list(head.parameters())
-    opt = torch.optim.Adam(params, lr=config.vae_lr)
+    skips = [vae.enc_skip.weight, vae.dec_skip.weight]
+    rest = [p for p in vae.parameters() if all(p is not q for q in skips)] + list(head.parameters())
+    # Adam moves every weight by ~lr a step: the PCA paths get a small rate so they stay precise.
+    opt = torch.optim.Adam([{"params": rest}, {"params": skips, "lr": config.vae_lr * 0.01}], lr=config.vae_lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, max(1, epochs))
     data = torch.from_numpy(vertices)
     ids = torch.from_numpy(np.where(labels >= 0, remap[np.maximum(labels, 0)], -1))
@@ -248,3 +259,49 @@ def train_all(model: FaceModel, data: TranslationData, config: TrainConfig,
     if on_stage:
         on_stage("cyclegan", log)
     return TrainedModels(vae_x, vae_y, id_y, g, f, config, log)
+
+
+def train_shape_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regular: DomainSet,
+                         caricature: DomainSet, config: TrainConfig) -> tuple[ShapeMap, list[dict]]:
+    """The 6.2 ablation: the same CycleGAN losses with G, F acting on vertex coordinates (no VAE
+    embedding). The VAEs only lend their normalization. Returns G and the loss log."""
+    torch.manual_seed(config.seed + 2)
+    rng = np.random.default_rng(config.seed + 2)
+    hierarchy = build_hierarchy(model.neutral, model.triangles)
+    scale = float(vae_y.scale)
+    mx, my = vae_x.mean.numpy(), vae_y.mean.numpy()
+    g, f = ShapeMap(mx, my, scale), ShapeMap(my, mx, scale)
+    disc_y, disc_x = MeshDiscriminator(hierarchy, my, scale), MeshDiscriminator(hierarchy, mx, scale)
+    lm = _lm_module(model)
+    vx, vy = torch.from_numpy(regular.vertices), torch.from_numpy(caricature.vertices)
+    lx, ly = torch.from_numpy(regular.identity.astype(np.int64)), torch.from_numpy(caricature.identity.astype(np.int64))
+    opt_g = torch.optim.Adam(list(g.parameters()) + list(f.parameters()), lr=config.lr, betas=(0.5, 0.999))
+    opt_d = torch.optim.Adam(list(disc_x.parameters()) + list(disc_y.parameters()), lr=config.lr, betas=(0.5, 0.999))
+    log = []
+    for epoch in range(config.gan_epochs):
+        bx = grouped_batches(regular.identity, config.batch, config.ids_per_batch, rng)
+        by = grouped_batches(caricature.identity, config.batch, config.ids_per_batch, rng)
+        sums: dict[str, float] = {}
+        for ix, iy in _bar(list(zip(bx, by, strict=False)), f"shape cyclegan {epoch + 1}/{config.gan_epochs}", config):
+            x, y = vx[ix], vy[iy]
+            gx, fy = g(x), f(y)
+            terms = {"adv": L.adversarial_generator(disc_y(gx)) + L.adversarial_generator(disc_x(fy)),
+                     "cyc": ((f(gx) - x).abs().mean() + (g(fy) - y).abs().mean()) / scale,
+                     "ang": (L.angle_loss(L.polygon_angles(lm(gx)), L.polygon_angles(lm(x)))
+                             + L.angle_loss(L.polygon_angles(lm(fy)), L.polygon_angles(lm(y)))),
+                     "pair": (L.contrastive_cosine((gx - g.mean_out).flatten(1), lx[ix], config.tau)
+                              + L.contrastive_cosine((fy - f.mean_out).flatten(1), ly[iy], config.tau))}
+            total = terms["adv"] + config.mu_cyc * terms["cyc"] + config.mu_ang * terms["ang"] + config.mu_pair * terms["pair"]
+            opt_g.zero_grad()
+            total.backward()
+            opt_g.step()
+            d = (L.adversarial_discriminator(disc_y(y), disc_y(gx.detach()))
+                 + L.adversarial_discriminator(disc_x(x), disc_x(fy.detach())))
+            opt_d.zero_grad()
+            d.backward()
+            opt_d.step()
+            for k, v in {**terms, "disc": d}.items():
+                sums[k] = sums.get(k, 0.0) + v.item()
+        log.append({"epoch": epoch + 1, **{k: v / max(1, len(bx)) for k, v in sums.items()}})
+    g.eval()
+    return g, log

@@ -15,10 +15,16 @@ def test_onnx_matches_pytorch(tiny_trained):
     x = data.regular_test.vertices[:4]
     with torch.no_grad():
         code = trained.g(trained.vae_x.encode(torch.from_numpy(x))[0])
-        ref = trained.vae_y.decode(code).numpy()
+        residual = trained.vae_x.linear_residual(torch.from_numpy(x)).numpy()
+        ref = trained.vae_y.decode(code).numpy() + residual
     t = Translator.create("synthetic", weights)
     np.testing.assert_allclose(t.encode(x), code.numpy(), atol=1e-4)
     np.testing.assert_allclose(t.translate_batch(x), ref, atol=1e-4)
+    # training shapes lie in the X VAE's linear span: next to no residual
+    with torch.no_grad():
+        train_res = trained.vae_x.linear_residual(torch.from_numpy(data.regular.vertices)).numpy()
+    spread = np.abs(data.regular.vertices - data.regular.vertices.mean(0)).max()
+    assert np.abs(train_res).max() < 0.05 * spread < np.abs(residual).max()
 
 
 def test_session_state_and_strength(tiny_trained):

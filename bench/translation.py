@@ -1,0 +1,187 @@
+"""3D style translation quality and speed (issue 6): ours vs the 6.3 baselines, 6.2 ablations.
+
+`python -m bench.translation [--weights DIR] [--quick]` evaluates on held-out generated identities
+(DataConfig's regular_test stream: identities never seen in training) of the builtin pack:
+- identity: cosine similarity of the caricature identity network's features (identity.onnx, trained
+  on Y) within a person across expressions and across people;
+- expression: Pearson correlation of the landmark-angle vector Θ of input and output (and the
+  stricter correlation of the changes ΔΘ from each person's neutral face);
+- exaggeration: mean RMS distance from the mean face, output over input, at strength 1;
+- baselines (per-frame EDFM; 3D-landmark EDFM + Laplacian deformation) at our exaggeration;
+- ablations with short trainings on the trained VAEs (no L_ang, no L_pair, shape-space CycleGAN)
+  and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
+- ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
+Writes bench/results/translation_quality.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import onnxruntime as ort
+
+from bench.common import median_ms, write_result
+from magicmirror.facemodel import load_builtin
+from magicmirror.translation import landmarks as lmk
+from magicmirror.translation.baselines import LandmarkLaplacianBaseline, edfm
+from magicmirror.translation.data import DataConfig, generate
+from magicmirror.translation.metrics import (
+    angle_correlation,
+    exaggeration_ratio,
+    expression_change_correlation,
+    identity_consistency,
+)
+from magicmirror.translation.serving import PACKAGED, Translator
+
+
+def _identity_net(weights: Path) -> ort.InferenceSession:
+    o = ort.SessionOptions()
+    o.intra_op_num_threads = 1
+    return ort.InferenceSession(str(weights / "identity.onnx"), o, providers=["CPUExecutionProvider"])
+
+
+def score(name: str, inputs: np.ndarray, outputs: np.ndarray, model, test, ident) -> dict:
+    """All quality metrics of one method's outputs (m, n, 3) for the test inputs (m, n, 3)."""
+    p, e = test.identity.max() + 1, len(test) // (test.identity.max() + 1)
+    feats = ident.run(None, {"vertices": outputs.astype(np.float32)})[0].reshape(p, e, -1)
+    th_in = lmk.polygon_angles(model.landmark_vertices(inputs))
+    th_out = lmk.polygon_angles(model.landmark_vertices(outputs))
+    neutral = ~np.any(test.expression > 0, axis=1)
+    flips = _flipped_fraction(inputs, outputs, model.triangles)
+    r = {"method": name, **{f"identity_{k}": v for k, v in identity_consistency(feats).items()},
+         "angle_correlation": angle_correlation(th_in, th_out),
+         "expression_change_correlation": expression_change_correlation(th_in, th_out, test.identity, neutral),
+         "exaggeration": exaggeration_ratio(inputs, outputs, model.neutral),
+         "flipped_triangles": flips}
+    print(f"{name:28s} id within {r['identity_within_mean']:.3f} across {r['identity_across_mean']:.3f} | "
+          f"Θ corr {r['angle_correlation']:.3f} ΔΘ corr {r['expression_change_correlation']:.3f} | "
+          f"exag {r['exaggeration']:.2f} | flips {flips:.4f}")
+    return r
+
+
+def _flipped_fraction(a: np.ndarray, b: np.ndarray, tri: np.ndarray) -> float:
+    def normals(v):
+        t = v[:, tri]
+        return np.cross(t[:, :, 1] - t[:, :, 0], t[:, :, 2] - t[:, :, 0])
+    return float(((normals(a) * normals(b)).sum(-1) < 0).mean())
+
+
+def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick: bool, ours_gain: float) -> dict:
+    """ONNX-vs-PyTorch agreement and the ablations; needs torch and the training checkpoint."""
+    import torch
+
+    from magicmirror.translation.training import (
+        TrainConfig,
+        train_cyclegan,
+        train_shape_cyclegan,
+        train_vae,
+    )
+    torch.set_num_threads(1)
+    ck = torch.load(ckpt_path, weights_only=False)
+    x = test.vertices
+    with torch.no_grad():
+        ref = ck["vae_y"].decode(ck["g"](ck["vae_x"].encode(torch.from_numpy(x))[0])).numpy()
+    onnx_out = Translator.create("builtin", weights).translate_batch(x)
+    out = {"onnx_vs_pytorch_max_abs_cm": float(np.abs(onnx_out - ref).max()), "ablations": []}
+    epochs = 1 if quick else 2
+    base = TrainConfig(gan_epochs=epochs, threads=1, progress=False)
+    variants = [("ours, short CycleGAN", {}), ("no L_ang", {"use_ang": False}), ("no L_pair", {"use_pair": False})]
+    for name, change in variants:
+        cfg = TrainConfig(**{**base.__dict__, **change})
+        t = time.perf_counter()
+        g, _, _ = train_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular, data.caricature_expr, cfg)
+        with torch.no_grad():
+            y = ck["vae_y"].decode(g(ck["vae_x"].encode(torch.from_numpy(x))[0])).numpy()
+        out["ablations"].append({**score(name, x, y, model, test, ident), "gan_epochs": epochs,
+                                 "train_seconds": time.perf_counter() - t})
+    t = time.perf_counter()
+    gs, _ = train_shape_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular, data.caricature_expr, base)
+    with torch.no_grad():
+        y = gs(torch.from_numpy(x)).numpy()
+    out["ablations"].append({**score("shape-space CycleGAN", x, y, model, test, ident), "gan_epochs": epochs,
+                             "train_seconds": time.perf_counter() - t})
+    out["vae_l_exp"] = _l_exp_ablation(model, data, test, quick, train_vae, TrainConfig)
+    return out
+
+
+def _l_exp_ablation(model, data, test, quick: bool, train_vae, TrainConfig) -> list[dict]:
+    """Fig. 12: X-VAE reconstruction of held-out shapes with and without L_exp (same short schedule)."""
+    import torch
+    rows = []
+    which = np.asarray(lmk.EXPRESSION_LANDMARKS)
+    for use in (True, False):
+        cfg = TrainConfig(threads=1, progress=False, use_exp=use)
+        vae, _, _ = train_vae(model, data.regular.vertices, data.regular.identity, cfg.latent_x, 1 if quick else 2, cfg, "x")
+        with torch.no_grad():
+            rec = vae(torch.from_numpy(test.vertices))[0].numpy()
+        lm_in, lm_out = model.landmark_vertices(test.vertices), model.landmark_vertices(rec)
+        rows.append({"method": f"X-VAE {'with' if use else 'without'} L_exp", "vae_epochs": 1 if quick else 2,
+                     "vertex_error_cm": float(np.linalg.norm(rec - test.vertices, axis=-1).mean()),
+                     "landmark_error_cm": float(np.linalg.norm(lm_out[:, which] - lm_in[:, which], axis=-1).mean()),
+                     "angle_correlation": angle_correlation(lmk.polygon_angles(lm_in), lmk.polygon_angles(lm_out))})
+        print(rows[-1])
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--weights", type=Path, default=PACKAGED / "builtin")
+    ap.add_argument("--checkpoint", type=Path, default=None, help="torch checkpoint (default: the cache)")
+    ap.add_argument("--quick", action="store_true", help="skip ablations, fewer timing runs")
+    args = ap.parse_args(argv)
+    model = load_builtin()
+    data = generate(model, DataConfig())
+    test = data.regular_test
+    ident = _identity_net(args.weights)
+    translator = Translator.create("builtin", args.weights)
+    x = test.vertices
+    ours = translator.translate_batch(x)
+    rows = [score("ours (VAE-CycleGAN)", x, ours, model, test, ident)]
+    gain = max(1.5, rows[0]["exaggeration"])
+    rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
+    idx, w = lmk.landmark_gather(model.triangles, model.landmark_triangles, model.landmark_barycentric,
+                                 np.asarray(lmk.EXPRESSION_LANDMARKS))
+    base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
+    rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
+    strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translator.translate_batch(x, s),
+                                                           model, test, ident).items() if k != "method"}}
+                 for s in (0.0, 0.5, 1.5, 2.0)]
+    seq = x[: test.identity.tolist().count(0)]
+    translator.reset()
+    timing = {"translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
+              "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
+              "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
+              "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100)}
+    timing["decoder_ms"] -= timing["encoder_g_ms"]
+    print(timing)
+    result = {"description": "builtin pack (468 vertices); held-out generated identities "
+                             f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
+                             "real tracked videos not scored (no tracked weights sequence with ground truth yet)",
+              "methods": rows, "strength_sweep": strengths, "timing": timing}
+    ckpt = args.checkpoint or Path.home() / ".cache/magicmirror/translation/builtin/checkpoint.pt"
+    if not args.quick and ckpt.is_file():
+        result.update(_torch_rows(model, data, args.weights, ckpt, test, ident, args.quick, gain))
+    elif not ckpt.is_file():
+        result["ablations_skipped"] = f"no training checkpoint at {ckpt}"
+    ok = rows[0]
+    result["acceptance"] = {
+        "identity_within_ge_0.95": ok["identity_within_mean"] >= 0.95,
+        "identity_across_le_0.7": ok["identity_across_mean"] <= 0.7,
+        "angle_correlation_ge_0.9": ok["angle_correlation"] >= 0.9,
+        "exaggeration_ge_1.5": ok["exaggeration"] >= 1.5,
+        "beats_baselines_identity": all(ok["identity_within_mean"] >= r["identity_within_mean"] for r in rows[1:]),
+        "beats_baselines_expression": all(ok["expression_change_correlation"] >= r["expression_change_correlation"]
+                                          for r in rows[1:]),
+        "translate_le_2ms": timing["translate_ms_median_1thread"] <= 2.0,
+        "onnx_vs_pytorch_le_1e-4": result.get("onnx_vs_pytorch_max_abs_cm", 1.0) <= 1e-4,
+    }
+    print(result["acceptance"])
+    print(write_result("translation_quality", result))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
