@@ -35,11 +35,13 @@ def _system(colour, labels, domain, template, lam):
     col = colour.reshape(v, -1, 3)
     lab = labels.ravel().astype(np.int64)
     lp, lq = lab[p], lab[q]
-    seen = (lp >= 0) & (lq >= 0)
-    a, b = np.where(seen, lp, 0), np.where(seen, lq, 0)
-    g = 0.5 * ((col[a, q] - col[a, p]) + (col[b, q] - col[b, p]))
-    g[~seen] = 0.0
-    f = np.where((lab[nodes] >= 0)[:, None], col[np.maximum(lab[nodes], 0), nodes], template[None, :])
+    composite = col[np.maximum(lab, 0), np.arange(h * w)]
+    g = composite[q] - composite[p]
+    seam = (lp != lq) & (lp >= 0) & (lq >= 0)
+    a, b, ps, qs = lp[seam], lq[seam], p[seam], q[seam]
+    g[seam] = 0.5 * ((col[a, qs] - col[a, ps]) + (col[b, qs] - col[b, ps]))
+    g[(lp < 0) | (lq < 0)] = 0.0
+    f = np.where((lab[nodes] >= 0)[:, None], composite[nodes], template[None, :])
     i, j = lookup[p], lookup[q]
     m = nodes.size
     degree = np.bincount(i, minlength=m) + np.bincount(j, minlength=m)
