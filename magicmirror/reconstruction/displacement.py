@@ -58,6 +58,8 @@ def sample_bilinear(img: np.ndarray, pts: np.ndarray, border: int = cv2.BORDER_R
     """(h, w) float32, (..., 2) px (pixel centres at +0.5) -> (...) bilinear samples."""
     flat = pts.reshape(-1, 2).astype(np.float32) - 0.5
     n = len(flat)
+    if n == 0:
+        return np.zeros(pts.shape[:-1], np.float32)
     width = 1024  # cv2.remap wants maps under 32767 rows: lay the points out as rows of 1024
     padded = np.zeros((-(-n // width) * width, 2), np.float32)
     padded[:n] = flat
