@@ -2,7 +2,8 @@
 
 `Bridge.run()` runs three tasks until the client leaves or the session ends:
   - inbound: validate each client message (wire.parse_client_message), answer a bad one with a
-    non-fatal Error, wrap a good one in a BusInput (gap-free index, receive time) and XADD it;
+    non-fatal Error, wrap a good one in a BusInput (gap-free index, receive time);
+  - writer: XADD the controls and the newest frame (older unsent frames are dropped, counted);
   - outbound: block on the session's out stream and forward each ServerMessage verbatim;
   - watch: every `watch_s`, check a service holds the session (lease) and re-register the
     session if Redis lost it (a restart without persistence). No holder for `no_owner_s`: the
@@ -55,6 +56,9 @@ class Bridge:
         self.index = 0
         self.end_reason: str | None = None
         self._done = asyncio.Event()
+        self._pending_frame: pb.BusInput | None = None
+        self._pending_controls: list[pb.BusInput] = []
+        self._wake_writer = asyncio.Event()
 
     async def admit(self, max_sessions: int) -> bool:
         """Count this session against its tenant's cap; False (and not counted) when full.
@@ -81,7 +85,8 @@ class Bridge:
         """Serve the session; returns why it ended. Always removes the session's keys."""
         sid = self.info.session_id
         await self._register()
-        tasks = [asyncio.create_task(c) for c in (self._inbound(), self._outbound(), self._watch())]
+        tasks = [asyncio.create_task(c) for c in
+                 (self._inbound(), self._writer(), self._outbound(), self._watch())]
         try:
             await self._done.wait()
         finally:
@@ -130,8 +135,11 @@ class Bridge:
             return False
 
     async def _inbound(self) -> None:
+        """Read the socket as fast as messages come; hand them to _writer without waiting on
+        Redis. Of frames that pile up while a write is in flight only the newest is kept (the
+        skipped ones leave gaps in the index, which the owner counts as dropped), so a slow bus
+        never backs frames up in the socket where no one could see how old they are."""
         bad_in_a_row = 0
-        stream = bus.stream_key(self.info.session_id, "in")
         while True:
             data = await self.receive()
             if data is None:
@@ -150,16 +158,36 @@ class Bridge:
                     return
                 continue
             bad_in_a_row = 0
-            if msg.WhichOneof("msg") == "frame":
-                self.counters.frames_received += 1
-            # The index is spent even if Redis refuses the entry: the owner counts the gap as dropped.
             self.index += 1
             entry = pb.BusInput(index=self.index, received_ts_ms=received, message=msg)
+            if msg.WhichOneof("msg") == "frame":
+                self.counters.frames_received += 1
+                self._pending_frame = entry  # replaces an unsent older frame: dropped
+            else:
+                self._pending_controls.append(entry)
+            self._wake_writer.set()
+
+    async def _writer(self) -> None:
+        """XADD what _inbound left: controls in order, then the newest frame. The index is spent
+        even if Redis refuses the entry (it is down): the owner counts the gap as dropped."""
+        stream = bus.stream_key(self.info.session_id, "in")
+        while True:
+            await self._wake_writer.wait()
+            self._wake_writer.clear()
+            entries = self._pending_controls
+            self._pending_controls = []
+            if self._pending_frame is not None:
+                entries.append(self._pending_frame)
+                self._pending_frame = None
+            entries.sort(key=lambda e: e.index)
             try:
-                await self.r.xadd(stream, {bus.FIELD: entry.SerializeToString()},
-                                  maxlen=bus.STREAM_MAXLEN, approximate=True)
+                pipe = self.r.pipeline(transaction=False)
+                for entry in entries:
+                    pipe.xadd(stream, {bus.FIELD: entry.SerializeToString()},
+                              maxlen=bus.STREAM_MAXLEN, approximate=True)
+                await pipe.execute()
             except UNAVAILABLE:
-                pass  # Redis is down: this frame is dropped; the watch task reports the outage
+                pass  # Redis is down: these are dropped; the watch task sees the outage
 
     async def _outbound(self) -> None:
         stream = bus.stream_key(self.info.session_id, "out")

@@ -34,6 +34,8 @@ return 0
 
 @dataclass(frozen=True)
 class LeaseTiming:
+    # 1.0 s leases were lost by a live owner on the machine at load 12 (its main thread starved
+    # while three sessions loaded models), so: 1.5 s, renewed every 0.4 s.
     lease_s: float = 1.5   # how long a lease lives without renewal
     renew_s: float = 0.4   # how often the owner renews
     scan_s: float = 0.2    # how often an instance looks for unowned sessions

@@ -134,6 +134,7 @@ class Instance:
                 continue
             if self.leases.claim(sid):
                 self._start(info)
+                return  # one claim per scan: other instances get the next one
 
     def _start(self, info: bus.SessionInfo) -> None:
         worker = Worker(info, threading.Thread(target=lambda: None))
@@ -141,16 +142,19 @@ class Instance:
                                          name=f"{self.role.name}-{info.session_id[:8]}")
         self.workers[info.session_id] = worker
         worker.thread.start()
-        log.info("%s: took session %s (avatar %s)", self.id, info.session_id, info.avatar_id)
+        log.info("%s: took session %s (avatar %s) at %.3f", self.id, info.session_id, info.avatar_id,
+                 time.time())
 
     def _work(self, worker: Worker) -> None:
         sid = worker.info.session_id
+        t0 = time.perf_counter()
         try:
             pipeline = self.role.make_pipeline(worker.info, self.r)
         except MagicMirrorError as exc:
             code = pb.Error.AVATAR_NOT_READY if self.role.name == "tracking" else pb.Error.NO_SERVICE
             self._end(sid, code, f"the {self.role.name} service cannot serve this session: {exc}")
             return
+        log.info("%s: session %s ready in %.0f ms", self.id, sid, (time.perf_counter() - t0) * 1e3)
         start = getattr(pipeline, "start_message", None)
         if start is not None:
             self._publish(sid, [start(sid, worker.info.avatar_id)], None)

@@ -1,4 +1,4 @@
-"""An avatar built from the builtin face model, for tests and benchmarks of the live path.
+"""An avatar built from the builtin face model: tests, benchmarks and the services' warm-up.
 
 The builtin pack's neutral face and its 53 expression modes are a complete BlendshapeModel
 (b0 = neutral, b_i - b0 = expression mode i); `make_builtin_avatar` registers it as a ready

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import logging
+import queue
 import signal
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -27,6 +29,41 @@ log = logging.getLogger(__name__)
 def cached_model(path: str) -> BlendshapeModel:
     """An avatar's blendshapes, loaded once per process (sessions on one avatar share it)."""
     return load_blendshapes(path)
+
+
+@lru_cache(maxsize=16)
+def cached_tracker(path: str):
+    """A Tracker holds only per-model constants, so sessions on one avatar share one."""
+    from magicmirror.tracking.tracker import Tracker
+
+    return Tracker(cached_model(path))
+
+
+class LandmarkerPool:
+    """Warm landmarkers kept ready, so a new or taken-over session does not wait for model
+    loading (measured 0.7–1.2 s on the busy 2-core machine, a third of the 3 s takeover budget).
+    take() hands out a ready one and builds its replacement on a background thread."""
+
+    def __init__(self, threads: int, spares: int = 1) -> None:
+        self.threads = threads
+        self._ready: queue.SimpleQueue = queue.SimpleQueue()
+        for _ in range(spares):
+            self._ready.put(self._build())
+
+    def _build(self):
+        from magicmirror.perception import create_landmarker
+
+        landmarker = create_landmarker(threads=self.threads)
+        warm_up(landmarker)
+        return landmarker
+
+    def take(self):
+        try:
+            landmarker = self._ready.get_nowait()
+        except queue.Empty:
+            return self._build()
+        threading.Thread(target=lambda: self._ready.put(self._build()), daemon=True).start()
+        return landmarker
 
 
 def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
@@ -55,17 +92,31 @@ def warm_up(landmarker) -> None:
     landmarker.landmarks_in_roi(blank, Roi(128.0, 128.0, 200.0, 0.0))
 
 
-def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSettings) -> TrackingPipeline:
-    from magicmirror.perception import VideoFaceTracker, create_landmarker
+def warm_up_tracking() -> None:
+    """Track one synthetic frame (the builtin face, frontal, 50 cm away) so the tracker's compiled
+    kernels are loaded before the first session: the first track() in a process measured 0.7 s,
+    the next ones 2-10 ms, and a taken-over session must not pay that inside its 3 s."""
+    from magicmirror.live.pipeline import default_camera
+    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.tracking.tracker import Tracker
+
+    model = builtin_blendshapes()
+    camera = default_camera(512, 512)
+    cam = model.landmarks(model.b0) * np.array([1.0, -1.0, -1.0]) + np.array([0.0, 0.0, 50.0])
+    uv = cam[:, :2] / cam[:, 2:] * camera[0, 0] + camera[:2, 2]
+    tracker = Tracker(model)
+    tracker.track(tracker.new_state(), np.c_[uv, np.zeros(len(uv))].astype(np.float32), None, camera)
+
+
+def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSettings,
+                  landmarkers: LandmarkerPool) -> TrackingPipeline:
+    from magicmirror.perception import VideoFaceTracker
 
     model = cached_model(info.blendshapes)
     split = info.translation == "service" or not settings.translate_inline
     translate = None if split else make_translator(model, settings)
-    landmarker = create_landmarker(threads=settings.threads)
-    warm_up(landmarker)
     return TrackingPipeline(
-        model, VideoFaceTracker(landmarker, max_faces=1), Tracker(model),
+        model, VideoFaceTracker(landmarkers.take(), max_faces=1), cached_tracker(info.blendshapes),
         translate, info.vertex_encoding, split=split, max_age_ms=settings.max_frame_age_ms,
         checkpoint=bus.load_checkpoint(r, info.session_id))
 
@@ -76,8 +127,10 @@ def main() -> int:
     url = settings.require_redis_url()
     wait_for_redis(url)
     r = connect(url, decode_responses=False)  # payloads are protobuf bytes
+    landmarkers = LandmarkerPool(settings.threads)
+    warm_up_tracking()
     role = Role("tracking", "in", wants=lambda info: True,
-                make_pipeline=lambda info, client: make_pipeline(info, client, settings))
+                make_pipeline=lambda info, client: make_pipeline(info, client, settings, landmarkers))
     instance = Instance(r, role, settings.max_sessions, LeaseTiming(lease_s=settings.lease_s),
                         settings.heartbeat_file)
     signal.signal(signal.SIGTERM, lambda *_: instance.stop())

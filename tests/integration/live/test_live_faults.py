@@ -42,7 +42,7 @@ def test_killed_tracking_instance_hands_the_session_over_within_3_s(live, video_
     owner = wait_for_owner(live)
     time.sleep(2.0)  # let results flow
     victim = next(p for p in live.tracking if f"-{p.pid}-" in owner)
-    killed_at = time.perf_counter()
+    killed_at, killed_wall = time.perf_counter(), time.time()
     victim.kill()
     deadline = time.monotonic() + 3.0
     while (new_owner := wait_for_owner(live)) == owner and time.monotonic() < deadline:
@@ -53,7 +53,8 @@ def test_killed_tracking_instance_hands_the_session_over_within_3_s(live, video_
     after = [t for t in report.result_times if t > killed_at]
     assert after, f"no results after the kill:\n{live.stack.logs()}"
     resumed_s = after[0] - killed_at
-    assert resumed_s < 3.0, resumed_s
+    took = [line for line in live.stack.logs().splitlines() if "took session" in line or "ready in" in line]
+    assert resumed_s < 3.0, (resumed_s, killed_wall, took)
     assert not report.errors, report.errors
     # the counts continue across the move: later results report at least the earlier drops
     assert report.results[-1].dropped >= max(r.dropped for r in report.results if r.seq < report.results[-1].seq)

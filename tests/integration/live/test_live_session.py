@@ -78,14 +78,13 @@ def test_malformed_and_oversized_messages_get_errors_not_a_crash(live, video_fra
 
 
 def test_frames_faster_than_the_service_are_dropped_and_counted(live, video_frames):
-    report = live.run(live.ws_url(live.avatar()), video_frames[:240], fps=240, settle_s=1.0)
+    report = live.run(live.ws_url(live.avatar()), video_frames[:240], fps=240, settle_s=4.0)
     assert report.sent == 240
-    assert len(report.results) < 240
-    assert report.dropped > 0
-    assert report.end is None or report.end.dropped == report.dropped
-    # every accepted frame either got a result or was counted as dropped
+    assert 0 < len(report.results) < 240
     last = report.results[-1]
-    assert last.seq + 0 <= 240 and len(report.results) + last.dropped >= last.seq - 1
+    assert last.dropped > 0
+    # exact accounting: every frame up to the last answered one got a result or was counted
+    assert len(report.results) + last.dropped == last.seq
 
 
 def test_avatar_still_building_is_refused_with_a_reason(live, video_frames):
