@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 from contextlib import asynccontextmanager
 
+import redis.asyncio as aioredis
 from fastapi import FastAPI
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
@@ -26,8 +27,10 @@ MB = 1_000_000
 
 def build_services(settings: GatewaySettings) -> Services:
     client = connect(settings.require_redis_url())
+    aclient = aioredis.from_url(settings.require_redis_url(), decode_responses=True,
+                                socket_connect_timeout=2.0)
     return Services(
-        settings=settings, redis=client,
+        settings=settings, redis=client, aredis=aclient,
         queue=JobQueue(client, settings.queue_name, settings.visibility_timeout_s),
         avatars=AvatarStore(client), storage=LocalStorage(settings.storage_dir),
         keys=ApiKeys(settings.key_map()),
@@ -96,6 +99,7 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
         log.info("gateway ready on http://%s:%d (data in %s)", settings.host, settings.port, settings.data_dir)
         yield
         app.state.services.redis.close()
+        await app.state.services.aredis.aclose()
 
     app = FastAPI(title="Magic Mirror", version="0.1.0", lifespan=lifespan,
                   description=api_description(settings))

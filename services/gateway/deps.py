@@ -6,6 +6,7 @@ from dataclasses import dataclass
 from typing import Annotated
 
 import redis
+import redis.asyncio as aioredis
 from fastapi import Depends, Request
 from fastapi.security import APIKeyHeader
 
@@ -23,6 +24,7 @@ class Services:
 
     settings: GatewaySettings
     redis: redis.Redis
+    aredis: aioredis.Redis  # for long waits (server-sent events) that must not hold a thread
     queue: JobQueue
     avatars: AvatarStore
     storage: LocalStorage

@@ -164,3 +164,30 @@ def test_a_redis_restart_in_the_middle_of_a_job_does_not_lose_it(stack_factory):
     assert_canary_intact(stack, job.job_id, 8)
     with stack.client("a") as client:
         assert client.get(f"/v1/jobs/{job.job_id}").json()["state"] == "done"
+
+
+def test_many_open_event_streams_do_not_starve_other_requests(stack_factory):
+    import asyncio
+
+    stack = stack_factory(gateway=True, workers=0)
+    jobs = [enqueue_canary(stack) for _ in range(60)]  # queued, no worker: streams stay open
+
+    async def run() -> float:
+        async with httpx.AsyncClient(base_url=stack.url(), headers=stack.headers("a"),
+                                     timeout=30) as client:
+            async def follow(job_id: str) -> None:
+                async with client.stream("GET", f"/v1/jobs/{job_id}/events") as response:
+                    async for _ in response.aiter_lines():
+                        pass
+
+            tasks = [asyncio.create_task(follow(j.job_id)) for j in jobs]
+            await asyncio.sleep(2.0)  # all 60 streams connected and waiting
+            started = time.perf_counter()
+            reply = await client.get(f"/v1/jobs/{jobs[0].job_id}")
+            elapsed = time.perf_counter() - started
+            assert reply.status_code == 200 and reply.json()["state"] == "queued"
+            for task in tasks:
+                task.cancel()
+            return elapsed
+
+    assert asyncio.run(run()) < 2.0

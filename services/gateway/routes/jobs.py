@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import AsyncIterator
 from typing import Annotated
 
 from fastapi import APIRouter, Header
 from fastapi.responses import FileResponse, StreamingResponse
 
 from magicmirror.infra.connection import UNAVAILABLE
-from magicmirror.infra.jobs import Job
+from magicmirror.infra.jobs import Job, events_key
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import NotFound
 from services.gateway.routes.avatars import MEDIA_TYPES
@@ -36,22 +36,25 @@ def get_job(job_id: str, services: ServicesDep, tenant: TenantDep) -> JobView:
     return JobView(**owned_job(services, tenant, job_id).public())
 
 
-def _event_stream(services: Services, job: Job, last_id: str) -> Iterator[str]:
-    """Every change of the job after `last_id`, as SSE `job` events; ends after done/failed."""
+async def _event_stream(services: Services, job: Job, last_id: str) -> AsyncIterator[str]:
+    """Every change of the job after `last_id`, as SSE `job` events; ends after done/failed.
+    Waits on Redis asynchronously, so an open stream holds no worker thread."""
     yield "retry: 2000\n\n"  # a reconnecting EventSource waits 2 s and resumes from Last-Event-ID
+    key = events_key(job.job_id)
     while True:
         try:
-            events = services.queue.jobs.events(job.job_id, last_id, block_ms=KEEPALIVE_S * 1000)
+            reply = await services.aredis.xread({key: last_id}, count=100, block=KEEPALIVE_S * 1000)
         except UNAVAILABLE:
             return
-        if not events:
+        if not reply:
             yield ": keep-alive\n\n"
             continue
-        for event_id, view in events:
-            last_id = event_id
-            yield f"id: {event_id}\nevent: job\ndata: {json.dumps(view)}\n\n"
-            if view["state"] in ("done", "failed"):
-                return
+        for _stream, entries in reply:
+            for event_id, fields in entries:
+                last_id = event_id
+                yield f"id: {event_id}\nevent: job\ndata: {fields['data']}\n\n"
+                if json.loads(fields["data"])["state"] in ("done", "failed"):
+                    return
 
 
 @router.get("/{job_id}/events", summary="Job changes as server-sent events (event: job)",
