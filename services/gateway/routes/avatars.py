@@ -19,7 +19,6 @@ from services.gateway.uploads import read_upload, safe_suffix
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 
-FACE_MODELS = ("builtin", "ict")
 TEXTURE_SIZES = (256, 512, 1024, 2048, 4096)
 MEDIA_TYPES = {".glb": "model/gltf-binary", ".png": "image/png", ".jpg": "image/jpeg",
                ".json": "application/json", ".obj": "text/plain", ".mtl": "text/plain",
@@ -43,11 +42,19 @@ def style_names() -> list[str]:
     return ["none", "random", *NAMED_STYLES]
 
 
+def face_models() -> list[str]:
+    """Face models this installation can build with: builtin always, ICT-FaceKit when present."""
+    from magicmirror.assets.packs import ict_pack_path, ict_source_path
+
+    return ["builtin"] + (["ict"] if ict_pack_path().is_file() or ict_source_path().is_file() else [])
+
+
 def _check_options(style: str, face_model: str, texture_size: int) -> None:
     if not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style) or style not in style_names():
         raise Unprocessable(f"style: {style[:40]!r} is not one of {', '.join(style_names())}")
-    if face_model not in FACE_MODELS:
-        raise Unprocessable(f"face_model: {face_model!r} is not one of {', '.join(FACE_MODELS)}")
+    if face_model not in face_models():
+        raise Unprocessable(f"face_model: {face_model[:40]!r} is not available here; use one of "
+                            f"{', '.join(face_models())}")
     if texture_size not in TEXTURE_SIZES:
         raise Unprocessable(f"texture_size: use one of {', '.join(map(str, TEXTURE_SIZES))}")
 
