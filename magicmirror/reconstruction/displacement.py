@@ -93,14 +93,17 @@ def tangent_grid(vertices: np.ndarray, normals: np.ndarray, spacing: np.ndarray,
 def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertices: np.ndarray,
                         normals: np.ndarray, visible: np.ndarray, lambda_reg: float, patch: int = 7,
                         iterations: int = 8, min_ncc: float = 0.6, max_shift: float = 0.08,
-                        iod_px: np.ndarray | None = None,
-                        coarse_views: list[GreyView] | None = None) -> Displacements:
+                        iod_px: np.ndarray | None = None, coarse_views: list[GreyView] | None = None,
+                        min_cos: float = 0.5) -> Displacements:
     """Eq. 2 for the vertices given (m, 3) with unit normals (m, 3) and visibility (views, m).
 
     lambda_reg weighs ‖Δu‖² (working px²) against the mean squared normalized-patch residual.
     Pairs whose final correlation is below min_ncc or whose shift exceeds max_shift × IOD are dropped.
     coarse_views: the same views blurred more (same scale); when given, Gauss-Newton runs on them
     first and continues on `views` from there (a wider basin for larger coarse-fit errors).
+    min_cos: a non-best view takes part only where the cosine between normal and view ray exceeds
+    this (grazing views squeeze the patch below the blur scale; measured on synthetic renders with
+    exact geometry, their matches drift several pixels).
     """
     nv, m = visible.shape
     cos = np.stack([np.einsum("md,md->m", normals, cam.view_direction(vertices)) for cam in cameras])
@@ -124,7 +127,7 @@ def solve_displacements(views: list[GreyView], cameras: list[ViewCamera], vertic
     idx_best = np.flatnonzero(has)
     out = [[idx_best, best[has], centres[best[has], idx_best], np.zeros(has.sum()), np.ones(has.sum())]]
     for j in range(nv):
-        idx = np.flatnonzero(visible[j] & (best != j) & (ref_sd > 0.01))
+        idx = np.flatnonzero(visible[j] & (best != j) & (ref_sd > 0.01) & (cos[j] > min_cos))
         if len(idx) == 0:
             continue
         s = views[j].scale
