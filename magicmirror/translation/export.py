@@ -1,9 +1,9 @@
 """Export trained translation networks to ONNX (serving needs only ONNX Runtime) + metadata.
 
 A weights folder holds:
-  encoder_g.onnx  vertices (b, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x)), and
+  encoder_g.onnx  vertices (1, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x)), and
                   residual (b, n, 3) cm: x outside the X VAE's linear span (MeshVAE.linear_residual)
-  decoder.onnx    code (b, latent_y) -> vertices (b, n, 3) float32 cm: D_Y
+  decoder.onnx    code (1, latent_y) -> vertices (1, n, 3) float32 cm: D_Y
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
   meta.json       face model, vertex count, triangle checksum, latent sizes, μ_smo, configs, losses
@@ -54,11 +54,15 @@ def triangles_checksum(triangles: np.ndarray) -> str:
     return hashlib.sha256(np.ascontiguousarray(triangles, dtype=np.int32).tobytes()).hexdigest()[:16]
 
 
-def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: tuple[str, ...]) -> None:
+def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: tuple[str, ...],
+            dynamic: bool) -> None:
+    """dynamic=False fixes the batch at the example's (1): every shape computation then folds into
+    constants, which removes about a hundred tiny Shape/Concat/Reshape nodes from the per-frame path."""
     module.eval()
     # The TorchScript exporter: the torch.export-based one needs onnxscript, which we do not ship.
     torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=list(names[1:]),
-                      dynamic_axes={n: {0: "batch"} for n in names}, opset_version=17, dynamo=False)
+                      dynamic_axes={n: {0: "batch"} for n in names} if dynamic else None,
+                      opset_version=17, dynamo=False)
 
 
 def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityHead, g: LatentMap,
@@ -69,12 +73,12 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
     x = vae_x.mean[None].clone()
     with torch.no_grad():
         code = g(vae_x.encode(x)[0])
-    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code", "residual")),
-             "decoder.onnx": (Decoder(vae_y), code, ("code", "vertices")),
-             "identity.onnx": (IdentityNet(vae_y, id_y), x, ("vertices", "feature"))}
-    for name, (module, example, io) in parts.items():
+    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code", "residual"), False),
+             "decoder.onnx": (Decoder(vae_y), code, ("code", "vertices"), False),
+             "identity.onnx": (IdentityNet(vae_y, id_y), x, ("vertices", "feature"), True)}
+    for name, (module, example, io, dynamic) in parts.items():
         tmp = out_dir / (name + ".part")
-        _export(module, example, tmp, io)
+        _export(module, example, tmp, io, dynamic)
         tmp.replace(out_dir / name)
     full = {**meta, "n_vertices": n, "triangles_sha256": triangles_checksum(triangles),
             "latent_x": vae_x.latent, "latent_y": vae_y.latent}

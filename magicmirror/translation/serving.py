@@ -87,12 +87,16 @@ class Translator:
         return self._encode(self._check(vertices))[0]
 
     def _encode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out = self._encoder.run(None, {"vertices": x})
-        return out[0], (out[1] if len(out) > 1 else np.zeros_like(x))  # older exports: no residual
+        # The per-frame graphs have a fixed batch of 1 (export.py): run shape by shape.
+        outs = [self._encoder.run(None, {"vertices": v[None]}) for v in x]
+        code = np.concatenate([o[0] for o in outs])
+        residual = np.concatenate([o[1] for o in outs]) if len(outs[0]) > 1 else np.zeros_like(x)
+        return code, residual
 
     def decode(self, codes: np.ndarray) -> np.ndarray:
         """(m, latent_y) -> (m, n, 3) cm caricatures D_Y(ȳ)."""
-        return self._decoder.run(None, {"code": np.asarray(codes, dtype=np.float32)})[0]
+        codes = np.asarray(codes, dtype=np.float32)
+        return np.concatenate([self._decoder.run(None, {"code": c[None]})[0] for c in codes])
 
     def translate(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
         """One frame (n, 3) cm -> its caricature (n, 3) cm, smoothed in Ȳ with this session's history."""
