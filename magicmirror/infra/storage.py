@@ -1,4 +1,6 @@
-"""Artifact storage behind one interface: a local folder by default, S3-compatible optionally.
+"""Artifact storage behind one interface (`Storage`): a local folder (`LocalStorage`) is built in;
+an S3-compatible backend would implement the same protocol (staging in a local folder, publishing
+by uploading under a fresh version prefix and switching a pointer) and is not included.
 
 Keys are slash-separated relative paths ("avatars/<id>/regular.glb"). Writers never expose a
 half-written artifact: a file is written to a temporary name and renamed into place, and a set of
@@ -16,7 +18,6 @@ import shutil
 import tempfile
 import time
 import uuid
-from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO, Protocol
 
@@ -171,17 +172,3 @@ class LocalStorage:
 
     def staging_entries(self) -> list[str]:
         return sorted(p.name for p in (self.root / STAGING).iterdir())
-
-    def iter_file(self, key: str, chunk: int = 1 << 16) -> Iterator[bytes]:
-        with self.open(key) as f:
-            while block := f.read(chunk):
-                yield block
-
-
-def open_storage(url_or_path: str | Path) -> LocalStorage:
-    """The store for a setting: a folder path (or file:// URL). s3:// is reserved for an S3 backend
-    implementing the same Storage protocol; it is not built in."""
-    text = str(url_or_path)
-    if text.startswith("s3://"):
-        raise NotImplementedError("an S3 backend is not included; use a local folder (MM_DATA_DIR)")
-    return LocalStorage(Path(text.removeprefix("file://")))

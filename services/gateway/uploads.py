@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import re
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 
@@ -98,7 +97,3 @@ class BodyLimit:
 
 def _too_large(limit: int) -> str:
     return f"request body larger than {limit / 1e6:.1f} MB for this endpoint; send fewer or smaller files"
-
-
-def remove_tree(path: Path) -> None:
-    shutil.rmtree(path, ignore_errors=True)
