@@ -176,6 +176,14 @@ class JobQueue:
         self._finish(claim, extra=("dead", json.dumps({"job_id": job.job_id, "error": error})))
         return JobState.failed
 
+    def release(self, claim: Claim, reason: str = "worker stopped") -> bool:
+        """Give the job back unfinished (a worker shutting down): queued again at once, and the
+        attempt does not count against max_attempts."""
+        job = claim.job
+        job.state, job.stage, job.owner = JobState.queued, f"waiting ({reason})", None
+        job.attempts = max(job.attempts - 1, 0)
+        return self._finish(claim, extra=("requeue", job.job_id))
+
     def _finish(self, claim: Claim, extra: tuple[str, str] | None) -> bool:
         key = job_key(claim.job.job_id)
         with self.r.pipeline(transaction=True) as pipe:

@@ -35,6 +35,11 @@ STORAGE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES, errno.E
                   errno.ENOTDIR}
 
 
+class WorkerStopping(BaseException):
+    """Raised in the running handler when the worker is asked to stop (not an Exception, so a
+    handler's own error handling does not swallow it)."""
+
+
 class Heartbeat(threading.Thread):
     """Resets the job's idle time every `interval_s` while a handler runs without reporting."""
 
@@ -66,6 +71,7 @@ class Worker:
         self.handlers: dict[str, Handler] = handlers()
         self.consumer = settings.consumer or f"{socket.gethostname()}-{os.getpid()}"
         self.stopping = threading.Event()
+        self.running: Claim | None = None
         self.heartbeat_s = settings.heartbeat_s or settings.visibility_timeout_s / 3
 
     def run_forever(self) -> None:
@@ -101,8 +107,15 @@ class Worker:
         beat = Heartbeat(self.queue, claim, self.heartbeat_s)
         beat.start()
         started = time.monotonic()
+        self.running = claim
         try:
             result = handler.run(ctx)
+        except WorkerStopping:
+            self.running = None  # a second signal must not interrupt the hand-back
+            ctx.discard_staging()
+            released = self._finish(lambda: self.queue.release(claim))
+            log.info("job %s given back to the queue%s", job.job_id, "" if released else " (lease already lost)")
+            return
         except LeaseLost as exc:
             log.warning("job %s: %s; abandoning it", job.job_id, exc)
             ctx.discard_staging()
@@ -112,6 +125,7 @@ class Worker:
             ctx.discard_staging()
             return
         finally:
+            self.running = None
             beat.stopped.set()
         if beat.lost or not self._finish(lambda: self.queue.complete(claim, result)):
             log.warning("job %s finished here but another worker owns it now", job.job_id)
@@ -132,6 +146,13 @@ class Worker:
         if state is JobState.failed:
             handler.on_failed(ctx, reason)
 
+    def request_stop(self, *_: object) -> None:
+        """Signal handler: stop claiming; a running job is interrupted and given back to the queue
+        at once, so another worker takes it without waiting for the visibility timeout."""
+        self.stopping.set()
+        if self.running is not None:
+            raise WorkerStopping()
+
     def _finish(self, action):
         """Run a final queue update, waiting out a Redis outage with backoff."""
         backoff = Backoff(base_s=0.1, cap_s=5.0)
@@ -150,9 +171,8 @@ def main() -> int:
     settings = worker_settings()
     configure_logging("worker", settings.log_level)
     worker = Worker(settings)
-    stop = lambda *_: worker.stopping.set()  # noqa: E731 - a signal handler
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, worker.request_stop)
+    signal.signal(signal.SIGINT, worker.request_stop)
     removed = worker.storage.sweep_staging(older_than_s=max(3600.0, 4 * settings.visibility_timeout_s))
     if removed:
         log.info("removed %d stale staging entries", removed)

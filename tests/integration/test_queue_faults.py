@@ -191,3 +191,23 @@ def test_many_open_event_streams_do_not_starve_other_requests(stack_factory):
             return elapsed
 
     assert asyncio.run(run()) < 2.0
+
+
+def test_a_stopped_worker_gives_its_job_back_at_once(stack_factory):
+    stack = stack_factory(gateway=False, workers=1)
+    first = stack.processes[-1]
+    job = enqueue_canary(stack, steps=10, step_s=0.3)
+    deadline = time.monotonic() + 20
+    while stack.r.hget(f"mm:job:{job.job_id}", "stage") != "step 3/10":
+        assert time.monotonic() < deadline, stack.logs()
+        time.sleep(0.02)
+    stopped_at = time.monotonic()
+    assert first.stop(timeout_s=5) == 0
+    assert time.monotonic() - stopped_at < 3.0  # did not run the job to its end
+    fields = stack.r.hgetall(f"mm:job:{job.job_id}")
+    assert fields["state"] == "queued" and fields["attempts"] == "0", fields
+    assert stack.storage.staging_entries() == []
+    stack.start_worker()
+    done = wait_state(stack, job.job_id, {"done", "failed"})
+    assert done["state"] == "done" and done["attempts"] == "1"
+    assert_canary_intact(stack, job.job_id, 10)

@@ -148,3 +148,15 @@ def test_idle_consumers_without_pending_entries_are_pruned(r):
     time.sleep(0.05)
     assert q.prune_consumers(idle_s=0.01) == ["idle"]
     assert [c["name"] for c in r.xinfo_consumers(q.stream, "workers")] == ["busy"]
+
+
+def test_release_requeues_without_spending_an_attempt(r):
+    q = JobQueue(r, "q12")
+    job = q.enqueue(_job(max_attempts=1))
+    claim = q.claim("w1", block_ms=100)
+    assert q.release(claim)
+    stored = q.jobs.get(job.job_id)
+    assert (stored.state, stored.attempts, stored.owner) == (JobState.queued, 0, None)
+    again = q.claim("w2", block_ms=100)
+    assert again is not None and again.job.attempts == 1  # still allowed its one attempt
+    assert q.complete(again) and q.depth() == {"lag": 0, "pending": 0, "dead": 0}
