@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, UploadFile
+from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
@@ -83,7 +83,7 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
              summary="Build an avatar from 2–12 photos of one face (neutral expression, several views)",
              responses={401: {}, 413: {}, 422: {}, 429: {}})
 async def create_avatar(
-    services: ServicesDep, tenant: TenantDep,
+    request: Request, services: ServicesDep, tenant: TenantDep,
     photos: Annotated[list[UploadFile], File(description="2–12 photos (JPEG, PNG, WebP, ...)")],
     style: Annotated[str, Form(description="caricature texture style: none, random (uses seed) "
                                            "or a named style")] = "random",
@@ -93,9 +93,11 @@ async def create_avatar(
 ) -> AvatarCreated:
     _check_options(style, face_model, texture_size)
     validated = await run_in_threadpool(_validated_photos, services, photos)
-    return await run_in_threadpool(_enqueue_build, services, tenant, validated,
-                                   {"style": style, "seed": seed, "face_model": face_model,
-                                    "texture_size": texture_size})
+    created = await run_in_threadpool(_enqueue_build, services, tenant, validated,
+                                      {"style": style, "seed": seed, "face_model": face_model,
+                                       "texture_size": texture_size})
+    request.app.state.metrics.jobs_created.labels("avatar.build").inc()
+    return created
 
 
 def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, bytes]],

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, UploadFile
+from fastapi import APIRouter, File, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from magicmirror.errors import InputError
@@ -24,14 +24,16 @@ router = APIRouter(prefix="/v1/avatars", tags=["videos"])
 @router.post("/{avatar_id}/videos", status_code=202, response_model=JobCreated,
              responses={401: {}, 404: {}, 409: {}, 413: {}, 422: {}},
              summary="Translate an uploaded video of a face into the avatar's caricature, offline")
-async def create_video_job(avatar_id: str, services: ServicesDep, tenant: TenantDep,
+async def create_video_job(avatar_id: str, request: Request, services: ServicesDep, tenant: TenantDep,
                            video: Annotated[UploadFile, File(description="MP4, WebM, MOV, AVI ...")]
                            ) -> JobCreated:
     avatar = owned_avatar(services, tenant, avatar_id)
     if avatar.state is not AvatarState.ready:
         raise Conflict(f"avatar {avatar_id} is {avatar.state}, not ready: wait for its build job "
                        f"{avatar.job_id} to finish")
-    return await run_in_threadpool(_store_and_enqueue, services, tenant, avatar_id, video)
+    created = await run_in_threadpool(_store_and_enqueue, services, tenant, avatar_id, video)
+    request.app.state.metrics.jobs_created.labels("video.translate").inc()
+    return created
 
 
 def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: UploadFile) -> JobCreated:

@@ -39,6 +39,7 @@ def _leftovers(client) -> tuple[list[str], list[str]]:
 def test_create_avatar_enqueues_a_build_job_the_tenant_can_see(client, photos):
     reply = client.post("/v1/avatars", files=photos, data={"style": "comic", "seed": "7"}, headers=auth())
     assert reply.status_code == 202, reply.text
+    assert 'mm_jobs_created_total{kind="avatar.build"} 1.0' in client.get("/metrics").text
     ids = reply.json()
     job = client.get(f"/v1/jobs/{ids['job_id']}", headers=auth()).json()
     assert (job["state"], job["kind"], job["avatar_id"]) == ("queued", "avatar.build", ids["avatar_id"])
@@ -148,6 +149,7 @@ def test_health_ready_metrics_and_openapi(client):
     text = client.get("/metrics").text
     assert 'mm_http_requests_total{method="GET",route="/v1/avatars",status="200"}' in text
     assert 'mm_queue_entries{kind="lag",queue="static"}' in text
+    assert "mm_jobs_created_total" in text
     schema = client.get("/openapi.json").json()
     assert schema["components"]["securitySchemes"]["APIKeyHeader"]["name"] == "X-API-Key"
     for path in ("/v1/avatars", "/v1/avatars/{avatar_id}/videos", "/v1/photos/check",
