@@ -92,7 +92,9 @@ async def stream(url: str, frames: list[tuple[bytes, int, int]], fps: float = 30
     socket takes them), wait `settle_s` for the last results, close; the report of it all."""
     report = SessionReport()
     sent_at: dict[int, float] = {}
-    async with connect(url, additional_headers=headers, max_size=2**24) as ws:
+    # No permessage-deflate: JPEG frames do not compress (21.6 -> 21.5 kB) and deflating one
+    # costs 0.8 ms of the client's CPU.
+    async with connect(url, additional_headers=headers, max_size=2**24, compression=None) as ws:
         started = asyncio.Event()
         receiver = asyncio.create_task(_receive(ws, report, sent_at, started))
         try:
