@@ -1,0 +1,27 @@
+import json
+
+import cv2
+
+from magicmirror.cli.main import main
+
+
+def test_cli_refuses_one_photo_with_exit_2(tmp_path, capsys):
+    code = main(["avatar", "build", str(tmp_path / "a.png"), "--out", str(tmp_path / "out")])
+    assert code == 2
+    assert "2 to 12 photos" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_builds_from_astronaut_copies(astronaut, tmp_path, capsys):
+    photos = []
+    for i in range(2):
+        photos.append(str(tmp_path / f"a{i}.png"))
+        cv2.imwrite(photos[-1], cv2.cvtColor(astronaut, cv2.COLOR_RGB2BGR))
+    code = main(["avatar", "build", *photos, "--out", str(tmp_path / "out"), "--face-model", "builtin", "--quiet"])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    summary = json.loads(captured.out.strip().splitlines()[-1])
+    assert summary["face_model"] == "builtin" and summary["n_blendshapes"] == 53
+    assert "same angle" in captured.err  # two copies of one photo: coarse fit only, with a warning
+    assert {p.name for p in (tmp_path / "out").iterdir()} >= {"avatar.json", "blendshapes.npz", "regular.glb",
+                                                              "regular.mtl", "regular.obj"}
