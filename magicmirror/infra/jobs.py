@@ -62,6 +62,8 @@ class Job(BaseModel):
     owner: str | None = None
     created_at: float = Field(default_factory=time.time)
     updated_at: float = Field(default_factory=time.time)
+    started_at: float | None = None  # first claim: started_at - created_at is the queue latency
+    finished_at: float | None = None
 
     def to_redis(self) -> dict[str, str]:
         data = self.model_dump(mode="json")
@@ -84,6 +86,7 @@ class Job(BaseModel):
             "attempts": self.attempts, "avatar_id": self.avatar_id,
             "assets": list(self.result.get("assets", [])),
             "created_at": self.created_at, "updated_at": self.updated_at,
+            "started_at": self.started_at, "finished_at": self.finished_at,
         }
 
 

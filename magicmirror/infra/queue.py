@@ -137,6 +137,7 @@ class JobQueue:
             self._bury(entry_id, job, f"gave up after {job.max_attempts} attempts: {reason}")
             return None
         job.state, job.owner = JobState.running, consumer
+        job.started_at = job.started_at or time.time()
         job.stage = "started" if job.attempts == 1 else f"restarted (attempt {job.attempts})"
         self.jobs.save(job)
         return Claim(entry_id, job, consumer, reclaimed)
@@ -161,6 +162,7 @@ class JobQueue:
         """Mark done and ack, if this consumer still owns the job. False when it lost the lease."""
         job = claim.job
         job.state, job.stage, job.progress, job.error = JobState.done, "done", 1.0, None
+        job.finished_at = time.time()
         job.result = dict(result or {})
         return self._finish(claim, extra=None)
 
@@ -172,7 +174,7 @@ class JobQueue:
             job.state, job.stage, job.owner = JobState.queued, "waiting to retry", None
             self._finish(claim, extra=("requeue", job.job_id))
             return JobState.queued
-        job.state, job.stage = JobState.failed, "failed"
+        job.state, job.stage, job.finished_at = JobState.failed, "failed", time.time()
         self._finish(claim, extra=("dead", json.dumps({"job_id": job.job_id, "error": error})))
         return JobState.failed
 
@@ -208,6 +210,7 @@ class JobQueue:
 
     def _bury(self, entry_id: str, job: Job, reason: str) -> None:
         job.state, job.stage, job.error, job.owner = JobState.failed, "failed", reason, None
+        job.finished_at = time.time()
         job.attempts = job.max_attempts
         pipe = self.r.pipeline(transaction=True)
         self.jobs.save(job, pipe)

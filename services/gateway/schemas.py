@@ -26,6 +26,8 @@ class JobView(BaseModel):
     assets: list[str] = Field(default_factory=list, description="outputs, at /v1/jobs/{id}/assets/{name}")
     created_at: float = Field(description="Unix time, seconds")
     updated_at: float
+    started_at: float | None = Field(None, description="first picked up by a worker")
+    finished_at: float | None = None
 
 
 class AvatarView(BaseModel):

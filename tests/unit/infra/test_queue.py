@@ -27,6 +27,7 @@ def test_claim_complete_acks_and_records_done(r):
     assert q.complete(claim, {"assets": ["a.txt"]})
     stored = q.jobs.get(job.job_id)
     assert (stored.state, stored.attempts, stored.result["assets"]) == (JobState.done, 1, ["a.txt"])
+    assert stored.created_at <= stored.started_at <= stored.finished_at
     assert q.depth() == {"lag": 0, "pending": 0, "dead": 0}
     assert q.claim("w1", block_ms=50) is None
 
