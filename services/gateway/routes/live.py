@@ -11,9 +11,11 @@ from __future__ import annotations
 import time
 import uuid
 from functools import lru_cache
+from pathlib import Path
 
 import redis.asyncio as aioredis
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
+from fastapi.responses import PlainTextResponse
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -51,6 +53,25 @@ def live_settings() -> LiveGatewaySettings:
 async def _refuse(ws: WebSocket, code: int, close_code: int, text: str) -> None:
     await ws.send_bytes(error_message(code, text, fatal=True))
     await ws.close(code=close_code, reason=text[:120])
+
+
+PROTO_FILE = Path(__file__).resolve().parents[3] / "proto/magicmirror/v1/live.proto"
+
+
+@router.get("/v1/live/proto", response_class=PlainTextResponse,
+            summary="The live WebSocket's message schema (protobuf)",
+            description=(
+                "WebSocket `/v1/avatars/{avatar_id}/live?key=API_KEY[&vertices=f16|f32]` (OpenAPI "
+                "cannot describe WebSockets, so it is documented here). Each binary message the "
+                "client sends is a `ClientMessage` (a `LiveFrame`: JPEG/WebP bytes, width, height, "
+                "seq, capture time; or a `LiveControl`: mode, strength); each message it receives is "
+                "a `ServerMessage`: `SessionStart` (blendshape names, vertex count, limits), then one "
+                "`LiveResult` per processed frame (seq, pose, weights, vertices, timings, dropped "
+                "count), `Error` (with a code and what to fix; fatal ones end the session) and "
+                "`SessionEnd`. Refusals close with 4401 (key), 4404 (avatar), 4409 (avatar not "
+                "ready), 4429 (too many sessions). This endpoint returns the .proto file itself."))
+def live_proto() -> str:
+    return PROTO_FILE.read_text()
 
 
 @router.websocket("/v1/avatars/{avatar_id}/live")

@@ -129,3 +129,13 @@ def test_sessions_per_tenant_are_capped(stack_factory, video_frames):
     assert second.close_code == 4429 and second.errors[0].code == pb.Error.TOO_MANY_SESSIONS
     assert other_tenant.start is not None and not other_tenant.errors
     assert third.start is not None and not third.errors  # the first one's slot was freed
+
+
+def test_the_schema_is_served_and_documented(live):
+    import httpx
+
+    proto = httpx.get(live.stack.url("/v1/live/proto"))
+    assert proto.status_code == 200 and "message ClientMessage" in proto.text
+    spec = httpx.get(live.stack.url("/openapi.json")).json()
+    assert "/v1/live/proto" in spec["paths"]
+    assert "/v1/avatars/{avatar_id}/live" in spec["paths"]["/v1/live/proto"]["get"]["description"]
