@@ -13,7 +13,8 @@ SUBCOMMANDS = ("models", "pack", "landmarks", "avatar", "track", "translate", "t
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="magicmirror", description=__doc__)
+    parser = argparse.ArgumentParser(
+        prog="magicmirror", description="Magic Mirror: photos and video to an animated, textured 3D caricature.")
     subparsers = parser.add_subparsers(dest="command", required=True)
     for name in SUBCOMMANDS:
         try:
