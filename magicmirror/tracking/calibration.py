@@ -30,7 +30,7 @@ def blendshapes_from_face_model(face: FaceModel, identity: np.ndarray | None = N
 
 
 def fit_identity(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, rounds: int = 3,
-                 ridge: float = 2.0, settings: TrackerSettings | None = None) -> np.ndarray:
+                 ridge: float = 0.3, settings: TrackerSettings | None = None) -> np.ndarray:
     """Identity coefficients (k_id,) float64 that fit the landmark frames best.
 
     frames: (468, 3) landmark arrays (px, MediaPipe convention) of one person, in time order;

@@ -86,3 +86,20 @@ def _vertex_normals(v: np.ndarray, tri: np.ndarray) -> np.ndarray:
     for c in range(3):
         np.add.at(n, tri[:, c], fn)
     return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+
+
+def albedo_from_frame(model: BlendshapeModel, weights: np.ndarray, R: np.ndarray, t: np.ndarray,
+                      K: np.ndarray, gray: np.ndarray) -> np.ndarray:
+    """(n,) float32 grey albedo in [0, 1] sampled from a tracked frame: the image grey level at each
+    projected vertex (shading included), the mean of those where a vertex faces away or falls
+    outside. A stand-in texture for E_flow when the avatar has none."""
+    v = model.evaluate(weights.astype(np.float32)).astype(np.float64)
+    cam = v @ R.T + t
+    uv = project(cam, K)
+    n_cam = _vertex_normals(v, model.triangles) @ R.T
+    h, w = gray.shape[:2]
+    ok = (-(n_cam * cam).sum(1) / np.linalg.norm(cam, axis=1) > 0.2) & (uv[:, 0] >= 0) & \
+        (uv[:, 0] < w - 1) & (uv[:, 1] >= 0) & (uv[:, 1] < h - 1)
+    pts = (uv - 0.5).astype(np.float32).reshape(1, -1, 2)
+    grey = cv2.remap(np.asarray(gray, np.float32), pts[..., 0], pts[..., 1], cv2.INTER_LINEAR)[0] / 255.0
+    return np.where(ok, grey, grey[ok].mean() if ok.any() else 0.5).astype(np.float32)

@@ -1,6 +1,6 @@
 """Box-constrained lasso by warm-started coordinate descent (the "shooting" method, Fu 1998).
 
-minimise ½·wᵀGw − bᵀw + lam·Σ w_i  subject to lo ≤ w ≤ hi with lo ≥ 0 (so |w_i| = w_i).
+minimise ½·wᵀGw − bᵀw + Σ lam_i·w_i  subject to lo ≤ w ≤ hi with lo ≥ 0 (so |w_i| = w_i).
 G (k, k) symmetric positive definite. Correlated blendshapes make coordinate descent take tens of
 sweeps, each a sequential loop over k coordinates; numba compiles the loop (about 20 ns a
 coordinate against microseconds in the interpreter), which is what keeps the fit under 1.5 ms.
@@ -21,7 +21,7 @@ def _shooting(G, b, lam, w, lo, hi, max_sweeps, tol):  # pragma: no cover - comp
         moved = 0.0
         for j in range(k):
             old = w[j]
-            new = old - (grad[j] + lam) / G[j, j]
+            new = old - (grad[j] + lam[j]) / G[j, j]
             new = min(max(new, lo), hi)
             d = new - old
             if d != 0.0:
@@ -34,12 +34,13 @@ def _shooting(G, b, lam, w, lo, hi, max_sweeps, tol):  # pragma: no cover - comp
     return sweeps
 
 
-def box_lasso(G: np.ndarray, b: np.ndarray, lam: float, w0: np.ndarray, lo: float = 0.0,
+def box_lasso(G: np.ndarray, b: np.ndarray, lam: float | np.ndarray, w0: np.ndarray, lo: float = 0.0,
               hi: float = 1.0, max_sweeps: int = 50, tol: float = 1e-4) -> tuple[np.ndarray, int]:
-    """G (k, k), b (k,), w0 (k,) warm start -> (w (k,) float64, sweeps done).
+    """G (k, k), b (k,), lam scalar or (k,) per coordinate, w0 (k,) warm start -> (w (k,) float64, sweeps).
 
     Stops when no coordinate moved more than tol in a sweep, or after max_sweeps."""
     w = np.clip(np.asarray(w0, np.float64), lo, hi)
-    sweeps = _shooting(np.ascontiguousarray(G, np.float64), np.asarray(b, np.float64), float(lam),
+    sweeps = _shooting(np.ascontiguousarray(G, np.float64), np.asarray(b, np.float64),
+                       np.broadcast_to(np.asarray(lam, np.float64), w.shape).copy(),
                        w, float(lo), float(hi), int(max_sweeps), float(tol))
     return w, int(sweeps)

@@ -1,21 +1,32 @@
 """Per-frame face tracking (paper section 5.1, Eqs. 6–10): rigid pose and blendshape weights.
 
-E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w(k−2) − 2w(k−1) + w‖²,  0 ≤ w ≤ 1.
+E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w − p‖²,  0 ≤ w ≤ 1,
+p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)): with sm_damping = 0 this is Eq. 9's
+‖w(k−2) − 2w(k−1) + w‖²; 0.5 (default) damps the extrapolation, which on real clips amplified
+frame-to-frame jitter instead of lowering it (bench/results/tracking.json).
 
-Solver, as the paper: pose by Gauss-Newton with w fixed, then w by warm-started shooting
-(coordinate-descent lasso) on the problem linearized at the current w with the pose fixed;
-alternated `alternations` times, warm-started from the previous frame.
+Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
+lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
+`alternations` times, warm-started from the previous frame. With pose_in_weight_step (default)
+the weight step minimizes the 6 pose parameters out of the linearized problem (a Schur
+complement) and moves the pose with the weights: holding the pose fixed, as the paper writes,
+converges slowly because pose and expression are coupled (3 alternations left 0.3° mean rotation
+error on noise-free synthetic data, against 0.001° with it). E_fea uses the x, y of the landmarks
+only (MediaPipe's z is relative and unreliable).
 
-Units of the energy (the paper does not state its own): a landmark residual is measured in
-per cent of the inter-ocular distance (IOD, outer eye corners of the detected landmarks), and the
-reliability weights c_i are scaled so that Σ c_i = 75, the size of a classic sparse landmark set
-such as the paper's reference [13] uses. So E_fea ≈ 75·(mean residual in %IOD)², independent of
-image size and of how many landmarks the model carries; μ_spa = 10 then costs a full-strength
-blendshape as much as a 0.37 %IOD mean misfit. See docs/tracking.md for the measured effect of
-each weight.
+Units (the paper does not state its own): a landmark residual is measured in per cent of the
+inter-ocular distance (IOD, outer eye corners of the detected landmarks), and the reliability
+weights c_i (face-oval points, which slide along the silhouette, weigh oval_weight) are scaled so
+Σ c_i = 75, the size of a classic sparse landmark set. So E_fea ≈ 75·(mean residual in %IOD)²,
+independent of image size; μ_spa = 10 (the paper's) then costs a full-strength blendshape as much
+as a 0.37 %IOD mean misfit. The paper's μ_sm = 0.001 has no measurable effect in these units; 300
+is used. μ_flow defaults to 0: measured with a frame-sampled albedo, E_flow did not improve the fit
+or the weights on real clips and doubles the cost (bench/results/tracking.json, "flow").
 
 Frames and units: docs/conventions.md. State is passed in and out; a Tracker holds only what is
 constant for one blendshape model and one set of settings, so one Tracker serves many sessions.
+Run with BLAS limited to one thread (threadpoolctl): the products are small, and BLAS threads
+only contend with each other and with other sessions (10–100× slower on a loaded machine).
 """
 
 from __future__ import annotations
@@ -39,7 +50,7 @@ class _FrameSystem:
     """Per-frame linearization: Aw (2L, k), Ap (2L, 6) scaled Jacobians of the landmark pixels
     (x rows, then y rows) in w and in the pose; Awc, Apc the same times the weights c;
     G = Awᵀ C Aw (+ μ_sm·I), Gwp = Awᵀ C Ap, Hinv = (Apᵀ C Ap)⁻¹, and G_reduced, the Schur
-    complement G − Gwp·Hinv·Gwpᵀ (the pose minimized out)."""
+    complement G − Gwp·Hinv·Gwpᵀ (the pose minimized out); S (k, k) E_sm's quadratic form."""
 
     Aw: np.ndarray
     Awc: np.ndarray
@@ -48,6 +59,7 @@ class _FrameSystem:
     Gwp: np.ndarray
     Hinv: np.ndarray
     G_reduced: np.ndarray
+    S: np.ndarray | None
 
 
 @dataclass(frozen=True)
@@ -56,7 +68,8 @@ class TrackerSettings:
 
     mu_flow: float = 0.0
     mu_spa: float = 10.0
-    mu_sm: float = 100.0
+    mu_sm: float = 300.0
+    sm_damping: float = 0.5
     alternations: int = 3
     pose_in_weight_step: bool = True
     pose_iterations: int = 1
@@ -85,8 +98,8 @@ class TrackerState:
 class FrameResult:
     """One frame's result. R (3, 3), t (3,) cm map the model frame to the camera frame; weights
     (k,) float64 in [0, 1] in the model's name order; error_iod: mean 2-D distance between the fitted
-    and detected landmarks over inter-ocular distance; quality 'good' | 'poor' | 'lost'.
-    Lost frames have R, t, weights and error_iod None."""
+    and detected landmarks over inter-ocular distance; quality 'good' | 'poor' | 'lost';
+    landmarks_2d (L, 2) the fitted landmarks in image pixels. Lost frames have them all None."""
 
     lost: bool
     quality: str
@@ -120,6 +133,10 @@ class Tracker:
     def new_state(self) -> TrackerState:
         return TrackerState()
 
+    def named(self, weights: np.ndarray) -> dict[str, float]:
+        """(k,) weights -> {ARKit name: weight}."""
+        return {n: float(v) for n, v in zip(self.names, weights, strict=True)}
+
     def landmark_points(self, w: np.ndarray) -> np.ndarray:
         """(k,) weights -> (L, 3) model-frame landmark positions, cm."""
         return self.base + (self.basis_flat @ w.astype(np.float32)).reshape(3, -1).T
@@ -142,7 +159,9 @@ class Tracker:
             prior = None
         else:
             w, R, t = state.w1, state.R, state.t
-            prior = 2 * state.w1 - state.w2 if state.w2 is not None else state.w1
+            prior = state.w1
+            if state.w2 is not None:
+                prior = state.w1 + (1.0 - s.sm_damping) * (state.w1 - state.w2)
         scale = 100.0 / iod
         R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
         system = self._frame_system(w, R, t, K, scale, prior is not None)
@@ -180,11 +199,13 @@ class Tracker:
         Awc = Aw * self.c2_32[:, None]
         Apc = Ap * self.c2[:, None]
         G = (Awc.T @ Aw).astype(np.float64)
+        S = None
         if smooth and self.settings.mu_sm > 0:
-            G[np.diag_indices_from(G)] += self.settings.mu_sm
+            S = self.settings.mu_sm * np.eye(self.k)
+            G = G + S
         Gwp = (Awc.T @ Ap.astype(np.float32)).astype(np.float64)
         Hinv = np.linalg.inv(Apc.T @ Ap)
-        return _FrameSystem(Aw, Awc, Apc, G, Gwp, Hinv, G - Gwp @ Hinv @ Gwp.T)
+        return _FrameSystem(Aw, Awc, Apc, G, Gwp, Hinv, G - Gwp @ Hinv @ Gwp.T, S)
 
     def _solve_weights(self, w, R, t, u, K, scale, prior, gray, fs: _FrameSystem):
         """One linearized lasso step for w (Eqs. 6, 8, 9 and optionally 7) -> (w, R, t).
@@ -206,8 +227,8 @@ class Tracker:
             Gf, bf = self.flow.normal_equations(w, R, t, K, gray)
             G = G + s.mu_flow * Gf
             b = b + s.mu_flow * bf
-        if prior is not None and s.mu_sm > 0:
-            b = b + s.mu_sm * prior
+        if prior is not None and fs.S is not None:
+            b = b + fs.S @ prior
         w_new, _ = box_lasso(G, b, 0.5 * s.mu_spa, w, max_sweeps=s.lasso_sweeps, tol=s.lasso_tol)
         if s.pose_in_weight_step:
             # residual e = Aw w' + Ap δ − y  ->  δ = Hinv (Apᵀ C y − Gpw w')

@@ -1,0 +1,256 @@
+"""Tracking benchmark (paper section 5.1): accuracy on synthetic ground truth and real videos,
+temporal smoothing (jitter and lag), E_flow on/off, and per-frame cost on one thread at 640×480.
+
+`python -m bench.tracking [--quick]` prints the figures and writes bench/results/tracking.json.
+Times are medians of per-call wall time and of per-call thread CPU time (the latter is what the
+work costs when other processes share the cores).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from bench.common import machine_info, write_result
+from magicmirror.facemodel import load_builtin
+from magicmirror.tracking import Tracker, TrackerSettings, default_camera
+from magicmirror.tracking.calibration import blendshapes_from_face_model, fit_identity
+from magicmirror.tracking.flow import albedo_from_frame
+from magicmirror.tracking.landmark_sets import interocular
+from magicmirror.tracking.signals import WEIGHT_SIGNALS, landmark_signals
+from magicmirror.tracking.synthetic import make_sequence, rotation_error_deg
+
+VIDEOS = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "faces" / "videos"
+CLIPS = ["liveportrait/d3.mp4", "liveportrait/d18.mp4", "liveportrait/d0.mp4", "liveportrait/d10.mp4",
+         "liveportrait/d12.mp4", "liveportrait/d19.mp4", "sadtalker_hdtf/WDA_AlexandriaOcasioCortez_000.mp4",
+         "metrical_tracker/wojtek.mp4", "lrs3_spectre_lowres/0Fi83BHQsMA_00002.mp4",
+         "mead_spectre/W023_level_2_surprised_010.mp4"]
+EXPRESSIVE = ("liveportrait/d3.mp4", "liveportrait/d18.mp4")
+
+
+def timed(fn, *args):
+    w0, c0 = time.perf_counter(), time.thread_time()
+    out = fn(*args)
+    return out, time.perf_counter() - w0, time.thread_time() - c0
+
+
+def run(tracker, marks, K, grays=None):
+    state, results, wall, cpu = tracker.new_state(), [], [], []
+    for i, lm in enumerate(marks):
+        (r, state), w, c = timed(tracker.track, state, lm, None if grays is None else grays[i], K)
+        results.append(r)
+        wall.append(w)
+        cpu.append(c)
+    return results, np.array(wall) * 1e3, np.array(cpu) * 1e3
+
+
+def synthetic(model) -> dict:
+    seq = make_sequence(model, frames=150, noise_px=1.0, seed=1)
+    res, wall, cpu = run(Tracker(model), seq.landmarks, seq.K)
+    W = np.array([r.weights for r in res])
+    rot = rotation_error_deg(np.array([r.R for r in res]), seq.R)
+    active = seq.weights > 0.05
+    return {"frames": 150, "noise_px": 1.0, "weights_mae": float(np.abs(W - seq.weights).mean()),
+            "weights_mae_on_active": float(np.abs(W - seq.weights)[active].mean()),
+            "rotation_error_deg_mean": float(rot.mean()), "rotation_error_deg_max": float(rot.max()),
+            "error_iod_mean": float(np.mean([r.error_iod for r in res])),
+            "fit_ms_median_wall": float(np.median(wall[5:])), "fit_ms_median_cpu": float(np.median(cpu[5:]))}
+
+
+def smoothing(model) -> dict:
+    """Jitter on a still synthetic face; lag of a step (a shape ramped 0 -> 0.8 in 3 frames)."""
+    still = make_sequence(model, frames=80, noise_px=1.0, still=True, seed=2)
+    out = {}
+    for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
+        W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), still.landmarks, still.K)[0]])[5:]
+        out[label] = {"mu_sm": mu, "jitter": float(np.abs(np.diff(W, axis=0)).mean()), "std": float(W.std(0).mean())}
+    out["jitter_reduction"] = 1 - out["on"]["jitter"] / out["off"]["jitter"]
+    out["step_lag_frames"] = {s: step_lag(model, s) for s in ("jawOpen", "mouthSmile_L", "eyeBlink_L")}
+    return out
+
+
+def step_lag(model, shape: str) -> float:
+    """Frames by which the smoothed weight's 50 % crossing trails the unsmoothed one when `shape`
+    steps from 0 to 0.8 within 3 frames on a still head (0.3 px landmark noise)."""
+    j = model.names.index(shape)
+    base = make_sequence(model, frames=60, noise_px=0.0, still=True, seed=3)
+    weights = np.zeros((60, len(model.names)))
+    weights[:, j] = np.clip((np.arange(60) - 30) / 3.0, 0, 1) * 0.8
+    pts = model.landmarks(model.evaluate(weights.astype(np.float32)).astype(np.float64))
+    cam = np.einsum("ij,tlj->tli", base.R[0], pts) + base.t[0]
+    uv = cam[..., :2] / cam[..., 2:3] * base.K[0, 0] + base.K[:2, 2]
+    rng = np.random.default_rng(0)
+    marks = np.concatenate([uv + rng.normal(0, 0.3, uv.shape), np.zeros((60, 468, 1))], -1)
+    crossings = []
+    for mu in (0.0, TrackerSettings().mu_sm):
+        w = np.array([r.weights[j] for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), marks, base.K)[0]])
+        k = int(np.argmax(w >= 0.4))
+        crossings.append(k - 1 + (0.4 - w[k - 1]) / (w[k] - w[k - 1]))
+    return float(crossings[1] - crossings[0])
+
+
+def trace_lag(raw: np.ndarray, smooth: np.ndarray) -> float:
+    """Variance-weighted mean over shapes of the shift (frames, parabola-refined) that best aligns
+    each smoothed weight trace with the unsmoothed one; (T, k) arrays."""
+    shifts, weights = [], []
+    for j in range(raw.shape[1]):
+        a, b = raw[:, j] - raw[:, j].mean(), smooth[:, j] - smooth[:, j].mean()
+        if a.std() < 1e-3 or b.std() < 1e-3:
+            continue
+        c = np.array([np.dot(a[3:-3], b[3 + s:len(b) - 3 + s]) for s in range(-3, 4)])
+        i = int(np.clip(np.argmax(c), 1, 5))
+        den = c[i - 1] - 2 * c[i] + c[i + 1]
+        shifts.append(i - 3 + (0.5 * (c[i - 1] - c[i + 1]) / den if den < 0 else 0.0))
+        weights.append(a.var())
+    return float(np.average(shifts, weights=weights)) if shifts else float("nan")
+
+
+def clip_landmarks(path: Path, max_frames: int) -> tuple[list, np.ndarray, list]:
+    from magicmirror.media.video import iter_frames
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+
+    follower = VideoFaceTracker(create_landmarker(threads=1))
+    marks, grays = [], []
+    for i, _, rgb in iter_frames(path):
+        if i >= max_frames:
+            break
+        faces = follower.process(rgb)
+        marks.append(faces[0].landmarks if faces and faces[0].presence >= 0.5 else None)
+        grays.append(cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY))
+        K = default_camera(rgb.shape[1], rgb.shape[0])
+    return marks, K, grays
+
+
+def real_clip(face, name: str, max_frames: int) -> dict:
+    marks, K, grays = clip_landmarks(VIDEOS / name, max_frames)
+    found = [m for m in marks if m is not None]
+    out = {"frames": len(marks), "frames_with_face": len(found)}
+    if len(found) < 10:
+        return out
+    model = blendshapes_from_face_model(face, fit_identity(face, found[:: max(1, len(found) // 40)], K))
+    res, wall, cpu = run(Tracker(model), marks, K)
+    ok = [i for i, r in enumerate(res) if not r.lost]
+    out.update(error_iod_mean=float(np.mean([res[i].error_iod for i in ok])),
+               error_iod_p95=float(np.percentile([res[i].error_iod for i in ok], 95)),
+               lost=len(res) - len(ok), fit_ms_median_cpu=float(np.median(cpu[ok])))
+    W = np.array([res[i].weights for i in ok])
+    lm = np.array([marks[i] for i in ok])
+    if name in EXPRESSIVE:
+        sig = landmark_signals(lm)
+        out["correlation"] = {wn: _corr(W[:, model.names.index(wn)], s * sig[sn])
+                              for wn, (sn, s) in WEIGHT_SIGNALS.items()}
+        out["signal_range"] = {k: [float(v.min()), float(v.max())] for k, v in sig.items()}
+    out["near_still"] = near_still_jitter(model, marks, K)
+    if name == "liveportrait/d18.mp4":
+        out["flow"] = flow_on_off(model, marks, K, grays, res[ok[0]])
+    return out
+
+
+def _corr(a, b) -> float | None:
+    return float(np.corrcoef(a, b)[0, 1]) if a.std() > 1e-9 and b.std() > 1e-9 else None
+
+
+def near_still_jitter(model, marks, K) -> dict:
+    """Weight jitter (mean |Δw|) with smoothing off and on, on frames whose landmarks moved < 0.5 %
+    IOD (mean) since the previous frame, and the lag smoothing adds over the whole clip."""
+    runs = {}
+    for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
+        res = run(Tracker(model, TrackerSettings(mu_sm=mu)), marks, K)[0]
+        runs[label] = res
+    still = [i for i in range(1, len(marks)) if marks[i] is not None and marks[i - 1] is not None
+             and not runs["off"][i].lost and not runs["off"][i - 1].lost
+             and np.linalg.norm(marks[i][:, :2] - marks[i - 1][:, :2], axis=1).mean()
+             < 0.005 * interocular(marks[i][:, :2])]
+    if len(still) < 5:
+        return {"frames": len(still)}  # too few near-still frames to measure
+    jit = {k: float(np.mean([np.abs(r[i].weights - r[i - 1].weights).mean() for i in still])) for k, r in runs.items()}
+    ok = [i for i, r in enumerate(runs["off"]) if not r.lost and not runs["on"][i].lost]
+    lag = trace_lag(np.array([runs["off"][i].weights for i in ok]), np.array([runs["on"][i].weights for i in ok]))
+    return {"frames": len(still), "jitter_off": jit["off"], "jitter_on": jit["on"],
+            "reduction": 1 - jit["on"] / jit["off"], "lag_frames_whole_clip": lag}
+
+
+def flow_on_off(model, marks, K, grays, first) -> dict:
+    """E_flow with the first tracked frame's grey levels as albedo, against landmarks only."""
+    textured = dataclasses.replace(model, albedo=albedo_from_frame(model, first.weights, first.R, first.t, K,
+                                                                    grays[marks.index(next(m for m in marks if m is not None))]))
+    sig = landmark_signals(np.array([m for m in marks if m is not None]))
+    out = {}
+    for mu in (0.0, 1.0):
+        res, wall, cpu = run(Tracker(textured, TrackerSettings(mu_flow=mu)), marks, K, grays)
+        ok = [i for i, r in enumerate(res) if not r.lost]
+        W = np.array([res[i].weights for i in ok])
+        out[f"mu_flow={mu}"] = {
+            "error_iod_mean": float(np.mean([res[i].error_iod for i in ok])),
+            "fit_ms_median_cpu": float(np.median(cpu[ok])),
+            "correlation": {wn: _corr(W[:, model.names.index(wn)], s * sig[sn]) for wn, (sn, s) in WEIGHT_SIGNALS.items()}}
+    return out
+
+
+def whole_step(face, frames: int = 120) -> dict:
+    """Landmarks in video mode + fit, on d12's frames scaled to 640×480, one thread."""
+    from magicmirror.media.video import iter_frames
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+
+    rgbs = [cv2.resize(rgb, (640, 480)) for i, _, rgb in iter_frames(VIDEOS / "liveportrait/d12.mp4") if i < frames]
+    K = default_camera(640, 480)
+    follower = VideoFaceTracker(create_landmarker(threads=1))
+    marks = [f[0].landmarks if (f := follower.process(rgb)) else None for rgb in rgbs]
+    found = [m for m in marks if m is not None]
+    tracker = Tracker(blendshapes_from_face_model(face, fit_identity(face, found[::3], K)))
+    follower.reset()
+    state = tracker.new_state()
+    lm_t, fit_t, all_t = [], [], []
+    for rgb in rgbs:
+        w0, c0 = time.perf_counter(), time.thread_time()
+        faces = follower.process(rgb)
+        w1, c1 = time.perf_counter(), time.thread_time()
+        _, state = tracker.track(state, faces[0].landmarks if faces else None, None, K)
+        w2, c2 = time.perf_counter(), time.thread_time()
+        lm_t.append((w1 - w0, c1 - c0))
+        fit_t.append((w2 - w1, c2 - c1))
+        all_t.append((w2 - w0, c2 - c0))
+    med = lambda xs, k: float(np.median([x[k] for x in xs[5:]]) * 1e3)  # noqa: E731
+    return {"frames": len(rgbs), "size": [640, 480],
+            "landmarks_ms_median_wall": med(lm_t, 0), "landmarks_ms_median_cpu": med(lm_t, 1),
+            "fit_ms_median_wall": med(fit_t, 0), "fit_ms_median_cpu": med(fit_t, 1),
+            "step_ms_median_wall": med(all_t, 0), "step_ms_median_cpu": med(all_t, 1)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="fewer frames per clip")
+    args = parser.parse_args()
+    threadpool_limits(1, user_api="blas")
+    face = load_builtin()
+    model = blendshapes_from_face_model(face)
+    result = {"machine": machine_info(), "settings": dataclasses.asdict(TrackerSettings())}
+    result["synthetic"] = synthetic(model)
+    print("synthetic", result["synthetic"], flush=True)
+    result["smoothing"] = smoothing(model)
+    print("smoothing", result["smoothing"], flush=True)
+    result["whole_step_640x480"] = whole_step(face)
+    print("whole step", result["whole_step_640x480"], flush=True)
+    if VIDEOS.is_dir():
+        clips = {}
+        for name in CLIPS:
+            clips[name] = real_clip(face, name, 120 if args.quick else 600)
+            print(name, clips[name], flush=True)
+        result["videos"] = clips
+        errs = [c["error_iod_mean"] for c in clips.values() if "error_iod_mean" in c]
+        red = [c["near_still"]["reduction"] for c in clips.values() if "reduction" in c.get("near_still", {})]
+        result["videos_summary"] = {"error_iod_mean_of_clips": float(np.mean(errs)),
+                                    "error_iod_worst_clip": float(np.max(errs)),
+                                    "near_still_jitter_reduction_median": float(np.median(red))}
+    path = write_result("tracking", {k: v for k, v in result.items() if k != "machine"})
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
