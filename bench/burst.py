@@ -112,6 +112,7 @@ def main(argv: list[str] | None = None) -> int:
     result: dict = {"photo_set": f"{PHOTOS.name} ({len(photos)} views, 256x256)", "options": OPTIONS,
                     "load_average_1m_at_start": round(os.getloadavg()[0], 2),
                     "command": "python -m bench.burst " + " ".join(argv if argv is not None else sys.argv[1:]),
+                    "short_run": args.jobs < 50,  # the burst is 50 jobs
                     "bursts": []}
     for n in [int(w) for w in args.workers.split(",")]:
         row = burst(args.jobs, n, photos, args.timeout_minutes * 60)

@@ -169,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
     result: dict = {"video": "liveportrait/d3.mp4 (512x512, 30 fps), JPEG quality 80", "fps": FPS,
                     "tracking_instances": args.tracking,
                     "load_average_1m_at_start": round(os.getloadavg()[0], 2),
-                    "command": "python -m bench.soak " + " ".join(argv if argv is not None else sys.argv[1:])}
+                    "command": "python -m bench.soak " + " ".join(argv if argv is not None else sys.argv[1:]),
+                    "short_run": args.minutes < 10.0}  # the soak is 10 minutes
     with tempfile.TemporaryDirectory() as tmp:
         rig = LiveRig(Path(tmp), args.tracking)
         try:

@@ -26,3 +26,11 @@ def bounded_memory():
     yield
     grown = peak_rss_mb() - before
     assert grown < 300, f"peak memory grew by {grown:.0f} MB"
+
+
+def pytest_collection_modifyitems(items):
+    """A hung decoder or request fails its test after 3 minutes instead of stalling the run
+    (each decoder example also has a hypothesis deadline)."""
+    for item in items:
+        if "tests/fuzz" in str(item.fspath) and item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(180))

@@ -92,7 +92,7 @@ def check_reply(client, reply, before) -> None:
 @FUZZ
 @given(body_parts=parts(), boundary=st.sampled_from([b"xYz", b"-", b"a" * 70, b"\xff\xfe", b"b b"]),
        which=st.integers(0, 2), cut=st.integers(0, 200))
-def test_structured_multipart(make_client, body_parts, boundary, which, cut):
+def test_structured_multipart(make_client, bounded_memory, body_parts, boundary, which, cut):
     client = _client(make_client)
     path = client._fuzz_paths[which]
     before = leftovers(client)
@@ -109,7 +109,7 @@ def test_structured_multipart(make_client, body_parts, boundary, which, cut):
                               "multipart/form-data; boundary=", "application/json",
                               "application/x-www-form-urlencoded", "text/plain", "multipart/mixed; boundary=a"]),
        which=st.integers(0, 2))
-def test_raw_bodies(make_client, body, ctype, which):
+def test_raw_bodies(make_client, bounded_memory, body, ctype, which):
     client = _client(make_client)
     before = leftovers(client)
     check_reply(client, post(client, client._fuzz_paths[which], body, ctype), before)

@@ -37,27 +37,31 @@ def operations(schema) -> list:
     return sorted(ops, key=lambda op: (op.label.startswith("DELETE"), op.label))  # deletes last
 
 
-def test_no_operation_answers_a_server_error(api_schema):
+def fuzz(op, real: dict[str, str]) -> set[int]:
+    """Run hypothesis over one operation's cases; the status codes seen."""
+    seen: set[int] = set()
+
+    @settings(max_examples=EXAMPLES_PER_OPERATION, deadline=None, database=None,
+              suppress_health_check=list(HealthCheck))
+    @given(case=op.as_strategy(), use_real=st.booleans())
+    def run(case, use_real):
+        # A real queued job's event stream stays open (that is its purpose): not fuzzed.
+        if use_real and not op.label.endswith("/events"):
+            for name in set(real) & set(case.path_parameters or {}):
+                case.path_parameters[name] = real[name]
+        response = case.call_and_validate(headers=auth("a"), checks=[not_a_server_error])
+        seen.add(response.status_code)
+
+    run()
+    return seen
+
+
+def test_no_operation_answers_a_server_error(api_schema, bounded_memory):
     schema, real = api_schema
     ops = operations(schema)
     labels = {op.label for op in ops}
     assert {"POST /v1/avatars", "GET /v1/jobs/{job_id}/events", "POST /v1/photos/check",
             "DELETE /v1/avatars/{avatar_id}", "POST /v1/avatars/{avatar_id}/videos"} <= labels
-    statuses: dict[str, set[int]] = {}
-    for op in ops:
-        seen = statuses.setdefault(op.label, set())
-
-        @settings(max_examples=EXAMPLES_PER_OPERATION, deadline=None, database=None,
-                  suppress_health_check=list(HealthCheck))
-        @given(case=op.as_strategy(), use_real=st.booleans())
-        def run(case, use_real):
-            # A real queued job's event stream stays open (that is its purpose): not fuzzed.
-            if use_real and not op.label.endswith("/events"):
-                for name in set(real) & set(case.path_parameters or {}):
-                    case.path_parameters[name] = real[name]
-            response = case.call_and_validate(headers=auth("a"), checks=[not_a_server_error])
-            seen.add(response.status_code)
-
-        run()
+    statuses = {op.label: fuzz(op, real) for op in ops}
     assert all(statuses.values()), statuses
     print({label: sorted(codes) for label, codes in statuses.items()})

@@ -16,8 +16,7 @@ import pytest
 
 from magicmirror.infra.jobs import Job
 from magicmirror.infra.queue import JobQueue
-from tests.integration.faults.helpers import (cpu_seconds, small_photos, upload_avatar,
-                                              wait_state)
+from tests.integration.faults.helpers import cpu_seconds, small_photos, upload_avatar, wait_state
 
 OUTAGE_S = 6.0
 # Idle services waiting for Redis: a few retries a second at most. A loop that retried every

@@ -20,8 +20,13 @@ from magicmirror.infra.jobs import Job
 from magicmirror.infra.queue import JobQueue
 from services.common.settings import WorkerSettings
 from services.worker.main import Worker
-from tests.integration.faults.helpers import (job_events, small_photos, stray_files, upload_avatar,
-                                              wait_state)
+from tests.integration.faults.helpers import (
+    job_events,
+    small_photos,
+    stray_files,
+    upload_avatar,
+    wait_state,
+)
 
 
 @pytest.mark.slow

@@ -16,8 +16,14 @@ import numpy as np
 import pytest
 import trimesh
 
-from tests.integration.faults.helpers import (job_events, job_fields, small_photos, stray_files,
-                                              upload_avatar, wait_state)
+from tests.integration.faults.helpers import (
+    job_events,
+    job_fields,
+    small_photos,
+    stray_files,
+    upload_avatar,
+    wait_state,
+)
 
 # The build's stages in order (services/worker/handlers/avatar_build.py; texture and caricature
 # are skipped with style "none"), then the handler's own publishing step.
