@@ -1,5 +1,7 @@
 """`python -m services.gateway`: serve the app with uvicorn on MM_HOST:MM_PORT."""
 
+import sys
+
 import uvicorn
 
 from services.common.logging import configure_logging
@@ -8,7 +10,12 @@ from services.gateway.app import create_app
 
 
 def main() -> int:
-    settings = gateway_settings()
+    try:
+        settings = gateway_settings()
+        settings.require_redis_url()
+    except (ValueError, RuntimeError) as exc:  # unsafe keys in production, no REDIS_URL
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     configure_logging("gateway", settings.log_level)
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
                 log_level=settings.log_level.lower(), access_log=False, log_config=None)

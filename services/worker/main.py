@@ -13,6 +13,7 @@ import logging
 import os
 import signal
 import socket
+import sys
 import threading
 import time
 
@@ -169,6 +170,11 @@ class Worker:
 
 def main() -> int:
     settings = worker_settings()
+    try:
+        settings.require_redis_url()
+    except RuntimeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     configure_logging("worker", settings.log_level)
     worker = Worker(settings)
     signal.signal(signal.SIGTERM, worker.request_stop)
