@@ -49,6 +49,8 @@ def run(args) -> object:
                 return mm.list_avatars()
             case ("avatars", "get"):
                 return mm.get_avatar(args.id)
+            case ("avatars", "jobs"):
+                return mm.avatar_jobs(args.id)
             case ("avatars", "download"):
                 return [str(p) for p in mm.download_avatar_assets(args.id, args.out)]
             case ("avatars", "delete"):
@@ -92,7 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
     create.add_argument("--wait", action="store_true", help="follow the job until it finishes")
     create.add_argument("--out", help="with --wait: download the assets here")
     av.add_parser("list")
-    for name in ("get", "delete"):
+    for name in ("get", "delete", "jobs"):
         av.add_parser(name).add_argument("id")
     dl = av.add_parser("download")
     dl.add_argument("id")

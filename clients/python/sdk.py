@@ -83,6 +83,10 @@ class MagicMirrorClient:
     def get_avatar(self, avatar_id: str) -> dict:
         return _check(self.http.get(f"/v1/avatars/{avatar_id}")).json()
 
+    def avatar_jobs(self, avatar_id: str) -> list[dict]:
+        """The avatar's build and video jobs, newest first."""
+        return _check(self.http.get(f"/v1/avatars/{avatar_id}/jobs")).json()["jobs"]
+
     def avatar_asset(self, avatar_id: str, name: str) -> bytes:
         return _check(self.http.get(f"/v1/avatars/{avatar_id}/assets/{name}")).content
 

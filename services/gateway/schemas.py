@@ -30,6 +30,10 @@ class JobView(BaseModel):
     finished_at: float | None = None
 
 
+class JobList(BaseModel):
+    jobs: list[JobView]
+
+
 class AvatarView(BaseModel):
     avatar_id: str
     state: str = Field(description="building | ready | failed")

@@ -14,7 +14,7 @@ from magicmirror.infra.jobs import Job
 from magicmirror.media.images import decode_image
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.errors import NotFound, TooLarge, Unprocessable
-from services.gateway.schemas import AvatarCreated, AvatarList, AvatarView
+from services.gateway.schemas import AvatarCreated, AvatarList, AvatarView, JobList, JobView
 from services.gateway.uploads import read_upload, safe_suffix
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
@@ -141,6 +141,16 @@ def owned_avatar(services: ServicesDep, tenant: str, avatar_id: str) -> Avatar:
 @router.get("/{avatar_id}", response_model=AvatarView, responses={404: {}})
 def get_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> AvatarView:
     return AvatarView(**owned_avatar(services, tenant, avatar_id).public())
+
+
+@router.get("/{avatar_id}/jobs", response_model=JobList, responses={404: {}},
+            summary="The avatar's jobs (its build and its video jobs), newest first")
+def list_avatar_jobs(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> JobList:
+    owned_avatar(services, tenant, avatar_id)
+    jobs = [j for j in map(services.queue.jobs.get, services.avatars.job_ids(avatar_id))
+            if j is not None and j.tenant == tenant]  # expired jobs drop out
+    jobs.sort(key=lambda j: j.created_at, reverse=True)
+    return JobList(jobs=[JobView(**j.public()) for j in jobs])
 
 
 @router.get("/{avatar_id}/assets/{name}", response_class=FileResponse, responses={404: {}},

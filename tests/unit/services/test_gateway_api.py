@@ -57,6 +57,7 @@ def test_other_tenants_ids_are_404_and_no_key_is_401(client, photos):
     ids = client.post("/v1/avatars", files=photos, headers=auth("a")).json()
     a, j = ids["avatar_id"], ids["job_id"]
     calls = [("GET", f"/v1/avatars/{a}"), ("GET", f"/v1/avatars/{a}/assets/regular.glb"),
+             ("GET", f"/v1/avatars/{a}/jobs"),
              ("DELETE", f"/v1/avatars/{a}"), ("GET", f"/v1/jobs/{j}"), ("GET", f"/v1/jobs/{j}/events"),
              ("GET", f"/v1/jobs/{j}/assets/weights.json")]
     for method, path in calls:
@@ -191,6 +192,9 @@ def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp
     assert reply.status_code == 202, reply.text
     job = client.get(f"/v1/jobs/{reply.json()['job_id']}", headers=auth()).json()
     assert (job["kind"], job["state"], job["avatar_id"]) == ("video.translate", "queued", ids["avatar_id"])
+    listed = client.get(f"/v1/avatars/{ids['avatar_id']}/jobs", headers=auth()).json()["jobs"]
+    assert [j["kind"] for j in listed] == ["video.translate", "avatar.build"]
+    assert client.get(f"/v1/avatars/{ids['avatar_id']}/jobs", headers=auth("b")).status_code == 404
 
 
 def test_job_events_resume_after_last_event_id(client):
