@@ -41,7 +41,8 @@ def run(args) -> object:
                 return {"health": mm.health(), "ready": mm.ready()}
             case ("avatars", "create"):
                 created = mm.create_avatar(args.photos, style=args.style, seed=args.seed,
-                                           face_model=args.face_model, texture_size=args.texture_size)
+                                           face_model=args.face_model, texture_size=args.texture_size,
+                                           reference=args.reference)
                 if args.wait:
                     created["job"] = _wait_and_fetch(mm, args, created["job_id"], created["avatar_id"])
                 return created
@@ -87,7 +88,8 @@ def build_parser() -> argparse.ArgumentParser:
     av = groups.add_parser("avatars").add_subparsers(dest="action", required=True)
     create = av.add_parser("create", help="upload 2-12 photos and build an avatar")
     create.add_argument("photos", nargs="+")
-    create.add_argument("--style")
+    create.add_argument("--style", help="none | random | a named style")
+    create.add_argument("--reference", help="a style reference image (sets --style reference)")
     create.add_argument("--seed", type=int)
     create.add_argument("--face-model", default="builtin")
     create.add_argument("--texture-size", type=int, default=1024)

@@ -65,8 +65,11 @@ class MagicMirrorClient:
     # -- avatars --------------------------------------------------------------------------------
     def create_avatar(self, photos: Sequence[str | Path], style: str | None = None,
                       seed: int | None = None, face_model: str = "builtin",
-                      texture_size: int = 1024) -> dict:
-        """Upload photos → {avatar_id, job_id} (202); the build runs as a job."""
+                      texture_size: int = 1024, reference: str | Path | None = None) -> dict:
+        """Upload photos → {avatar_id, job_id} (202); the build runs as a job. A `reference`
+        image (a caricature, a painting) sets style=reference: the texture takes on its look."""
+        if reference is not None:
+            style = "reference"
         form: dict[str, Any] = {"face_model": face_model, "texture_size": str(texture_size)}
         if style:
             form["style"] = style
@@ -75,6 +78,9 @@ class MagicMirrorClient:
         with ExitStack() as stack:
             files = [("photos", (Path(p).name, stack.enter_context(open(p, "rb")), _mime(p)))
                      for p in photos]
+            if reference is not None:
+                files.append(("reference", (Path(reference).name,
+                                            stack.enter_context(open(reference, "rb")), _mime(reference))))
             return _check(self.http.post("/v1/avatars", data=form, files=files)).json()
 
     def list_avatars(self) -> list[dict]:

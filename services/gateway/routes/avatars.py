@@ -34,12 +34,13 @@ def upload_prefix(job_id: str) -> str:
 
 
 def style_names() -> list[str]:
-    """Styles a client may ask for by name (file-based styles are for the command line only)."""
+    """Styles a client may ask for: none, random, the named ones, and "reference" (with an
+    uploaded `reference` image whose look the texture takes on)."""
     try:
         from magicmirror.texture.style_spec import NAMED_STYLES
     except ImportError:
         return ["none", "random"]
-    return ["none", "random", *NAMED_STYLES]
+    return ["none", "random", *NAMED_STYLES, "reference"]
 
 
 def face_models() -> list[str]:
@@ -57,6 +58,22 @@ def _check_options(style: str, face_model: str, texture_size: int) -> None:
                             f"{', '.join(face_models())}")
     if texture_size not in TEXTURE_SIZES:
         raise Unprocessable(f"texture_size: use one of {', '.join(map(str, TEXTURE_SIZES))}")
+
+
+def _validated_reference(services: ServicesDep, style: str, reference: UploadFile | None
+                         ) -> tuple[str, bytes] | None:
+    """(stored name, bytes) of the style reference image; 422 when it is missing or unusable."""
+    if style != "reference":
+        if reference is not None:
+            raise Unprocessable("reference: send a reference image only with style=reference")
+        return None
+    if reference is None:
+        raise Unprocessable("style=reference needs a `reference` image (a caricature or painting)")
+    limits = services.settings.limits
+    name = f"reference ({reference.filename or 'unnamed'})"
+    data = read_upload(reference, limits.max_photo_bytes, name)
+    decode_image(data, max_pixels=limits.max_photo_pixels, name=name)
+    return f"reference{safe_suffix(reference.filename, '.img')}", data
 
 
 def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[tuple[str, bytes]]:
@@ -85,15 +102,18 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
 async def create_avatar(
     request: Request, services: ServicesDep, tenant: TenantDep,
     photos: Annotated[list[UploadFile], File(description="2–12 photos (JPEG, PNG, WebP, ...)")],
-    style: Annotated[str, Form(description="caricature texture style: none, random (uses seed) "
-                                           "or a named style")] = "random",
+    style: Annotated[str, Form(description="caricature texture style: none, random (uses seed), "
+                                           "a named style, or reference (with `reference`)")] = "random",
+    reference: Annotated[UploadFile | None, File(description="style=reference: an image whose "
+                                                             "look the texture takes on")] = None,
     seed: Annotated[int | None, Form(ge=0, le=2**31 - 1)] = None,
     face_model: Annotated[str, Form()] = "builtin",
     texture_size: Annotated[int, Form()] = 1024,
 ) -> AvatarCreated:
     _check_options(style, face_model, texture_size)
     validated = await run_in_threadpool(_validated_photos, services, photos)
-    created = await run_in_threadpool(_enqueue_build, services, tenant, validated,
+    style_image = await run_in_threadpool(_validated_reference, services, style, reference)
+    created = await run_in_threadpool(_enqueue_build, services, tenant, validated, style_image,
                                       {"style": style, "seed": seed, "face_model": face_model,
                                        "texture_size": texture_size})
     request.app.state.metrics.jobs_created.labels("avatar.build").inc()
@@ -101,17 +121,19 @@ async def create_avatar(
 
 
 def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, bytes]],
-                   options: dict) -> AvatarCreated:
+                   reference: tuple[str, bytes] | None, options: dict) -> AvatarCreated:
     avatar = Avatar(tenant=tenant, face_model=options["face_model"], style=options["style"])
     job = Job(kind="avatar.build", tenant=tenant, avatar_id=avatar.avatar_id,
               max_attempts=services.settings.max_attempts)
     prefix = upload_prefix(job.job_id)
     staging = services.storage.staging_dir(f"upload-{job.job_id}")
     try:
-        for name, data in photos:
+        for name, data in photos + ([reference] if reference else []):
             (staging / name).write_bytes(data)
         services.storage.publish_folder(staging, prefix)
         job.args = {"photos": [f"{prefix}/{name}" for name, _ in photos], **options}
+        if reference:
+            job.args["reference"] = f"{prefix}/{reference[0]}"
         avatar.job_id = job.job_id
         services.avatars.create(avatar)
         services.avatars.add_job(avatar.avatar_id, job.job_id)

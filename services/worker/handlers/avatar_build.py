@@ -49,8 +49,13 @@ class AvatarBuildHandler(Handler):
             if path is None:
                 raise InputError(f"uploaded photo {key} is missing from storage")
             photos.append(path)
-        options = BuildOptions(face_model=job.args.get("face_model") or None,
-                               style=job.args.get("style") or "none",
+        style = job.args.get("style") or "none"
+        if style == "reference":
+            reference = ctx.storage.local_path(job.args.get("reference", ""))
+            if reference is None:
+                raise InputError("the uploaded style reference image is missing from storage")
+            style = f"reference:{reference}"
+        options = BuildOptions(face_model=job.args.get("face_model") or None, style=style,
                                seed=int(job.args.get("seed") or 0),
                                texture_size=int(job.args.get("texture_size") or 1024))
         out = ctx.staging() / "avatar"

@@ -244,3 +244,17 @@ def test_the_built_web_client_is_served_at_the_root(redis_server, tmp_path):
     with TestClient(create_app(settings)) as client:
         assert "magic mirror client" in client.get("/").text
         assert client.get("/healthz").json() == {"status": "ok"}  # routes still win
+
+
+def test_reference_style_needs_and_stores_a_valid_reference_image(client, photos, astronaut):
+    ref = ("reference", ("painting.jpg", jpeg_bytes(astronaut[::2, ::2].copy()), "image/jpeg"))
+    _reject(client, photos, 422, ["style=reference needs"], style="reference")
+    _reject(client, photos + [ref], 422, ["only with style=reference"], style="comic")
+    _reject(client, photos + [("reference", ("r.png", b"junk", "image/png"))], 422,
+            ["reference (r.png)", "not an image"], style="reference")
+    reply = client.post("/v1/avatars", files=photos + [ref], data={"style": "reference"}, headers=auth())
+    assert reply.status_code == 202, reply.text
+    job = client.app.state.services.queue.jobs.get(reply.json()["job_id"])
+    assert job.args["style"] == "reference" and job.args["reference"].endswith("/reference.jpg")
+    assert client.app.state.services.storage.exists(job.args["reference"])
+    assert len(job.args["photos"]) == 2
