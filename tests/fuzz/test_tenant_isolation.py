@@ -14,6 +14,8 @@ from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.testing_avatar import make_builtin_avatar
 from tests.unit.services.conftest import auth, png_bytes
 
+# Public /v1 endpoints: documentation with no tenant data, served without a key.
+PUBLIC = {("GET", "/v1/live/proto"): "message ClientMessage"}
 BAD_KEYS = {"no key": {}, "bad key": {"X-API-Key": "not-a-key-of-anyone-00000"},
             "empty key": {"X-API-Key": ""}}
 
@@ -42,6 +44,7 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
         ("POST", "/v1/avatars"): {"path": "/v1/avatars", "files": photos},
         ("GET", "/v1/avatars/{avatar_id}"): {"path": f"/v1/avatars/{a}", "id": True},
         ("DELETE", "/v1/avatars/{avatar_id}"): {"path": f"/v1/avatars/{a}", "id": True},
+        ("GET", "/v1/avatars/{avatar_id}/jobs"): {"path": f"/v1/avatars/{a}/jobs", "id": True},
         ("GET", "/v1/avatars/{avatar_id}/assets/{name}"):
             {"path": f"/v1/avatars/{a}/assets/blendshapes.npz", "id": True},
         ("POST", "/v1/avatars/{avatar_id}/videos"):
@@ -63,7 +66,10 @@ def test_every_endpoint_other_tenant_404_no_or_bad_key_401(owned):
     matrix = requests(ids)
     spec = client.get("/openapi.json").json()
     v1 = {(m.upper(), p) for p, ops in spec["paths"].items() for m in ops if p.startswith("/v1/")}
-    assert v1 == set(matrix), f"endpoints not in the matrix: {v1 ^ set(matrix)}"
+    assert v1 == set(matrix) | set(PUBLIC), f"endpoints not in the matrix: {v1 ^ (set(matrix) | set(PUBLIC))}"
+    for (method, path), needle in PUBLIC.items():  # documentation, the same for everyone
+        reply = client.request(method, path)
+        assert reply.status_code == 200 and needle in reply.text
     for (method, path), req in sorted(matrix.items(), key=lambda kv: kv[0][0] == "DELETE"):
         for what, headers in BAD_KEYS.items():
             reply = call(client, method, req, headers)
