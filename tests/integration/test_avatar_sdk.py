@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import time
 
+import cv2
 import pytest
 import trimesh
 
@@ -23,7 +24,8 @@ def lab_photos(faces_dir):
 
 def test_upload_through_the_sdk_builds_an_avatar_whose_assets_load(stack, lab_photos, tmp_path):
     with MagicMirrorClient(stack.url(), API_KEYS["a"]) as mm:
-        created = mm.create_avatar(lab_photos, style="none", face_model="builtin", texture_size=512)
+        created = mm.create_avatar(lab_photos, style="random", seed=3, face_model="builtin",
+                                   texture_size=512)
         events = []
         job = mm.wait_job(created["job_id"], on_event=events.append, timeout_s=180)
         assert job["state"] == "done" and job["attempts"] == 1
@@ -39,6 +41,10 @@ def test_upload_through_the_sdk_builds_an_avatar_whose_assets_load(stack, lab_ph
         paths = {p.name: p for p in mm.download_avatar_assets(created["avatar_id"], tmp_path / "out")}
         mesh = trimesh.load(paths["regular.glb"], force="mesh")
         assert len(mesh.vertices) >= 468 and len(mesh.faces) > 800
+        if "texture.png" in paths:  # the texture stage is installed: the GLB carries it
+            texture = cv2.imread(str(paths["texture.png"]))
+            assert texture is not None and texture.shape[:2] == (512, 512)
+            assert mesh.visual.kind == "texture" and mesh.visual.uv.shape == (len(mesh.vertices), 2)
         doc = json.loads(paths["avatar.json"].read_text())
         assert doc["n_views"] == len(lab_photos)
         assert [a["avatar_id"] for a in mm.list_avatars()] == [created["avatar_id"]]
