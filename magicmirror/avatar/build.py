@@ -26,7 +26,7 @@ from magicmirror.avatar.folder import (
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
 from magicmirror.facemodel.pack import FaceModel
-from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
+from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.obj import write_obj
 from magicmirror.reconstruction.input_checks import check_photo_count, check_sizes
 from magicmirror.reconstruction.static_modeling import StaticParams, StaticResult, reconstruct
@@ -38,10 +38,10 @@ TEXTURE_PNG = "texture.png"
 @dataclass(frozen=True)
 class BuildOptions:
     """face_model: "builtin" | "ict" | a pack path, None for the default (ict when present);
-    style: a --style value ("none" skips the texture stage); seed; texture_size in texels."""
+    style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels."""
 
     face_model: str | None = None
-    style: str = "none"
+    style: str = "comic"
     seed: int = 0
     texture_size: int = 1024
 
@@ -68,16 +68,17 @@ def detect_landmarks(images: list[np.ndarray], names: list[str], landmarker=None
 
 
 def _texture_stage(images, result: StaticResult, model: FaceModel, options: BuildOptions, report: Progress):
-    """The texture engineer's stage when magicmirror.texture provides it and a style is asked for."""
-    if options.style == "none":
-        return None, None
+    """The fused texture map (paper 4.2-4.3); style "none" fuses the photos unstylized."""
     try:
         from magicmirror.texture import build_texture
+        from magicmirror.texture.face_region import FACE_OVAL, frontal_face_triangles
     except ImportError:
         return None, "texture stage not available in this install; wrote an untextured avatar"
+    oval = model.landmark_vertices(result.b0)[list(FACE_OVAL)]
     texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
                             style=options.style, seed=options.seed, size=options.texture_size,
-                            progress=lambda f: report("texture", f))
+                            progress=lambda f: report("texture", f),
+                            face_triangles=frontal_face_triangles(result.b0, model.triangles, oval))
     return texture, None
 
 
@@ -100,18 +101,11 @@ def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) ->
         write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0, triangles, result.deltas, result.names))
         write_obj(tmp / REGULAR_OBJ, result.b0, triangles, model.uv, model.triangle_uv)
         return
-    import cv2
+    from magicmirror.texture import write_texture_assets
 
-    cv2.imwrite(str(tmp / TEXTURE_PNG), cv2.cvtColor(texture.texture, cv2.COLOR_RGB2BGR))
-    vertex_of, uv, tri = split_uv_seams(triangles, texture.uv, texture.triangle_uv)
-    write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0[vertex_of], tri, result.deltas[:, vertex_of], result.names,
-                                          uv=uv, texture=texture.texture))
-    write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
-    try:
-        from magicmirror.texture import write_texture_assets
-    except ImportError:
-        return
+    # texture.png, labels.png, renders and the textured regular.glb
     write_texture_assets(tmp, texture, result.b0, triangles, result.deltas, result.names)
+    write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
 
 
 def summary_json(result: StaticResult, model: FaceModel, names: list[str], timings: dict, warnings: list[str],

@@ -87,5 +87,6 @@ def write_texture_assets(out_dir: Path, result: TextureResult, vertices: np.ndar
     vertices = np.asarray(vertices, np.float64)
     deltas = np.zeros((0,) + vertices.shape) if deltas is None else np.asarray(deltas)
     write_glb(out_dir / "regular.glb", FaceMesh(vertices[vertex_of], tri, deltas[:, vertex_of],
-                                                tuple(names or ()), uv=uv, texture=result.texture))
+                                                tuple(names or ()), uv=uv, texture=result.texture,
+                                                source_vertex=vertex_of))
     return [*files, "regular.glb"]

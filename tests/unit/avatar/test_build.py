@@ -60,8 +60,12 @@ def test_acceptance(faces_dir, tmp_path, photo_set, pack):
 
     scene = trimesh.load(out / "regular.glb")
     geom = list(scene.geometry.values())[0]
-    assert len(geom.metadata["targetNames"]) >= 46 and len(geom.vertices) == doc["n_vertices"]
+    assert len(geom.metadata["targetNames"]) >= 46
     gltf, _ = parse_glb((out / "regular.glb").read_bytes())
+    # uv seams split vertices; sourceVertex maps each back onto the model topology
+    source = gltf["meshes"][0]["extras"]["sourceVertex"]
+    assert len(source) == len(geom.vertices) and set(source) == set(range(doc["n_vertices"]))
+    assert doc["texture"]["fill_fraction"] >= 0.98
     assert len(gltf["meshes"][0]["primitives"][0]["targets"]) == len(geom.metadata["targetNames"])
     obj_lines = (out / "regular.obj").read_text().splitlines()
     assert sum(line.startswith("v ") for line in obj_lines) == doc["n_vertices"]
