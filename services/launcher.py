@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import httpx
 
+from magicmirror.infra.connection import Backoff
 from magicmirror.infra.redis_server import EmbeddedRedis
 from magicmirror.infra.tenants import DEV_API_KEY
 from services.common.logging import configure_logging
@@ -82,6 +83,22 @@ def plan_children(settings: GatewaySettings, env: dict[str, str], workers: int) 
     return children
 
 
+def restart_redis_if_dead(server: EmbeddedRedis, backoff: Backoff) -> bool:
+    """Restart a crashed embedded Redis on the same port and folder (its AOF reloads the jobs);
+    False while it is still down. The services reconnect by themselves."""
+    if server.process is not None and server.process.poll() is None:
+        backoff.reset()
+        return True
+    log.warning("embedded Redis exited (%s); restarting it", server.process.returncode if server.process else None)
+    try:
+        server.start()
+        return True
+    except (RuntimeError, TimeoutError, OSError) as exc:
+        delay = backoff.wait()
+        log.error("embedded Redis did not restart (%s); next try in %.1f s", exc, delay)
+        return False
+
+
 def wait_ready(url: str, children: list[Child], timeout_s: float = 60.0) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -127,8 +144,11 @@ def main() -> int:
                     else "API keys: as configured in MM_API_KEYS")
         print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
               f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)
+        redis_backoff = Backoff(base_s=0.5, cap_s=10.0)
         while not stop.wait(0.5):
             now = time.monotonic()
+            if redis_server is not None and not restart_redis_if_dead(redis_server, redis_backoff):
+                continue
             for child in children:
                 child.check(now)
     finally:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import signal
 import socket
 import subprocess
@@ -19,6 +20,15 @@ from tests.integration.conftest import API_KEYS, REPO, base_env
 def _port_open(port: int) -> bool:
     with socket.socket() as sock:
         return sock.connect_ex(("127.0.0.1", port)) == 0
+
+
+def _redis_pid(port: int) -> int | None:
+    import redis
+
+    try:
+        return int(redis.Redis(port=port, socket_connect_timeout=0.5).info()["process_id"])
+    except (redis.ConnectionError, redis.BusyLoadingError):
+        return None
 
 
 def test_launcher_starts_everything_prints_url_and_key_and_stops_cleanly(tmp_path):
@@ -39,6 +49,19 @@ def test_launcher_starts_everything_prints_url_and_key_and_stops_cleanly(tmp_pat
         assert reply.status_code == 200 and reply.json() == {"avatars": []}
         assert _port_open(redis_port)
         assert (tmp_path / "data" / "redis" / "appendonly.aof").exists()
+        # A crashed embedded Redis is restarted, and the gateway is ready again.
+        pid = _redis_pid(redis_port)
+        os.kill(pid, signal.SIGKILL)
+        deadline = time.monotonic() + 20
+        while True:
+            try:
+                if _redis_pid(redis_port) not in (None, pid) and \
+                        httpx.get(f"http://127.0.0.1:{port}/readyz").status_code == 200:
+                    break
+            except httpx.HTTPError:
+                pass
+            assert time.monotonic() < deadline, "embedded Redis was not restarted"
+            time.sleep(0.2)
     finally:
         proc.send_signal(signal.SIGTERM)
         rest = proc.communicate(timeout=40)[0]
