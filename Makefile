@@ -10,7 +10,7 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 WEB_DIST := $(WEB)/dist/index.html
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup models web browser proto run test test-fast bench train lint clean
+.PHONY: setup models web browser validator proto run test test-fast bench train lint clean
 
 setup: $(STAMP)
 
@@ -37,8 +37,16 @@ $(WEB_STAMP): $(WEB)/package.json
 	cd $(WEB) && npm ci --no-audit --no-fund --loglevel=error
 	touch $@
 
-$(WEB_DIST): $(WEB_STAMP) $(shell find $(WEB)/src $(WEB)/index.html -type f 2>/dev/null)
+$(WEB_DIST): $(WEB_STAMP) $(shell find $(WEB)/src $(WEB)/index.html proto -type f 2>/dev/null)
 	cd $(WEB) && npm run build --silent
+
+# The Khronos glTF validator (npm gltf-validator) the GLB tests run.
+VALIDATOR := tools/gltf-validate
+validator: $(VALIDATOR)/node_modules/.installed
+
+$(VALIDATOR)/node_modules/.installed: $(VALIDATOR)/package.json
+	cd $(VALIDATOR) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
 
 run: models web
 	$(PY) -m services.launcher
@@ -49,7 +57,7 @@ browser:
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
 	  echo "note: chromium could not be installed; browser tests will be skipped"
 
-test: models web browser
+test: models web browser validator
 	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi
 	$(PY) -m pytest
 
