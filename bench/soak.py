@@ -72,6 +72,22 @@ class MemorySampler(threading.Thread):
         return out
 
 
+def cpu_seconds(pid: int) -> float:
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cpu_use(pids: dict[str, int], before: dict[str, float], seconds: float, results: int) -> dict:
+    """Cores each server process used, and CPU per result over all of them: on a machine shared
+    with other jobs this says what the code would carry on idle cores, whatever share it got."""
+    used = {name: cpu_seconds(pid) - before[name] for name, pid in pids.items()}
+    per_result_ms = sum(used.values()) / max(results, 1) * 1e3
+    cores = os.cpu_count() or 1
+    return {"cores_used": {k: round(v / seconds, 3) for k, v in used.items()},
+            "cpu_ms_per_result": round(per_result_ms, 2),
+            "sessions_at_30fps_on_idle_cores_estimate": round(cores * 1000 / per_result_ms / FPS, 1)}
+
+
 def session_summary(report: SessionReport) -> dict:
     return {"sent": report.sent, "results": len(report.results),
             "results_per_s": round(report.results_per_s, 2), "dropped": report.dropped,
@@ -129,9 +145,13 @@ class LiveRig:
         async def all_sessions():
             return await asyncio.gather(*(stream(u, clip, FPS) for u in urls))
 
+        pids = self.pids()
+        before = {k: cpu_seconds(p) for k, p in pids.items()}
         t0 = time.perf_counter()
         reports = asyncio.run(all_sessions())
-        return reports, time.perf_counter() - t0
+        seconds = time.perf_counter() - t0
+        self.last_cpu = cpu_use(pids, before, seconds, sum(len(r.results) for r in reports))
+        return reports, seconds
 
     def close(self) -> None:
         self.stack.close()
@@ -143,7 +163,7 @@ def ramp(rig: LiveRig, frames, seconds: float, max_sessions: int) -> tuple[int, 
     for n in range(1, max_sessions + 1):
         reports, _ = rig.run(n, frames, seconds)
         held = all(r.results_per_s >= HOLD_FPS for r in reports)
-        trials.append({**combined(reports, seconds), "held_25_fps": held})
+        trials.append({**combined(reports, seconds), "held_25_fps": held, "cpu": rig.last_cpu})
         print(f"ramp {n} sessions: {trials[-1]}", flush=True)
         if not held:
             break
@@ -189,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
             memory.sample()
             result["soak"] = {**combined(reports, seconds), "duration_s_requested": args.minutes * 60,
                               "per_session": [session_summary(r) for r in reports],
-                              "memory": memory.report()}
+                              "memory": memory.report(), "cpu": rig.last_cpu}
         finally:
             rig.close()
     soak = result["soak"]
