@@ -96,19 +96,15 @@ def step_lag(model, shape: str) -> float:
 
 
 def trace_lag(raw: np.ndarray, smooth: np.ndarray) -> float:
-    """Variance-weighted mean over shapes of the shift (frames, parabola-refined) that best aligns
-    each smoothed weight trace with the unsmoothed one; (T, k) arrays."""
-    shifts, weights = [], []
-    for j in range(raw.shape[1]):
-        a, b = raw[:, j] - raw[:, j].mean(), smooth[:, j] - smooth[:, j].mean()
-        if a.std() < 1e-3 or b.std() < 1e-3:
-            continue
-        c = np.array([np.dot(a[3:-3], b[3 + s:len(b) - 3 + s]) for s in range(-3, 4)])
-        i = int(np.clip(np.argmax(c), 1, 5))
-        den = c[i - 1] - 2 * c[i] + c[i + 1]
-        shifts.append(i - 3 + (0.5 * (c[i - 1] - c[i + 1]) / den if den < 0 else 0.0))
-        weights.append(a.var())
-    return float(np.average(shifts, weights=weights)) if shifts else float("nan")
+    """Delay in frames of the smoothed weight traces against the unsmoothed ones: the shift s
+    (0.05-frame grid in [−3, 3], linear interpolation) minimizing Σ ‖smooth(t) − raw(t − s)‖²
+    over all shapes; (T, k) arrays. An exponential filter of mean delay 1 frame gives ≈ 1."""
+    t = np.arange(len(raw), dtype=float)
+    inner = slice(4, len(raw) - 4)
+    shifts = np.arange(-3.0, 3.0001, 0.05)
+    cost = [sum(np.sum((smooth[inner, j] - np.interp(t[inner] - s, t, raw[:, j])) ** 2)
+                for j in range(raw.shape[1])) for s in shifts]
+    return float(shifts[int(np.argmin(cost))])
 
 
 def clip_landmarks(path: Path, max_frames: int) -> tuple[list, np.ndarray, list]:
@@ -156,24 +152,32 @@ def _corr(a, b) -> float | None:
     return float(np.corrcoef(a, b)[0, 1]) if a.std() > 1e-9 and b.std() > 1e-9 else None
 
 
+SMOOTHING_OPTIONS = {"eq9_mu100": TrackerSettings(mu_sm=100.0, sm_damping=0.0),
+                     "mu30": TrackerSettings(mu_sm=30.0), "default": TrackerSettings(),
+                     "mu300": TrackerSettings(mu_sm=300.0)}
+
+
 def near_still_jitter(model, marks, K) -> dict:
-    """Weight jitter (mean |Δw|) with smoothing off and on, on frames whose landmarks moved < 0.5 %
-    IOD (mean) since the previous frame, and the lag smoothing adds over the whole clip."""
-    runs = {}
-    for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
-        res = run(Tracker(model, TrackerSettings(mu_sm=mu)), marks, K)[0]
-        runs[label] = res
-    still = [i for i in range(1, len(marks)) if marks[i] is not None and marks[i - 1] is not None
-             and not runs["off"][i].lost and not runs["off"][i - 1].lost
-             and np.linalg.norm(marks[i][:, :2] - marks[i - 1][:, :2], axis=1).mean()
+    """Weight jitter (mean |Δw|) on frames whose landmarks moved < 0.5 % IOD (mean) since the
+    previous frame, without smoothing and with each of SMOOTHING_OPTIONS, and the delay each
+    adds over the whole clip (trace_lag)."""
+    raw = run(Tracker(model, TrackerSettings(mu_sm=0.0)), marks, K)[0]
+    ok = [i for i, r in enumerate(raw) if not r.lost]
+    still = [i for i in ok[1:] if i - 1 in ok and np.linalg.norm(marks[i][:, :2] - marks[i - 1][:, :2], axis=1).mean()
              < 0.005 * interocular(marks[i][:, :2])]
     if len(still) < 5:
         return {"frames": len(still)}  # too few near-still frames to measure
-    jit = {k: float(np.mean([np.abs(r[i].weights - r[i - 1].weights).mean() for i in still])) for k, r in runs.items()}
-    ok = [i for i, r in enumerate(runs["off"]) if not r.lost and not runs["on"][i].lost]
-    lag = trace_lag(np.array([runs["off"][i].weights for i in ok]), np.array([runs["on"][i].weights for i in ok]))
-    return {"frames": len(still), "jitter_off": jit["off"], "jitter_on": jit["on"],
-            "reduction": 1 - jit["on"] / jit["off"], "lag_frames_whole_clip": lag}
+
+    def jitter(res):
+        return float(np.mean([np.abs(res[i].weights - res[i - 1].weights).mean() for i in still]))
+
+    out = {"frames": len(still), "jitter_off": jitter(raw)}
+    W0 = np.array([raw[i].weights for i in ok])
+    for label, settings in SMOOTHING_OPTIONS.items():
+        res = run(Tracker(model, settings), marks, K)[0]
+        out[label] = {"reduction": 1 - jitter(res) / out["jitter_off"],
+                      "lag_frames": trace_lag(W0, np.array([res[i].weights for i in ok]))}
+    return out
 
 
 def flow_on_off(model, marks, K, grays, first) -> dict:
@@ -244,10 +248,16 @@ def main() -> None:
             print(name, clips[name], flush=True)
         result["videos"] = clips
         errs = [c["error_iod_mean"] for c in clips.values() if "error_iod_mean" in c]
-        red = [c["near_still"]["reduction"] for c in clips.values() if "reduction" in c.get("near_still", {})]
+        still = [c["near_still"] for c in clips.values() if "jitter_off" in c.get("near_still", {})]
         result["videos_summary"] = {"error_iod_mean_of_clips": float(np.mean(errs)),
-                                    "error_iod_worst_clip": float(np.max(errs)),
-                                    "near_still_jitter_reduction_median": float(np.median(red))}
+                                    "error_iod_worst_clip": float(np.max(errs))}
+        result["smoothing_tradeoff"] = {
+            label: {"settings": {"mu_sm": st.mu_sm, "sm_damping": st.sm_damping},
+                    "near_still_jitter_reduction_median": float(np.median([c[label]["reduction"] for c in still])),
+                    "lag_frames_median": float(np.median([c[label]["lag_frames"] for c in still])),
+                    "clips": len(still)}
+            for label, st in SMOOTHING_OPTIONS.items()}
+        print("smoothing trade-off on real clips", result["smoothing_tradeoff"])
     path = write_result("tracking", {k: v for k, v in result.items() if k != "machine"})
     print(f"wrote {path}")
 

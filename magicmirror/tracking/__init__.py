@@ -4,7 +4,12 @@
 state is per session and passed in and out, so one Tracker serves many sessions.
 """
 
-from magicmirror.tracking.tracker import (FrameResult, Tracker, TrackerSettings, TrackerState,
-                                          default_camera)
+from magicmirror.tracking.tracker import (
+                                          FrameResult,
+                                          Tracker,
+                                          TrackerSettings,
+                                          TrackerState,
+                                          default_camera,
+)
 
 __all__ = ["FrameResult", "Tracker", "TrackerSettings", "TrackerState", "default_camera"]

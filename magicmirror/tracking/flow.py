@@ -57,13 +57,13 @@ class FlowTerm:
             return np.zeros(0), np.zeros((0, len(w))), mask
         offsets = np.array([[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]], np.float32)
         pts = (uv[None].astype(np.float32) + offsets[:, None] - 0.5).reshape(1, -1, 2)
-        I = cv2.remap(np.ascontiguousarray(gray, np.float32) if gray.dtype != np.float32 else gray,
-                      pts[..., 0], pts[..., 1], cv2.INTER_LINEAR).reshape(5, -1)
-        grad = np.stack([0.5 * (I[1] - I[2]), 0.5 * (I[3] - I[4])], axis=1)             # (m, 2)
+        img = cv2.remap(np.asarray(gray, np.float32), pts[..., 0], pts[..., 1],
+                        cv2.INTER_LINEAR).reshape(5, -1)
+        grad = np.stack([0.5 * (img[1] - img[2]), 0.5 * (img[3] - img[4])], axis=1)             # (m, 2)
         J = np.matmul(projection_jacobian(cam, K) @ R, self.basis)                       # (m, 2, k)
         gJ = np.einsum("ma,mak->mk", grad, J)
         a, b = self.edges[mask, 0], self.edges[mask, 1]
-        dI = I[0, b] - I[0, a]
+        dI = img[0, b] - img[0, a]
         drho = self.drho[mask]
         alpha = max(float(drho @ dI) / float(drho @ drho), 0.0)
         norm = np.sqrt(TERMS_NORM / mask.sum()) / FLOW_SCALE

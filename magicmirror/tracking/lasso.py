@@ -17,7 +17,8 @@ def _shooting(G, b, lam, w, lo, hi, max_sweeps, tol):  # pragma: no cover - comp
     k = w.shape[0]
     grad = G @ w - b
     sweeps = 0
-    for sweeps in range(1, max_sweeps + 1):
+    while sweeps < max_sweeps:
+        sweeps += 1
         moved = 0.0
         for j in range(k):
             old = w[j]

@@ -3,7 +3,9 @@
 E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w − p‖²,  0 ≤ w ≤ 1,
 p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)): with sm_damping = 0 this is Eq. 9's
 ‖w(k−2) − 2w(k−1) + w‖²; 0.5 (default) damps the extrapolation, which on real clips amplified
-frame-to-frame jitter instead of lowering it (bench/results/tracking.json).
+frame-to-frame jitter instead of lowering it. μ_sm trades jitter for lag (bench/results/
+tracking.json, "smoothing_tradeoff"): on real clips 30 → ~25 % less jitter on near-still frames at
+~0.5 frame lag, 100 (default) → ~40 % at ~1.5 frames, 300 → ~47 % at ~2.5 frames.
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
 lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
@@ -19,8 +21,7 @@ inter-ocular distance (IOD, outer eye corners of the detected landmarks), and th
 weights c_i (face-oval points, which slide along the silhouette, weigh oval_weight) are scaled so
 Σ c_i = 75, the size of a classic sparse landmark set. So E_fea ≈ 75·(mean residual in %IOD)²,
 independent of image size; μ_spa = 10 (the paper's) then costs a full-strength blendshape as much
-as a 0.37 %IOD mean misfit. The paper's μ_sm = 0.001 has no measurable effect in these units; 300
-is used. μ_flow defaults to 0: measured with a frame-sampled albedo, E_flow did not improve the fit
+as a 0.37 %IOD mean misfit. The paper's μ_sm = 0.001 has no measurable effect in these units. μ_flow defaults to 0: measured with a frame-sampled albedo, E_flow did not improve the fit
 or the weights on real clips and doubles the cost (bench/results/tracking.json, "flow").
 
 Frames and units: docs/conventions.md. State is passed in and out; a Tracker holds only what is
@@ -39,8 +40,13 @@ from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.tracking.flow import FlowTerm
 from magicmirror.tracking.landmark_sets import interocular, reliability_weights
 from magicmirror.tracking.lasso import box_lasso
-from magicmirror.tracking.pose import (apply_pose_update, initial_pose, pose_jacobian, project,
-                                       refine_pose)
+from magicmirror.tracking.pose import (
+    apply_pose_update,
+    initial_pose,
+    pose_jacobian,
+    project,
+    refine_pose,
+)
 
 FEA_WEIGHT_SUM = 75.0
 
@@ -68,7 +74,7 @@ class TrackerSettings:
 
     mu_flow: float = 0.0
     mu_spa: float = 10.0
-    mu_sm: float = 300.0
+    mu_sm: float = 100.0
     sm_damping: float = 0.5
     alternations: int = 3
     pose_in_weight_step: bool = True

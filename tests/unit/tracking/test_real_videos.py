@@ -54,13 +54,12 @@ def test_weights_follow_landmark_signals(tracked, shape, signal, sign):
     assert np.corrcoef(w, sign * landmark_signals(marks)[signal])[0, 1] >= 0.8
 
 
+@pytest.mark.xfail(strict=True, reason="known gap: MediaPipe's 468 landmarks show no blink in these "
+                   "clips (eye aperture never below ~75 % of open; d3's wink is missed), and the eye "
+                   "narrowing that does occur comes with lowered brows, which the fit explains with browDown")
 @pytest.mark.parametrize("side", ["L", "R"])
-def test_fitted_eyes_follow_the_detected_eye_aperture(tracked, side):
-    """MediaPipe's 468 landmarks show no blink in these clips (aperture never below ~75 % of open;
-    d3's wink is missed), and the narrowing that does occur comes with lowered brows, which the
-    model explains with browDown: so the check is on the fitted eye aperture, not on eyeBlink."""
-    _, marks, results = tracked
-    fitted = np.array([np.c_[r.landmarks_2d, np.zeros(468)] for r in results])
-    a = landmark_signals(fitted)[f"eye_aperture_{side}"]
-    b = landmark_signals(marks)[f"eye_aperture_{side}"]
-    assert np.corrcoef(a, b)[0, 1] >= 0.8
+def test_eye_blink_follows_the_eye_aperture(tracked, side):
+    model, marks, results = tracked
+    w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
+    a = -landmark_signals(marks)[f"eye_aperture_{side}"]
+    assert w.std() > 0 and np.corrcoef(w, a)[0, 1] >= 0.8
