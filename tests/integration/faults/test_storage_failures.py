@@ -4,13 +4,15 @@ refused with 507, and no partial or corrupt avatar is ever listed or served.
 The tests run as root here, so a read-only folder would not stop a write: the store is made
 unwritable where it matters by putting a plain file where a folder must go (creating the folder
 fails), and a full disk is injected at the OS call (ENOSPC from os.replace or a write),
-which is what a full filesystem returns.
+which is what a full filesystem returns. Last, the one crash window the SIGKILL test in
+test_worker_killed_each_stage.py cannot time (published, not yet acked), forced in process.
 """
 
 from __future__ import annotations
 
 import errno
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -134,3 +136,45 @@ def test_disk_full_while_writing_fails_the_job_and_leaves_no_partial_files(worke
     assert fields["error"] == "storage: No space left on device", fields["error"]
     assert w.storage.list(f"jobs/{job.job_id}") == []  # nothing published, nothing half-written
     assert w.storage.staging_entries() == []
+
+
+class Crash(BaseException):
+    """The process dying: not an Exception, so nothing in the worker catches it."""
+
+
+def test_crash_between_publish_and_ack_the_retry_republishes_and_completes_once(stack_factory, monkeypatch):
+    """The narrowest window a SIGKILL can hit (artifacts published, job not yet acked), made
+    certain in process: the job is reclaimed, republished over the first copy in one rename, and
+    completes once with intact artifacts and nothing staged."""
+    from services.worker.handlers.canary import canary_payload
+
+    stack = stack_factory(gateway=False, workers=0)
+    settings = WorkerSettings(redis_url=stack.redis.url, data_dir=stack.root / "data",
+                              visibility_timeout_s=1.0, consumer="first")
+    first = Worker(settings, client=stack.r)
+    job = canary(steps=3)
+    first.queue.enqueue(job)
+    claim = first.queue.claim("first", block_ms=2000)
+
+    def die(*_args, **_kw):
+        raise Crash
+    monkeypatch.setattr(first.queue, "complete", die)
+    with pytest.raises(Crash):
+        first.run_claim(claim)
+    assert first.storage.exists(f"jobs/{job.job_id}/manifest.json")  # published, never acked
+    assert stack.r.hget(f"mm:job:{job.job_id}", "state") == "running"
+
+    second = Worker(settings.model_copy(update={"consumer": "second"}), client=stack.r)
+    deadline = time.monotonic() + 10
+    while (claim := second.queue.claim("second", block_ms=500)) is None:
+        assert time.monotonic() < deadline, "the crashed attempt's job was never reclaimed"
+    assert claim.reclaimed and claim.job.job_id == job.job_id
+    second.run_claim(claim)
+    fields = stack.r.hgetall(f"mm:job:{job.job_id}")
+    assert fields["state"] == "done" and int(fields["attempts"]) == 2 and fields["owner"] == "second"
+    assert [e["state"] for e in job_events(stack, job.job_id)].count("done") == 1
+    for step in range(3):
+        assert second.storage.get_bytes(f"jobs/{job.job_id}/step_{step:03d}.bin") == \
+            canary_payload(job.job_id, step)
+    assert second.storage.staging_entries() == []
+    assert second.queue.depth() == {"lag": 0, "pending": 0, "dead": 0}
