@@ -16,9 +16,10 @@ from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
 
-# Share of the whole job each build stage takes (measured on the 6-view FaceGeo set), in order.
+# Share of the whole job each build stage takes (roughly, on the 6-view FaceGeo set), in the order
+# the build first reports them ("write" starts before "caricature", which runs inside it).
 STAGES = {"landmarks": 0.05, "coarse_fit": 0.10, "lighting": 0.05, "refinement": 0.35,
-          "blendshapes": 0.10, "texture": 0.25, "caricature": 0.05, "write": 0.05}
+          "blendshapes": 0.10, "texture": 0.25, "write": 0.02, "caricature": 0.08}
 
 
 def avatar_prefix(avatar_id: str) -> str:
@@ -60,8 +61,14 @@ class AvatarBuildHandler(Handler):
                                texture_size=int(job.args.get("texture_size") or 1024))
         out = ctx.staging() / "avatar"
         ctx.progress("landmarks", 0.0)
-        doc = build_avatar(photos, out, options,
-                           progress=lambda stage, f: ctx.progress(stage, 0.98 * overall_progress(stage, f)))
+        reported = [0.0]
+
+        def progress(stage: str, fraction: float) -> None:
+            # Never backwards: a stage that ends after a later one has started is shown as done.
+            reported[0] = max(reported[0], 0.98 * overall_progress(stage, fraction))
+            ctx.progress(stage, reported[0])
+
+        doc = build_avatar(photos, out, options, progress=progress)
         assets = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted while building: publish nothing
