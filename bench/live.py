@@ -116,6 +116,25 @@ async def sessions(urls: list[str], frames, fps: float) -> list[SessionReport]:
     return await asyncio.gather(*(stream(u, frames, fps) for u in urls))
 
 
+def split_session(stack, url_template: str, clip) -> dict:
+    """One session through a second gateway whose sessions use the translation service."""
+    from magicmirror.infra.redis_server import free_port
+    from tests.integration.conftest import http_ok
+
+    port = free_port()
+    translation = stack.start("services.translation", MM_LOG_LEVEL="INFO")
+    translation.wait_log("started")
+    gateway = stack.start("services.gateway", MM_PORT=str(port), MM_LIVE_TRANSLATION="service",
+                          MM_LOG_LEVEL="WARNING")
+    gateway.wait_until(http_ok(f"http://127.0.0.1:{port}/readyz"), what="answering /readyz")
+    url = url_template.replace("{port}", str(port))
+    asyncio.run(sessions([url], clip[:30], 30))  # warm the translation instance
+    report = summary(asyncio.run(sessions([url], clip, 30))[0])
+    gateway.stop()
+    translation.stop()
+    return report
+
+
 def run_sessions(frames) -> dict:
     from magicmirror.infra.avatars import AvatarState
     from magicmirror.live.testing_avatar import make_builtin_avatar
@@ -139,6 +158,10 @@ def run_sessions(frames) -> dict:
             asyncio.run(sessions([url()], clip[:30], 30))  # warm the processes
             out["one_session_30fps"] = summary(asyncio.run(sessions([url()], clip, 30))[0])
             print("1 session:", out["one_session_30fps"], flush=True)
+            out["one_session_30fps_split"] = split_session(stack, url().replace(
+                f":{stack.port}/", ":{port}/"), clip)
+            print("1 session, translation as a separate service:", out["one_session_30fps_split"],
+                  flush=True)
             tracking.append(stack.start("services.tracking", MM_LOG_LEVEL="INFO"))
             tracking[1].wait_log("started")
             urls = [url() for _ in range(4)]
