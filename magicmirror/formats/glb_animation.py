@@ -50,7 +50,8 @@ def animated_glb(frames: np.ndarray, triangles: np.ndarray, fps: float, *, uv: n
     names = tuple(f"component_{i}" for i in range(len(targets)))
     if uv is not None and triangle_uv is not None:
         vertex_of, vuv, tris = split_uv_seams(tris, np.asarray(uv), np.asarray(triangle_uv))
-        mesh = FaceMesh(mean[vertex_of], tris, targets[:, vertex_of], names, uv=vuv, texture=texture)
+        mesh = FaceMesh(mean[vertex_of], tris, targets[:, vertex_of], names, uv=vuv, texture=texture,
+                        source_vertex=vertex_of)
     else:
         mesh = FaceMesh(mean, tris, targets, names)
     builder = GltfBuilder()

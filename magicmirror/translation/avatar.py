@@ -118,7 +118,8 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
            else _texture_from_folder(folder))
     if tex is not None:
         vertex_of, uv, tris = split_uv_seams(rig.triangles, tex[1], tex[2])
-        mesh = FaceMesh(b0[vertex_of], tris, deltas[:, vertex_of], rig.names, uv=uv, texture=tex[0])
+        mesh = FaceMesh(b0[vertex_of], tris, deltas[:, vertex_of], rig.names, uv=uv, texture=tex[0],
+                        source_vertex=vertex_of)
     else:
         mesh = FaceMesh(b0, rig.triangles, deltas, rig.names)
     path = folder / CARICATURE_GLB
