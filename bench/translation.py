@@ -17,6 +17,7 @@ Writes bench/results/translation_quality.json.
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from pathlib import Path
 
@@ -86,7 +87,7 @@ def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick:
         ref = ck["vae_y"].decode(ck["g"](ck["vae_x"].encode(torch.from_numpy(x))[0])).numpy()
     onnx_out = Translator.create("builtin", weights).translate_batch(x)
     out = {"onnx_vs_pytorch_max_abs_cm": float(np.abs(onnx_out - ref).max()), "ablations": []}
-    epochs = 1 if quick else 2
+    epochs = 1  # short trainings (the shipped model has TrainConfig.gan_epochs); same budget for every row
     base = TrainConfig(gan_epochs=epochs, threads=1, progress=False)
     variants = [("ours, short CycleGAN", {}), ("no L_ang", {"use_ang": False}), ("no L_pair", {"use_pair": False})]
     for name, change in variants:
@@ -114,11 +115,11 @@ def _l_exp_ablation(model, data, test, quick: bool, train_vae, TrainConfig) -> l
     which = np.asarray(lmk.EXPRESSION_LANDMARKS)
     for use in (True, False):
         cfg = TrainConfig(threads=1, progress=False, use_exp=use)
-        vae, _, _ = train_vae(model, data.regular.vertices, data.regular.identity, cfg.latent_x, 1 if quick else 2, cfg, "x")
+        vae, _, _ = train_vae(model, data.regular.vertices, data.regular.identity, cfg.latent_x, 1, cfg, "x")
         with torch.no_grad():
             rec = vae(torch.from_numpy(test.vertices))[0].numpy()
         lm_in, lm_out = model.landmark_vertices(test.vertices), model.landmark_vertices(rec)
-        rows.append({"method": f"X-VAE {'with' if use else 'without'} L_exp", "vae_epochs": 1 if quick else 2,
+        rows.append({"method": f"X-VAE {'with' if use else 'without'} L_exp", "vae_epochs": 1,
                      "vertex_error_cm": float(np.linalg.norm(rec - test.vertices, axis=-1).mean()),
                      "landmark_error_cm": float(np.linalg.norm(lm_out[:, which] - lm_in[:, which], axis=-1).mean()),
                      "angle_correlation": angle_correlation(lmk.polygon_angles(lm_in), lmk.polygon_angles(lm_out))})
@@ -156,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
               "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
               "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100)}
     timing["decoder_ms"] -= timing["encoder_g_ms"]
+    # The machine is shared: the load average says how far these times are from an idle CPU.
+    timing["load_average_1min"] = os.getloadavg()[0]
     print(timing)
     result = {"description": "builtin pack (468 vertices); held-out generated identities "
                              f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "

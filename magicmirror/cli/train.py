@@ -101,6 +101,34 @@ def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None) -> i
     return 0
 
 
+def retrain_cyclegan(checkpoint: Path, model: FaceModel, args: argparse.Namespace, cache_dir: Path) -> int:
+    """Train only G, F on the checkpoint's VAEs (after a CycleGAN loss change), then export."""
+    import torch
+
+    from magicmirror.translation.data import DataConfig
+    from magicmirror.translation.training import TrainConfig, train_cyclegan
+
+    if not checkpoint.is_file():
+        raise InputError(f"{checkpoint}: no training checkpoint (run `magicmirror train` first)")
+    ck = torch.load(checkpoint, weights_only=False)
+    data = cached_data(model, DataConfig(seed=args.seed), cache_dir)
+    config = TrainConfig(threads=args.threads, seed=args.seed)
+    config.gan_epochs = max(1, round(config.gan_epochs * args.epoch_scale))
+    torch.set_num_threads(config.threads)
+    ck["g"], ck["f"], ck["log"]["cyclegan"] = train_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular,
+                                                             data.caricature_expr, config)
+    torch.save(ck, checkpoint)
+    out = Path(args.out) if args.out else None
+    export_checkpoint(checkpoint, model, out)
+    target = out or (Path(__file__).resolve().parents[1] / "data" / "translation" / model.name)
+    if (target / "train_log.json").is_file():
+        log = json.loads((target / "train_log.json").read_text())
+        log["cyclegan"] = ck["log"]["cyclegan"]
+        (target / "train_log.json").write_text(json.dumps(log, indent=1) + "\n")
+    print(f"cyclegan retrained: {json.dumps(ck['log']['cyclegan'][-1])}")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     from magicmirror.translation.data import DataConfig, DomainSet, TranslationData
     from magicmirror.translation.export import export_models
@@ -112,6 +140,8 @@ def run(args: argparse.Namespace) -> int:
     checkpoint = settings.cache_dir / "translation" / model.name / "checkpoint.pt"
     if args.export_only:
         return export_checkpoint(checkpoint, model, Path(args.out) if args.out else None)
+    if args.gan_only:
+        return retrain_cyclegan(checkpoint, model, args, settings.cache_dir)
     dconf = DataConfig(seed=args.seed) if not args.quick else DataConfig(
         regular_identities=20, regular_expressions=10, caricature_base=200,
         caricature_expr_identities=20, caricature_expressions=8, test_identities=4, test_expressions=4)
@@ -156,4 +186,5 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
     p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")
+    p.add_argument("--gan-only", action="store_true", help="retrain only the CycleGAN on the checkpoint's VAEs")
     p.set_defaults(func=run)

@@ -71,13 +71,17 @@ def cycle_loss(back: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
 
 def contrastive_cosine(codes: torch.Tensor, labels: torch.Tensor, tau: float) -> torch.Tensor:
     """Eq. 20 over all pairs i < j of the batch: cosine distance for same-identity pairs,
-    max(τ − distance, 0) for the others; averaged over the pairs."""
+    max(τ − distance, 0) for the others. Each kind is averaged over its own pairs (ours): a batch
+    of 10 identities × 5 shapes has 12× more different-identity pairs, which would otherwise
+    drown the term that keeps one person's expressions together."""
     z = nnf.normalize(codes, dim=1)
     dist = 1 - z @ z.T
-    same = (labels[:, None] == labels[None, :]).float()
-    pair = same * dist + (1 - same) * (tau - dist).clamp(min=0)
-    mask = torch.triu(torch.ones_like(dist), diagonal=1)
-    return (pair * mask).sum() / mask.sum().clamp(min=1)
+    upper = torch.triu(torch.ones_like(dist), diagonal=1)
+    same = (labels[:, None] == labels[None, :]).float() * upper
+    other = (1 - same) * upper
+    pos = (same * dist).sum() / same.sum().clamp(min=1)
+    neg = (other * (tau - dist).clamp(min=0)).sum() / other.sum().clamp(min=1)
+    return pos + neg
 
 
 def adversarial_generator(logits_fake: torch.Tensor) -> torch.Tensor:
