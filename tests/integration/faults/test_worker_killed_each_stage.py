@@ -25,9 +25,10 @@ from tests.integration.faults.helpers import (
     wait_state,
 )
 
-# The build's stages in order (services/worker/handlers/avatar_build.py; texture and caricature
-# are skipped with style "none"), then the handler's own publishing step.
-STAGES = ["landmarks", "coarse_fit", "lighting", "refinement", "blendshapes", "write"]
+# The build's stages in the order it reports them (services/worker/handlers/avatar_build.py;
+# "write" also follows "caricature" briefly), then the handler's own publishing step.
+STAGES = ["landmarks", "coarse_fit", "lighting", "refinement", "blendshapes", "texture", "write",
+          "caricature"]
 # LiteRT writes a session marker file into TMPDIR once per process (it is in /tmp too): not a job's.
 LIBRARY_MARKERS = {".ses"}
 EXTRA_TRIES = 4  # kills that land past their stage (a short stage on a loaded machine) retry
