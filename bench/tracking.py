@@ -153,8 +153,8 @@ def _corr(a, b) -> float | None:
 
 
 SMOOTHING_OPTIONS = {"eq9_mu100": TrackerSettings(mu_sm=100.0, sm_damping=0.0),
-                     "mu30": TrackerSettings(mu_sm=30.0), "default": TrackerSettings(),
-                     "mu300": TrackerSettings(mu_sm=300.0)}
+                     "mu30": TrackerSettings(mu_sm=30.0), "mu100": TrackerSettings(mu_sm=100.0),
+                     "default": TrackerSettings()}
 
 
 def near_still_jitter(model, marks, K) -> dict:

@@ -7,6 +7,8 @@ expression can be used because the expression weights are fitted at the same tim
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from magicmirror.facemodel.blendshapes import BlendshapeModel
@@ -37,6 +39,8 @@ def fit_identity(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, round
     K (3, 3). Each round tracks the frames with the current b0, then takes one Gauss-Newton step
     on the identity with pose and weights fixed; ridge·‖β‖² keeps β near the modes' N(0, 1) prior
     (in the tracker's %IOD units, per frame)."""
+    # the frames are a sparse sample, not consecutive: temporal smoothing would couple them
+    settings = replace(settings or TrackerSettings(), mu_sm=0.0)
     beta = np.zeros(face.identity_modes.shape[0])
     id_lm = face.landmark_vertices(face.identity_modes.astype(np.float64))                  # (k_id, L, 3)
     for _ in range(rounds):

@@ -4,16 +4,19 @@ E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w − p‖
 p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)): with sm_damping = 0 this is Eq. 9's
 ‖w(k−2) − 2w(k−1) + w‖²; 0.5 (default) damps the extrapolation, which on real clips amplified
 frame-to-frame jitter instead of lowering it. μ_sm trades jitter for lag (bench/results/
-tracking.json, "smoothing_tradeoff"): on real clips 30 → ~25 % less jitter on near-still frames at
-~0.5 frame lag, 100 (default) → ~40 % at ~1.5 frames, 300 → ~47 % at ~2.5 frames.
+tracking.json, "smoothing_tradeoff", medians over real clips): 30 → ~24 % less jitter on
+near-still frames at ~0.5 frame lag, 100 → ~30 % at ~1.4 frames, 300 (default) → ~43 % at ~2
+frames; on a jawOpen step the default lags 0.04 frame, on an eyeBlink step 1.7 (weak shapes are
+held longer). 300 is the default because the expression weights follow the face better with it.
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
 lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
 `alternations` times, warm-started from the previous frame. With pose_in_weight_step (default)
 the weight step minimizes the 6 pose parameters out of the linearized problem (a Schur
 complement) and moves the pose with the weights: holding the pose fixed, as the paper writes,
-converges slowly because pose and expression are coupled (3 alternations left 0.3° mean rotation
-error on noise-free synthetic data, against 0.001° with it). E_fea uses the x, y of the landmarks
+converges slowly because pose and expression are coupled (noise-free synthetic data, 3
+alternations: 0.30° mean rotation error holding the pose, 0.075° with it, the rest being the L1
+bias; 0.001° with μ_spa = 0). E_fea uses the x, y of the landmarks
 only (MediaPipe's z is relative and unreliable).
 
 Units (the paper does not state its own): a landmark residual is measured in per cent of the
@@ -74,7 +77,7 @@ class TrackerSettings:
 
     mu_flow: float = 0.0
     mu_spa: float = 10.0
-    mu_sm: float = 100.0
+    mu_sm: float = 300.0
     sm_damping: float = 0.5
     alternations: int = 3
     pose_in_weight_step: bool = True
