@@ -122,7 +122,11 @@ def test_sessions_per_tenant_are_capped(stack_factory, video_frames):
                                              wait_start_s=3)
             other_tenant = await asyncio.to_thread(live.run, live.ws_url(avatar_b, tenant="b"),
                                                    video_frames[:3], 30, wait_start_s=10)
-        third = await asyncio.to_thread(live.run, live.ws_url(avatar_a), video_frames[:3], 30)
+        for _ in range(30):  # the gateway frees the first slot once it has seen the close
+            third = await asyncio.to_thread(live.run, live.ws_url(avatar_a), video_frames[:3], 30)
+            if third.close_code != 4429:
+                break
+            await asyncio.sleep(0.1)
         return second, other_tenant, third
 
     second, other_tenant, third = asyncio.run(scenario())
