@@ -81,6 +81,7 @@ class WorkerSettings(CommonSettings):
     consumer: str | None = Field(None, description="consumer name; default host-pid")
     poll_block_ms: int = 1000
     heartbeat_s: float | None = Field(None, description="default: a third of the visibility timeout")
+    heartbeat_file: Path | None = Field(None, description="touched every loop (liveness probe)")
 
 
 @lru_cache

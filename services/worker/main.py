@@ -80,6 +80,8 @@ class Worker:
                  self.queue.stream, sorted(self.handlers), self.settings.visibility_timeout_s)
         backoff = Backoff(base_s=0.1, cap_s=5.0)
         while not self.stopping.is_set():
+            if self.settings.heartbeat_file is not None:
+                self.settings.heartbeat_file.touch()
             try:
                 claim = self.queue.claim(self.consumer, block_ms=self.settings.poll_block_ms)
                 backoff.reset()

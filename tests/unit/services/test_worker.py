@@ -80,3 +80,26 @@ def test_unwritable_storage_fails_the_job_with_a_storage_reason_and_serves_nothi
     stored = AvatarStore(worker.r).get(avatar.avatar_id)
     assert stored.state is AvatarState.failed and stored.assets == []
     assert worker.storage.staging_entries() == []
+
+
+def test_the_worker_loop_touches_its_heartbeat_file(redis_server, tmp_path):
+    import threading
+    import time
+
+    beat = tmp_path / "heartbeat"
+    settings = WorkerSettings(redis_url=redis_server.url, data_dir=tmp_path / "data", consumer="beat",
+                              poll_block_ms=50, heartbeat_file=beat)
+    w = Worker(settings, connect(redis_server.url))
+    thread = threading.Thread(target=w.run_forever, daemon=True)
+    thread.start()
+    try:
+        deadline = time.monotonic() + 5
+        while not beat.exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert beat.exists(), "the liveness probe's file was never written"
+        first = beat.stat().st_mtime_ns
+        time.sleep(0.3)
+        assert beat.stat().st_mtime_ns > first, "the heartbeat file is not refreshed while idle"
+    finally:
+        w.stopping.set()
+        thread.join(5)
