@@ -57,7 +57,7 @@ browser:
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
 	  echo "note: chromium could not be installed; browser tests will be skipped"
 
-test: models web browser validator
+test: models web browser validator lint
 	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi
 	$(PY) -m pytest
 
@@ -71,7 +71,7 @@ train: models
 	$(PY) -m magicmirror.cli.main train --face-model builtin
 
 lint: setup
-	$(VENV)/bin/ruff check magicmirror services tests bench
+	$(VENV)/bin/ruff check magicmirror services tests bench clients/python
 
 clean:
 	rm -rf $(VENV) $(WEB)/node_modules $(WEB)/dist

@@ -112,11 +112,12 @@ def test_create_avatar_then_live_session(stack, browser, faces_dir):
     a = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
     time.sleep(0.5)
     b = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
-    page.screenshot(path=str(SCREENSHOTS / "2-live.png"))
+    page.screenshot(path=str(SCREENSHOTS / "2-live-page.png"), full_page=True)
+    page.locator("#stage").screenshot(path=str(SCREENSHOTS / "2-live.png"))
     shown_fps = float(page.text_content("#hud-fps").split()[0])
     print(f"e2e live: {rate:.1f} results/s, HUD shows {shown_fps:.1f} fps")
     assert rate >= 20, f"only {rate:.1f} results per second"
-    assert sum(abs(x - y) for x, y in zip(a, b)) > 0, "the 3D canvas did not change between frames"
+    assert sum(abs(x - y) for x, y in zip(a, b, strict=True)) > 0, "the 3D canvas did not change between frames"
     face = sum(1 for i in range(0, len(a), 4) if abs(a[i] - 32) + abs(a[i + 1] - 36) + abs(a[i + 2] - 40) > 30)
     assert face > 0.5 * len(a) / 4, "the centre of the 3D view is background, not the face"
     page.click("#live-stop")

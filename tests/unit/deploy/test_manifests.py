@@ -27,7 +27,7 @@ def _docs():
 def test_every_manifest_is_valid_kubernetes():
     docs = list(_docs())
     assert len(docs) >= 14
-    for name, doc in docs:
+    for _, doc in docs:
         kubernetes_validate.validate(doc, "1.37.0", strict=True)
 
 
