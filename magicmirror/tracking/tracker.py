@@ -16,7 +16,8 @@ the weight step minimizes the 6 pose parameters out of the linearized problem (a
 complement) and moves the pose with the weights: holding the pose fixed, as the paper writes,
 converges slowly because pose and expression are coupled (noise-free synthetic data, 3
 alternations: 0.30° mean rotation error holding the pose, 0.075° with it, the rest being the L1
-bias; 0.001° with μ_spa = 0). E_fea uses the x, y of the landmarks
+bias; 0.001° with μ_spa = 0). So after the frame's first pose step, later alternations need no
+separate pose step (later_pose_iterations = 0 gave the same accuracy at 2/3 of the cost). E_fea uses the x, y of the landmarks
 only (MediaPipe's z is relative and unreliable).
 
 Units (the paper does not state its own): a landmark residual is measured in per cent of the
@@ -82,6 +83,7 @@ class TrackerSettings:
     alternations: int = 3
     pose_in_weight_step: bool = True
     pose_iterations: int = 1
+    later_pose_iterations: int = 0
     acquire_iterations: int = 10
     lasso_sweeps: int = 50
     lasso_tol: float = 1e-4
@@ -175,8 +177,8 @@ class Tracker:
         R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
         system = self._frame_system(w, R, t, K, scale, prior is not None)
         for i in range(s.alternations):
-            if i:
-                R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
+            if i and s.later_pose_iterations:
+                R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.later_pose_iterations)
             w, R, t = self._solve_weights(w, R, t, u, K, scale, prior, gray, system)
         fitted = project(self.landmark_points(w) @ R.T + t, K)
         err = float(np.linalg.norm(fitted - u, axis=1).mean() / iod)
