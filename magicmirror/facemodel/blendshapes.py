@@ -5,6 +5,7 @@ This is the contract between static modeling (writes it), tracking, translation 
 
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -63,7 +64,7 @@ def load_blendshapes(path: Path) -> BlendshapeModel:
                 landmark_barycentric=d["landmark_barycentric"].astype(np.float32),
                 albedo=d["albedo"].astype(np.float32), face_model=str(d["face_model"]),
             )
-    except (OSError, KeyError, ValueError, EOFError) as exc:
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise InputError(f"{path} is corrupt or not a blendshapes file: {exc}") from exc
     n = m.b0.shape[0]
     if m.deltas.shape != (len(m.names), n, 3) or int(m.triangles.max(initial=0)) >= n:
