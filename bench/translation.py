@@ -74,6 +74,7 @@ def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick:
     """ONNX-vs-PyTorch agreement and the ablations; needs torch and the training checkpoint."""
     import torch
 
+    from magicmirror.translation.export import EncoderG
     from magicmirror.translation.training import (
         TrainConfig,
         train_cyclegan,
@@ -84,7 +85,9 @@ def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick:
     ck = torch.load(ckpt_path, weights_only=False)
     x = test.vertices
     with torch.no_grad():
-        ref = ck["vae_y"].decode(ck["g"](ck["vae_x"].encode(torch.from_numpy(x))[0])).numpy()
+        xt = torch.from_numpy(x)
+        ref = EncoderG(ck["vae_x"], ck["g"])(xt)
+        ref = (ck["vae_y"].decode(ref[0]) + ref[1]).numpy()
     onnx_out = Translator.create("builtin", weights).translate_batch(x)
     out = {"onnx_vs_pytorch_max_abs_cm": float(np.abs(onnx_out - ref).max()), "ablations": []}
     epochs = 1  # short trainings (the shipped model has TrainConfig.gan_epochs); same budget for every row
@@ -95,7 +98,7 @@ def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick:
         t = time.perf_counter()
         g, _, _ = train_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular, data.caricature_expr, cfg)
         with torch.no_grad():
-            y = ck["vae_y"].decode(g(ck["vae_x"].encode(torch.from_numpy(x))[0])).numpy()
+            y = ck["vae_y"].decode(g(ck["vae_x"].encode(torch.from_numpy(x))[0].clamp(-3, 3))).numpy()
         out["ablations"].append({**score(name, x, y, model, test, ident), "gan_epochs": epochs,
                                  "train_seconds": time.perf_counter() - t})
     t = time.perf_counter()
@@ -127,11 +130,36 @@ def _l_exp_ablation(model, data, test, quick: bool, train_vae, TrainConfig) -> l
     return rows
 
 
+def score_real(avatar: Path, weights_json: Path, weights: Path, ident) -> dict:
+    """A real tracked sequence: the avatar's rig driven by tracking's weights, translated with
+    smoothing. Θ correlation per frame; ΔΘ against the sequence's mean; identity over frames."""
+    from magicmirror.facemodel import load_blendshapes
+    from magicmirror.translation.avatar import read_weights_json, translate_weights
+
+    rig = load_blendshapes(avatar / "blendshapes.npz")
+    w, fps = read_weights_json(weights_json, rig.names)
+    x = rig.evaluate(w).astype(np.float32)
+    y = translate_weights(Translator.create(rig.face_model, weights), rig, w)
+    ti, to = lmk.polygon_angles(rig.landmarks(x)), lmk.polygon_angles(rig.landmarks(y))
+    f = ident.run(None, {"vertices": y})[0]
+    f /= np.linalg.norm(f, axis=1, keepdims=True)
+    sim = f @ f.T
+    r = {"avatar": str(avatar), "weights": str(weights_json), "frames": len(x),
+         "angle_correlation": angle_correlation(ti, to),
+         "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
+         "exaggeration": exaggeration_ratio(x, y, load_builtin().neutral),
+         "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean())}
+    print("real sequence", r)
+    return r
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--weights", type=Path, default=PACKAGED / "builtin")
     ap.add_argument("--checkpoint", type=Path, default=None, help="torch checkpoint (default: the cache)")
     ap.add_argument("--quick", action="store_true", help="skip ablations, fewer timing runs")
+    ap.add_argument("--real", nargs=2, type=Path, metavar=("AVATAR_DIR", "WEIGHTS_JSON"), action="append",
+                    default=[], help="also score a real tracked sequence (builtin avatar + tracking's weights.json)")
     args = ap.parse_args(argv)
     model = load_builtin()
     data = generate(model, DataConfig())
@@ -162,8 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     print(timing)
     result = {"description": "builtin pack (468 vertices); held-out generated identities "
                              f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
-                             "real tracked videos not scored (no tracked weights sequence with ground truth yet)",
+                             "real tracked sequences (--real) in real_sequences",
               "methods": rows, "strength_sweep": strengths, "timing": timing}
+    result["real_sequences"] = [score_real(a, wj, args.weights, ident) for a, wj in args.real]
     ckpt = args.checkpoint or Path.home() / ".cache/magicmirror/translation/builtin/checkpoint.pt"
     if not args.quick and ckpt.is_file():
         result.update(_torch_rows(model, data, args.weights, ckpt, test, ident, args.quick, gain))

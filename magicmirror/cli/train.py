@@ -112,7 +112,7 @@ def retrain_cyclegan(checkpoint: Path, model: FaceModel, args: argparse.Namespac
         raise InputError(f"{checkpoint}: no training checkpoint (run `magicmirror train` first)")
     ck = torch.load(checkpoint, weights_only=False)
     data = cached_data(model, DataConfig(seed=args.seed), cache_dir)
-    config = TrainConfig(threads=args.threads, seed=args.seed)
+    config = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair)
     config.gan_epochs = max(1, round(config.gan_epochs * args.epoch_scale))
     torch.set_num_threads(config.threads)
     ck["g"], ck["f"], ck["log"]["cyclegan"] = train_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular,
@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
             np.concatenate([base.expression, np.zeros((len(extra), base.expression.shape[1]), np.float32)])),
             data.caricature_expr, data.regular_test)
     scale = args.epoch_scale if not args.quick else 0.05
-    tconf = TrainConfig(threads=args.threads, seed=args.seed)
+    tconf = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair)
     tconf.vae_epochs_x = max(1, round(tconf.vae_epochs_x * scale))
     tconf.vae_epochs_y = max(1, round(tconf.vae_epochs_y * scale))
     tconf.gan_epochs = max(1, round(tconf.gan_epochs * scale))
@@ -182,7 +182,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--caricatures", help="folder of registered caricature meshes (.obj/.ply/.npy) to add to Y")
     p.add_argument("--out", help="weights folder (default: shipped for builtin, the cache otherwise)")
     p.add_argument("--epoch-scale", type=float, default=1.0, help="multiply the default epoch counts")
-    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads (1: on a shared 2-core machine 2 threads ran ~10× slower)")
+    p.add_argument("--mu-pair", type=float, default=1.0, help="weight of the contrastive loss (paper: 1)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
     p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")

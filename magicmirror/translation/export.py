@@ -23,13 +23,21 @@ from magicmirror.translation.networks import IdentityHead, LatentMap, MeshVAE
 FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "meta.json")
 
 
+# Serving clips the regular code to ±3σ of its (whitened) training distribution. Measured on a
+# real tracked avatar (468-vertex builtin rig from photos): its face has energy in directions the
+# generated identities barely vary in, whitening turns that into code entries of ~60σ and the
+# caricature explodes (exaggeration 6×, ΔΘ correlation −0.2); clipped: 3.8× and 0.86.
+CODE_CLIP = 3.0
+
+
 class EncoderG(torch.nn.Module):
     def __init__(self, vae_x: MeshVAE, g: LatentMap):
         super().__init__()
         self.vae_x, self.g = vae_x, g
 
     def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.g(self.vae_x.encode(vertices)[0]), self.vae_x.linear_residual(vertices)
+        code = self.vae_x.encode(vertices)[0].clamp(-CODE_CLIP, CODE_CLIP)
+        return self.g(code), self.vae_x.linear_residual(vertices)
 
 
 class Decoder(torch.nn.Module):

@@ -14,7 +14,7 @@ def test_onnx_matches_pytorch(tiny_trained):
     trained, data, weights = tiny_trained
     x = data.regular_test.vertices[:4]
     with torch.no_grad():
-        code = trained.g(trained.vae_x.encode(torch.from_numpy(x))[0])
+        code = trained.g(trained.vae_x.encode(torch.from_numpy(x))[0].clamp(-3, 3))
         residual = trained.vae_x.linear_residual(torch.from_numpy(x)).numpy()
         ref = trained.vae_y.decode(code).numpy() + residual
     t = Translator.create("synthetic", weights)
