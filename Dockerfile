@@ -15,7 +15,8 @@ COPY magicmirror magicmirror
 COPY services services
 COPY clients/python clients/python
 COPY proto proto
-RUN pip install . && python -m magicmirror.cli.main models fetch
+# Editable: the gateway serves proto/ and clients/web/dist from the source tree.
+RUN pip install -e . && python -m magicmirror.cli.main models fetch
 COPY --from=web /src/clients/web/dist clients/web/dist
 EXPOSE 8000
 CMD ["python", "-m", "services.gateway"]

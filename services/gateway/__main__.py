@@ -17,8 +17,10 @@ def main() -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     configure_logging("gateway", settings.log_level)
+    # Live frames are JPEG/WebP: deflating them saves nothing and costs ~0.8 ms of CPU each.
     uvicorn.run(create_app(settings), host=settings.host, port=settings.port,
-                log_level=settings.log_level.lower(), access_log=False, log_config=None)
+                log_level=settings.log_level.lower(), access_log=False, log_config=None,
+                ws_per_message_deflate=False)
     return 0
 
 
