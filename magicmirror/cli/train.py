@@ -184,9 +184,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--epoch-scale", type=float, default=1.0, help="multiply the default epoch counts")
     p.add_argument("--threads", type=int, default=1,
                    help="torch threads (1: on a shared 2-core machine 2 threads ran ~10× slower)")
-    p.add_argument("--mu-pair", type=float, default=5.0,
-                   help="weight of the contrastive loss (paper: 1; 5 raised the held-out identity consistency "
-                        "from 0.89 to 0.94 at equal expression transfer)")
+    p.add_argument("--mu-pair", type=float, default=12.0,
+                   help="weight of the contrastive loss (paper: 1; measured held-out identity consistency "
+                        "0.89 at 1, 0.94 at 5, 0.97 at 12, expression transfer unchanged)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
     p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")
