@@ -9,6 +9,12 @@ point to every un-flipped point, and solving the assignment on the symmetrised c
 
 import numpy as np
 
+# MediaPipe's FACEMESH_FACE_OVAL as a closed loop of landmark indices (forehead top, clockwise in
+# the image). The silhouette: these points slide over the surface as the head turns.
+FACE_OVAL: tuple[int, ...] = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 361, 288, 397, 365, 379,
+                              378, 400, 377, 152, 148, 176, 149, 150, 136, 172, 58, 132, 93, 234, 127,
+                              162, 21, 54, 103, 67, 109)
+
 MESH_MIRROR = np.array([
     0, 1, 2, 248, 4, 5, 6, 249, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 250, 251, 252,
     253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270,

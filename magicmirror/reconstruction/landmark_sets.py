@@ -2,9 +2,10 @@
 
 import numpy as np
 
+from magicmirror.perception import topology
+
 # Face oval (silhouette): these points slide over the surface as the head turns, so fits weight them less.
-FACE_OVAL = np.array([10, 21, 54, 58, 67, 93, 103, 109, 127, 132, 136, 148, 149, 150, 152, 162, 172, 176, 234,
-                      251, 284, 288, 297, 323, 332, 338, 356, 361, 365, 377, 378, 379, 389, 397, 400, 454])
+FACE_OVAL = np.array(sorted(topology.FACE_OVAL))
 # Outer eye corners (subject's right, subject's left): inter-ocular distance as in 300-W's normalization.
 EYE_OUTER = (33, 263)
 

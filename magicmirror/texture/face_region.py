@@ -7,11 +7,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from magicmirror.perception.topology import FACE_OVAL  # noqa: F401 (re-exported for callers)
 from magicmirror.texture.raster import rasterize
-
-# MediaPipe's FACEMESH_FACE_OVAL as a closed loop of landmark indices (forehead top, clockwise in the image).
-FACE_OVAL = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 361, 288, 397, 365, 379, 378, 400,
-             377, 152, 148, 176, 149, 150, 136, 172, 58, 132, 93, 234, 127, 162, 21, 54, 103, 67, 109)
 
 
 def frontal_face_triangles(vertices: np.ndarray, triangles: np.ndarray, oval: np.ndarray | None = None,

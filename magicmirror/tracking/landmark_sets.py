@@ -8,12 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from magicmirror.perception import topology
+
 N_LANDMARKS = 468
 
 # FACEMESH_FACE_OVAL: the silhouette contour; these points slide along the cheek as the head turns,
 # so they are not fixed surface points and get a lower weight in E_fea.
-FACE_OVAL = (10, 21, 54, 58, 67, 93, 103, 109, 127, 132, 136, 148, 149, 150, 152, 162, 172, 176,
-             234, 251, 284, 288, 297, 323, 332, 338, 356, 361, 365, 377, 378, 379, 389, 397, 400, 454)
+FACE_OVAL = tuple(sorted(topology.FACE_OVAL))
 
 EYE_OUTER_R, EYE_OUTER_L = 33, 263           # outer eye corners: the inter-ocular distance (IOD)
 EYE_INNER_R, EYE_INNER_L = 133, 362

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from magicmirror.perception.topology import FACE_OVAL
+
 # Closed polygons of Fig. 9 (b): the two eye contours and the outer lip contour. The outer lip is
 # used rather than the inner one because the inner ring degenerates (zero-length edges) when the
 # mouth is closed, which makes its angles undefined.
@@ -23,9 +25,6 @@ LEFT_BROW = (276, 283, 282, 295, 285, 300, 293, 334, 296, 336)
 RIGHT_BROW = (46, 53, 52, 65, 55, 70, 63, 105, 66, 107)
 NOSE = (1, 2, 4, 5, 6, 19, 45, 48, 64, 94, 97, 98, 115, 168, 195, 197, 220, 275, 278, 294, 326,
         327, 344, 440)
-FACE_OVAL = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 361, 288, 397, 365, 379, 378, 400,
-             377, 152, 148, 176, 149, 150, 136, 172, 58, 132, 93, 234, 127, 162, 21, 54, 103, 67,
-             109)
 
 # The landmark vertices of Fig. 9 (a) for L_exp (Eq. 13): every semantic contour point.
 EXPRESSION_LANDMARKS: tuple[int, ...] = tuple(sorted(set(

@@ -18,10 +18,12 @@ from tests.integration.conftest import API_KEYS
 @pytest.mark.slow
 def test_video_job_outputs_weights_animated_glb_and_preview(stack, faces_dir, tmp_path):
     photos = sorted((faces_dir / "multiview" / "facegeo_S1_lab").glob("*.png"))
-    video = faces_dir / "videos" / "liveportrait" / "d0.mp4"
+    video = faces_dir / "videos" / "liveportrait" / "d3.mp4"  # 11.8 s, the acceptance asks >= 10 s
     if not photos or not video.is_file():
-        pytest.skip("facegeo_S1_lab or liveportrait/d0.mp4 missing")
-    frames = int(cv2.VideoCapture(str(video)).get(cv2.CAP_PROP_FRAME_COUNT))
+        pytest.skip("facegeo_S1_lab or liveportrait/d3.mp4 missing")
+    cap = cv2.VideoCapture(str(video))
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    assert frames / cap.get(cv2.CAP_PROP_FPS) >= 10.0
     with MagicMirrorClient(stack.url(), API_KEYS["a"]) as mm:
         built = mm.create_avatar(photos, style="none", face_model="builtin")
         mm.wait_job(built["job_id"], timeout_s=180)
