@@ -18,12 +18,12 @@ export class LiveSession {
   private canvas = document.createElement("canvas");
   readonly rate = new RateMeter();
   readonly latency = new LatencyWindow();
-  private pacer = new FramePacer(2);
+  private pacer = new FramePacer(3);
   dropped = 0;
-  private encoding = false;
+  private encoding = 0;
 
   constructor(private url: string, private video: HTMLVideoElement, private cb: LiveCallbacks,
-              private fps = 30, private maxWidth = 480) {}
+              private fps = 30, private maxWidth = 400) {}
 
   start() {
     const ws = new WebSocket(this.url);
@@ -59,10 +59,11 @@ export class LiveSession {
 
   private async sendFrame() {
     const ws = this.ws, v = this.video;
-    if (!ws || ws.readyState !== WebSocket.OPEN || this.encoding || !v.videoWidth) return;
+    // Up to two encodes overlap: toBlob snapshots the canvas at call time and encodes off-thread.
+    if (!ws || ws.readyState !== WebSocket.OPEN || this.encoding >= 2 || !v.videoWidth) return;
     const now = performance.now();
     if (!this.pacer.canSend(now)) return;
-    this.encoding = true;
+    this.encoding++;
     try {
       const scale = Math.min(1, this.maxWidth / v.videoWidth);
       const w = Math.round(v.videoWidth * scale), h = Math.round(v.videoHeight * scale);
@@ -76,7 +77,7 @@ export class LiveSession {
       this.pacer.sent(seq, performance.now());
       ws.send(encodeFrame(seq, Date.now(), bytes, w, h));
     } finally {
-      this.encoding = false;
+      this.encoding--;
     }
   }
 

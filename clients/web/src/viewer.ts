@@ -18,8 +18,10 @@ export class Viewer {
   private renderPending = false;
 
   constructor(private canvas: HTMLCanvasElement) {
-    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio));
+    // No MSAA and pixel ratio 1: on a CPU-only machine the browser rasterizes in software, and
+    // every millisecond spent drawing is one not spent encoding the next webcam frame.
+    this.renderer = new THREE.WebGLRenderer({ canvas, antialias: false, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(1);
     this.camera = new THREE.PerspectiveCamera(30, 4 / 3, 0.01, 10);
     this.camera.position.set(0, 0, 0.6);
     this.controls = new OrbitControls(this.camera, canvas);
