@@ -10,7 +10,8 @@ import resource
 
 import pytest
 
-from tests.unit.services.conftest import client, make_client, redis_server  # noqa: F401 - fixtures
+from tests.unit.conftest import redis_server  # noqa: F401 - fixture
+from tests.unit.services.conftest import client, make_client  # noqa: F401 - fixtures
 
 
 def peak_rss_mb() -> float:

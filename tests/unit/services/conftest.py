@@ -1,4 +1,4 @@
-"""The gateway app in-process (TestClient) on a real embedded Redis, with two tenants."""
+"""The gateway app in-process (TestClient) on a real embedded Redis (tests/unit/conftest.py), with two tenants."""
 
 from __future__ import annotations
 
@@ -9,18 +9,10 @@ import pytest
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from magicmirror.infra.redis_server import EmbeddedRedis
 from services.common.settings import GatewaySettings, Limits
 from services.gateway.app import create_app
 
 KEYS = {"a": "unit-key-tenant-a-000000", "b": "unit-key-tenant-b-000000"}
-
-
-@pytest.fixture(scope="module")
-def redis_server(tmp_path_factory):
-    server = EmbeddedRedis(tmp_path_factory.mktemp("redis")).start()
-    yield server
-    server.stop()
 
 
 @pytest.fixture
