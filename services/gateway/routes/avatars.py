@@ -12,6 +12,7 @@ from fastapi.responses import FileResponse
 from magicmirror.infra.avatars import Avatar
 from magicmirror.infra.jobs import Job
 from magicmirror.media.images import decode_image
+from services.gateway.assets import asset_response
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.errors import NotFound, TooLarge, Unprocessable
 from services.gateway.schemas import AvatarCreated, AvatarList, AvatarView, JobList, JobView
@@ -20,9 +21,6 @@ from services.gateway.uploads import read_upload, safe_suffix
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 
 TEXTURE_SIZES = (256, 512, 1024, 2048, 4096)
-MEDIA_TYPES = {".glb": "model/gltf-binary", ".png": "image/png", ".jpg": "image/jpeg",
-               ".json": "application/json", ".obj": "text/plain", ".mtl": "text/plain",
-               ".csv": "text/csv", ".mp4": "video/mp4", ".npz": "application/octet-stream"}
 
 
 def avatar_prefix(avatar_id: str) -> str:
@@ -179,14 +177,8 @@ def list_avatar_jobs(avatar_id: str, services: ServicesDep, tenant: TenantDep) -
             summary="Download an asset (regular.glb, caricature.glb, texture.png, ...)")
 def get_avatar_asset(avatar_id: str, name: str, services: ServicesDep, tenant: TenantDep) -> FileResponse:
     avatar = owned_avatar(services, tenant, avatar_id)
-    if name not in avatar.assets:
-        hint = f"one of {', '.join(avatar.assets)}" if avatar.assets else f"none yet (state {avatar.state})"
-        raise NotFound(f"avatar {avatar_id} has no asset {name!r}: {hint}")
-    path = services.storage.local_path(f"{avatar_prefix(avatar_id)}/{name}")
-    if path is None:
-        raise NotFound(f"asset {name!r} of avatar {avatar_id} is missing from storage")
-    return FileResponse(path, media_type=MEDIA_TYPES.get(path.suffix.lower(), "application/octet-stream"),
-                        filename=name)
+    return asset_response(services, f"avatar {avatar_id}", avatar.assets, avatar.state,
+                          avatar_prefix(avatar_id), name)
 
 
 @router.delete("/{avatar_id}", status_code=204, responses={404: {}},

@@ -11,9 +11,9 @@ from fastapi.responses import FileResponse, StreamingResponse
 
 from magicmirror.infra.connection import UNAVAILABLE
 from magicmirror.infra.jobs import Job, events_key
+from services.gateway.assets import asset_response
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import NotFound
-from services.gateway.routes.avatars import MEDIA_TYPES
 from services.gateway.schemas import JobView
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
@@ -77,12 +77,5 @@ def _is_stream_id(text: str) -> bool:
             summary="Download a job's output (weights.json, weights.csv, caricature_animated.glb, preview.mp4)")
 def get_job_asset(job_id: str, name: str, services: ServicesDep, tenant: TenantDep) -> FileResponse:
     job = owned_job(services, tenant, job_id)
-    assets = list(job.result.get("assets", []))
-    if name not in assets:
-        hint = f"one of {', '.join(assets)}" if assets else f"none yet (state {job.state})"
-        raise NotFound(f"job {job_id} has no asset {name!r}: {hint}")
-    path = services.storage.local_path(f"{job.result.get('prefix', job_prefix(job_id))}/{name}")
-    if path is None:
-        raise NotFound(f"asset {name!r} of job {job_id} is missing from storage")
-    return FileResponse(path, media_type=MEDIA_TYPES.get(path.suffix.lower(), "application/octet-stream"),
-                        filename=name)
+    return asset_response(services, f"job {job_id}", list(job.result.get("assets", [])), job.state,
+                          job.result.get("prefix", job_prefix(job_id)), name)
