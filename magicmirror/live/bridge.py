@@ -48,14 +48,17 @@ class Bridge:
     def __init__(self, r: aioredis.Redis, info: bus.SessionInfo, limits: Limits,
                  send: Callable[[bytes], Awaitable[None]],
                  receive: Callable[[], Awaitable[bytes | str | None]],
-                 no_owner_s: float = 3.0, watch_s: float = 0.25, max_bad_in_a_row: int = 20) -> None:
+                 no_owner_s: float = 3.0, watch_s: float = 0.25, max_bad_in_a_row: int = 20,
+                 cleanup_s: float = 2.0) -> None:
         self.r, self.info, self.limits = r, info, limits
+        self.cleanup_s = cleanup_s
         self.send, self.receive = send, receive
         self.no_owner_s, self.watch_s, self.max_bad_in_a_row = no_owner_s, watch_s, max_bad_in_a_row
         self.counters = Counters()
         self.index = 0
         self.end_reason: str | None = None
         self._done = asyncio.Event()
+        self._failure: BaseException | None = None
         self._pending_frame: pb.BusInput | None = None
         self._pending_controls: list[pb.BusInput] = []
         self._wake_writer = asyncio.Event()
@@ -87,17 +90,35 @@ class Bridge:
         await self._register()
         tasks = [asyncio.create_task(c) for c in
                  (self._inbound(), self._writer(), self._outbound(), self._watch())]
+        for task in tasks:
+            task.add_done_callback(self._on_task_done)
         try:
             await self._done.wait()
+            if self._failure is not None:
+                await asyncio.wait_for(self._try_send(error_message(
+                    pb.Error.INTERNAL, f"internal error: {self._failure}", fatal=True)), self.cleanup_s)
         finally:
             for task in tasks:
                 task.cancel()
-            await asyncio.gather(*tasks, return_exceptions=True)
+            # A task stuck in a cancelled Redis call must not keep the tenant's slot taken.
+            await asyncio.wait(tasks, timeout=self.cleanup_s)
             try:
-                await self._delete()
-            except UNAVAILABLE:
+                await asyncio.wait_for(self._delete(), self.cleanup_s)
+            except (TimeoutError, *UNAVAILABLE):
                 log.warning("live session %s: Redis unavailable; its keys expire by TTL", sid)
+        log.info("live session %s ended: %s", sid, self.end_reason)
         return self.end_reason or "ended"
+
+    def _on_task_done(self, task: asyncio.Task) -> None:
+        """A task that dies of a bug ends the session (said to the client) instead of leaving
+        it open with no one reading the socket."""
+        if task.cancelled() or task.exception() is None:
+            return
+        exc = task.exception()
+        log.error("live session %s: %s failed", self.info.session_id, task.get_coro().__name__,
+                  exc_info=exc)
+        self._failure = exc
+        self.finish(f"internal error: {type(exc).__name__}")
 
     def finish(self, reason: str) -> None:
         if self.end_reason is None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -122,11 +124,12 @@ def test_sessions_per_tenant_are_capped(stack_factory, video_frames):
                                              wait_start_s=3)
             other_tenant = await asyncio.to_thread(live.run, live.ws_url(avatar_b, tenant="b"),
                                                    video_frames[:3], 30, wait_start_s=10)
-        for _ in range(30):  # the gateway frees the first slot once it has seen the close
+        deadline = time.monotonic() + 15.0  # the gateway frees the slot once it has seen the close
+        while True:
             third = await asyncio.to_thread(live.run, live.ws_url(avatar_a), video_frames[:3], 30)
-            if third.close_code != 4429:
+            if third.close_code != 4429 or time.monotonic() > deadline:
                 break
-            await asyncio.sleep(0.1)
+            await asyncio.sleep(0.2)
         return second, other_tenant, third
 
     second, other_tenant, third = asyncio.run(scenario())
