@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import queue
-import signal
 import threading
 from functools import lru_cache
 
@@ -13,12 +12,11 @@ import redis
 
 from magicmirror.errors import MagicMirrorError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
-from magicmirror.infra.connection import connect, wait_for_redis
 from magicmirror.live import bus
-from magicmirror.live.ownership import LeaseTiming
 from magicmirror.live.pipeline import TrackingPipeline
-from magicmirror.live.runtime import Instance, Role
+from magicmirror.live.runtime import Role
 from magicmirror.perception.face import Roi
+from services.common.live_service import serve
 from services.common.logging import configure_logging
 from services.tracking.settings import LiveServiceSettings, live_service_settings
 
@@ -124,16 +122,8 @@ def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSe
 def main() -> int:
     settings = live_service_settings()
     configure_logging("tracking", settings.log_level)
-    url = settings.require_redis_url()
-    wait_for_redis(url)
-    r = connect(url, decode_responses=False)  # payloads are protobuf bytes
     landmarkers = LandmarkerPool(settings.threads)
     warm_up_tracking()
     role = Role("tracking", "in", wants=lambda info: True,
                 make_pipeline=lambda info, client: make_pipeline(info, client, settings, landmarkers))
-    instance = Instance(r, role, settings.max_sessions, LeaseTiming(lease_s=settings.lease_s),
-                        settings.heartbeat_file)
-    signal.signal(signal.SIGTERM, lambda *_: instance.stop())
-    signal.signal(signal.SIGINT, lambda *_: instance.stop())
-    instance.run()
-    return 0
+    return serve(role, settings)

@@ -1,0 +1,23 @@
+"""The process loop both live services share: connect to Redis, run a runtime.Instance for
+one Role until SIGTERM/SIGINT."""
+
+from __future__ import annotations
+
+import signal
+
+from magicmirror.infra.connection import connect, wait_for_redis
+from magicmirror.live.ownership import LeaseTiming
+from magicmirror.live.runtime import Instance, Role
+from services.tracking.settings import LiveServiceSettings
+
+
+def serve(role: Role, settings: LiveServiceSettings) -> int:
+    url = settings.require_redis_url()
+    wait_for_redis(url)
+    r = connect(url, decode_responses=False)  # payloads are protobuf bytes
+    instance = Instance(r, role, settings.max_sessions, LeaseTiming(lease_s=settings.lease_s),
+                        settings.heartbeat_file)
+    signal.signal(signal.SIGTERM, lambda *_: instance.stop())
+    signal.signal(signal.SIGINT, lambda *_: instance.stop())
+    instance.run()
+    return 0
