@@ -5,17 +5,25 @@ The sequence is stored compactly as morph-target animation: the frames' offsets 
 factorized by SVD, the leading components become morph targets, and each frame's coefficients are
 the animated morph weights (LINEAR interpolation between frames), with as few components as the
 requested accuracy needs. three.js and Blender play weight animations of morph targets.
+
+animate_rig_glb instead adds an animation of the rig's own ARKit-named morph weights (and the head's
+rotation) to an avatar's GLB: a recorded take played on the avatar's rig.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from magicmirror.formats.glb import FaceMesh, add_face_mesh, split_uv_seams
 from magicmirror.formats.gltf_builder import GltfBuilder
+
+# OpenCV camera (y down, z forward) -> glTF view (y up, z towards the viewer).
+CV_TO_GLTF = np.diag([1.0, -1.0, -1.0])
 
 
 def sequence_basis(frames: np.ndarray, tolerance_cm: float = 0.005, max_targets: int = 64
@@ -65,6 +73,52 @@ def animated_glb(frames: np.ndarray, triangles: np.ndarray, fps: float, *, uv: n
         builder.add("animations", {"name": "performance", "samplers": [sampler],
                                    "channels": [{"sampler": 0, "target": {"node": node, "path": "weights"}}]})
         builder.doc["meshes"][0]["weights"] = [float(w) for w in weights[0]]
+    return builder.to_glb()
+
+
+def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: Sequence[str],
+                    rotations: np.ndarray | None = None, name: str = "take") -> bytes:
+    """A rig .glb (formats.glb: one mesh node, morph targets named in extras.targetNames) plus one
+    LINEAR animation of its morph weights and, given rotations, of the node's rotation.
+
+    times (F,) s strictly increasing; weights (F, len(names)) for `names` (targets left out stay 0;
+    a name the rig lacks is a ValueError); rotations (F, 3, 3) head rotations model -> OpenCV camera
+    (tracking's R; a frontal face is diag(1, -1, -1)), played as the node's rotation in glTF's frame."""
+    times = np.asarray(times, np.float32)
+    weights = np.asarray(weights, np.float32)
+    if times.ndim != 1 or len(times) < 1 or weights.shape != (len(times), len(names)):
+        raise ValueError(f"times {times.shape} and weights {weights.shape}: expected (F,) and (F, {len(names)})")
+    if np.any(np.diff(times) <= 0) or times[0] < 0:
+        raise ValueError("times must start at ≥ 0 s and increase strictly")
+    builder = GltfBuilder.from_glb(glb)
+    doc = builder.doc
+    scene = doc.get("scenes", [{}])[doc.get("scene", 0)]
+    node = next((i for i in scene.get("nodes", []) if "mesh" in doc["nodes"][i]), None)
+    if node is None:
+        raise ValueError("the GLB's scene has no mesh node")
+    targets = doc["meshes"][doc["nodes"][node]["mesh"]].get("extras", {}).get("targetNames")
+    if not targets:
+        raise ValueError("the GLB's mesh has no named morph targets")
+    column = {n: i for i, n in enumerate(targets)}
+    unknown = [n for n in names if n not in column]
+    if unknown:
+        raise ValueError(f"not morph targets of this rig: {', '.join(unknown[:5])}")
+    full = np.zeros((len(times), len(targets)), np.float32)
+    full[:, [column[n] for n in names]] = weights
+    keys = builder.add_accessor(times, min_max=True)
+    samplers = [{"input": keys, "output": builder.add_accessor(full.reshape(-1)), "interpolation": "LINEAR"}]
+    channels = [{"sampler": 0, "target": {"node": node, "path": "weights"}}]
+    if rotations is not None:
+        rotations = np.asarray(rotations, np.float64)
+        if rotations.shape != (len(times), 3, 3):
+            raise ValueError(f"rotations {rotations.shape}: expected ({len(times)}, 3, 3)")
+        quat = Rotation.from_matrix(CV_TO_GLTF @ rotations).as_quat()  # (F, 4) x, y, z, w
+        # Consecutive keys on the same side of the quaternion sphere: players slerp the short way.
+        flips = np.cumprod(np.where(np.sum(quat[1:] * quat[:-1], axis=1) < 0, -1.0, 1.0))
+        quat[1:] *= flips[:, None]
+        samplers.append({"input": keys, "output": builder.add_accessor(quat), "interpolation": "LINEAR"})
+        channels.append({"sampler": 1, "target": {"node": node, "path": "rotation"}})
+    builder.add("animations", {"name": name, "samplers": samplers, "channels": channels})
     return builder.to_glb()
 
 

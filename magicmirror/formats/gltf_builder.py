@@ -26,6 +26,19 @@ class GltfBuilder:
         self._chunks: list[bytes] = []
         self._length = 0
 
+    @classmethod
+    def from_glb(cls, data: bytes) -> GltfBuilder:
+        """A builder holding an existing .glb's document and binary chunk, to add to (e.g. an
+        animation) and write again; ValueError when it is not a GLB 2.0 with one buffer."""
+        doc, binary = parse_glb(data)
+        if len(doc.get("buffers", [])) > 1 or any(b.get("uri") for b in doc.get("buffers", [])):
+            raise ValueError("only a GLB with its one embedded buffer can be extended")
+        builder = cls()
+        builder.doc = {**doc, "bufferViews": doc.get("bufferViews", []), "accessors": doc.get("accessors", [])}
+        padded = binary + b"\0" * ((-len(binary)) % 4)
+        builder._chunks, builder._length = [padded], len(padded)
+        return builder
+
     def add_buffer_view(self, data: bytes, target: int | None = None) -> int:
         """Append raw bytes as a bufferView (padded to 4 bytes); returns its index."""
         view = {"buffer": 0, "byteOffset": self._length, "byteLength": len(data)}

@@ -18,7 +18,8 @@ from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.deps import Services
 from services.gateway.errors import install_error_handlers
-from services.gateway.routes import avatars, health, jobs, metrics, photos, videos
+from services.gateway.routes import animation, avatars, health, jobs, metrics, photos, videos
+from services.gateway.schemas import MAX_TAKE_BYTES
 from services.gateway.uploads import BodyLimit
 
 log = logging.getLogger("services.gateway")
@@ -44,6 +45,8 @@ def body_limit_for(settings: GatewaySettings):
     def limit(path: str) -> int:
         if path.endswith("/videos"):
             return limits.max_video_bytes + MB
+        if path.endswith("/animation"):
+            return MAX_TAKE_BYTES
         if path == "/v1/avatars":
             return limits.max_photos * limits.max_photo_bytes + MB
         if path == "/v1/photos/check":
@@ -108,7 +111,7 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
     install_error_handlers(app)
     app.middleware("http")(app.state.metrics.middleware)
     app.add_middleware(BodyLimit, limit_for=body_limit_for(settings))
-    for module in (health, metrics, avatars, videos, photos, jobs):
+    for module in (health, metrics, avatars, animation, videos, photos, jobs):
         app.include_router(module.router)
     include_live_routes(app)
     _serve_web_client(app, settings)

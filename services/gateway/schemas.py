@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Annotated, Literal
+
 from pydantic import BaseModel, Field
 
 
@@ -56,3 +58,36 @@ class PhotoCheck(BaseModel):
     yaw_deg: float | None = Field(None, description="+ turned towards the subject's left")
     pitch_deg: float | None = Field(None, description="+ chin up")
     message: str
+
+
+# ---- a recorded take (POST /v1/avatars/{id}/animation): `magicmirror track --out`'s weights.json ----
+
+MAX_TAKE_FRAMES = 9000     # 5 minutes at 30 fps
+MAX_TAKE_BYTES = 16_000_000
+Weight = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class TakePose(BaseModel):
+    rotation: list[list[Finite]] = Field(description="3×3, model frame -> OpenCV camera (tracking's R)")
+    translation: list[Finite] | None = Field(None, description="cm, camera frame (not animated)")
+
+
+class TakeFrame(BaseModel):
+    index: int | None = None
+    time: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] | None = Field(
+        None, description="seconds from the take's start; without it, index / fps")
+    lost: bool = Field(False, description="no face: the frame holds the last tracked pose and weights")
+    weights: list[Weight] | None = Field(None, description="one per `names`, in [0, 1]; null when lost")
+    pose: TakePose | None = None
+
+
+class TakeIn(BaseModel):
+    """A recorded take as `magicmirror track --out` writes it (fields it adds are ignored)."""
+
+    fps: Annotated[float, Field(gt=0.0, le=240.0)] = 30.0
+    names: list[str] = Field(min_length=1, max_length=64, description="ARKit blendshape names of `weights`")
+    frames: list[TakeFrame] = Field(min_length=1, description=f"at most {MAX_TAKE_FRAMES}")
+    rig: Literal["caricature", "regular"] = Field(
+        "caricature", description="which of the avatar's GLBs plays the take (caricature.glb falls "
+                                  "back to regular.glb when the avatar has none)")

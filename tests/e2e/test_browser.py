@@ -3,6 +3,7 @@ session fed by Chromium's fake webcam (a real face video converted to .y4m)."""
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import socket
@@ -14,6 +15,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from tests.e2e.y4m import video_to_y4m
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
@@ -108,17 +110,48 @@ def test_create_avatar_then_live_session(stack, browser, faces_dir):
     page.click("#live-start")
     page.wait_for_function("window.mm.live && window.mm.live.rate.rate(performance.now()) > 0", timeout=60_000)
     time.sleep(6)  # steady state
-    rate = page.evaluate("window.mm.live.rate.rate(performance.now())")
+    # Over 5 s: frames the 3D view drew (the fps the HUD shows) and results that arrived.
+    counts = "[window.mm.viewer.renders, window.mm.live.results, performance.now()]"
+    (d0, n0, t0), load0 = page.evaluate(counts), os.getloadavg()
+    time.sleep(5)
+    (d1, n1, t1), load = page.evaluate(counts), os.getloadavg()
+    rate, drawn = (n1 - n0) / ((t1 - t0) / 1000), (d1 - d0) / ((t1 - t0) / 1000)
+    hud = page.text_content("#hud")
+    shown_fps = float(page.text_content("#hud-fps").split()[0])
     a = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
     time.sleep(0.5)
     b = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
     page.screenshot(path=str(SCREENSHOTS / "2-live-page.png"), full_page=True)
     page.locator("#stage").screenshot(path=str(SCREENSHOTS / "2-live.png"))
-    shown_fps = float(page.text_content("#hud-fps").split()[0])
-    print(f"e2e live: {rate:.1f} results/s, HUD shows {shown_fps:.1f} fps")
+    print(f"e2e live: {rate:.1f} results/s, {drawn:.1f} frames drawn/s, HUD '{hud}', load {load[0]:.2f}")
+    # Recorded, not asserted: the CI machine is shared, so the fps the HUD shows varies with the load.
+    (SCREENSHOTS / "e2e.json").write_text(json.dumps({
+        "results_per_s": round(rate, 2), "frames_drawn_per_s": round(drawn, 2), "hud_fps": shown_fps,
+        "hud": hud, "load_average_1min": [round(load0[0], 2), round(load[0], 2)], "cpus": os.cpu_count(),
+        "browser": f"chromium {browser.version}", "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
+        indent=1) + "\n")
+    # A take: record 3 s, download it as the animated GLB of the avatar and as weights JSON.
+    page.click("#record")
+    time.sleep(3)
+    page.click("#record")
+    with page.expect_download() as got:
+        page.click("#take-glb")
+    glb = got.value.path().read_bytes()
+    with page.expect_download() as got:
+        page.click("#take-json")
+    take = json.loads(got.value.path().read_text())
+    page.click("#live-stop")
+    assert glb[:4] == b"glTF", glb[:16]
+    doc, binary = parse_glb(glb)
+    anim = doc["animations"][-1]
+    keys = read_accessor(doc, binary, anim["samplers"][0]["input"])
+    assert len(take["frames"]) >= 30 and len(keys) == len(take["frames"])
+    assert doc["meshes"][0]["extras"]["targetNames"] == take["names"]
+    assert {c["target"]["path"] for c in anim["channels"]} == {"weights", "rotation"}
+    (SCREENSHOTS / "take.glb").write_bytes(glb)
     assert rate >= 20, f"only {rate:.1f} results per second"
     assert sum(abs(x - y) for x, y in zip(a, b, strict=True)) > 0, "the 3D canvas did not change between frames"
     face = sum(1 for i in range(0, len(a), 4) if abs(a[i] - 32) + abs(a[i + 1] - 36) + abs(a[i + 2] - 40) > 30)
     assert face > 0.5 * len(a) / 4, "the centre of the 3D view is background, not the face"
-    page.click("#live-stop")
+
     assert not errors, errors

@@ -39,6 +39,7 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
     a, j = ids["avatar_id"], ids["job_id"]
     photos = [("photos", (f"p{i}.png", ids["photo"], "image/png")) for i in range(2)]
     video = [("video", ("v.mp4", b"\0" * 64, "video/mp4"))]
+    take = {"names": ["jawOpen"], "frames": [{"weights": [0.5]}]}
     return {
         ("GET", "/v1/avatars"): {"path": "/v1/avatars"},
         ("POST", "/v1/avatars"): {"path": "/v1/avatars", "files": photos},
@@ -49,6 +50,8 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
             {"path": f"/v1/avatars/{a}/assets/blendshapes.npz", "id": True},
         ("POST", "/v1/avatars/{avatar_id}/videos"):
             {"path": f"/v1/avatars/{a}/videos", "files": video, "id": True},
+        ("POST", "/v1/avatars/{avatar_id}/animation"):
+            {"path": f"/v1/avatars/{a}/animation", "json": take, "id": True},
         ("POST", "/v1/photos/check"): {"path": "/v1/photos/check", "files": photos[:1]},
         ("GET", "/v1/jobs/{job_id}"): {"path": f"/v1/jobs/{j}", "id": True},
         ("GET", "/v1/jobs/{job_id}/events"): {"path": f"/v1/jobs/{j}/events", "id": True},
@@ -58,7 +61,7 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
 
 
 def call(client, method: str, req: dict, headers: dict):
-    return client.request(method, req["path"], files=req.get("files"), headers=headers)
+    return client.request(method, req["path"], files=req.get("files"), json=req.get("json"), headers=headers)
 
 
 def test_every_endpoint_other_tenant_404_no_or_bad_key_401(owned):

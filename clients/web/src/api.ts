@@ -126,6 +126,16 @@ export class Api {
     });
   }
 
+  /** A recorded take (weights JSON) played on the avatar's rig: the animated GLB. */
+  async takeAnimation(avatarId: string, take: object, rig: "caricature" | "regular"): Promise<Blob> {
+    const res = await this.request(`/v1/avatars/${encodeURIComponent(avatarId)}/animation`, {
+      method: "POST",
+      headers: { "Content-Type": "application/json" },
+      body: JSON.stringify({ ...take, rig }),
+    });
+    return res.blob();
+  }
+
   async asset(path: string): Promise<Blob> {
     return (await this.request(path)).blob();
   }

@@ -20,6 +20,8 @@ export class LiveSession {
   readonly latency = new LatencyWindow();
   private pacer = new FramePacer(3);
   dropped = 0;
+  /** Results received so far. */
+  results = 0;
   private encoding = 0;
 
   constructor(private url: string, private video: HTMLVideoElement, private cb: LiveCallbacks,
@@ -90,6 +92,7 @@ export class LiveSession {
     if (!r) return;
     const now = performance.now();
     this.pacer.received(r.seq);
+    this.results++;
     this.rate.tick(now);
     this.latency.add(Date.now() - toNumber(r.capture_ts_ms));
     this.dropped = toNumber(r.dropped);

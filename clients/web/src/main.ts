@@ -193,6 +193,7 @@ $<HTMLButtonElement>("create-submit").onclick = async () => {
 const viewer = new Viewer($<HTMLCanvasElement>("canvas3d"));
 const recorder = new Recorder();
 let live: LiveSession | null = null;
+let liveAvatar = "";
 let names: string[] = [];
 const strength = $<HTMLInputElement>("strength");
 const caricature = $<HTMLInputElement>("mode-caricature");
@@ -213,11 +214,12 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   } catch (e) {
     return say(`Could not load the avatar: ${explain(e)}`, true);
   }
+  liveAvatar = id;
   live = new LiveSession(api.liveUrl(id, location), webcam, {
     onStart: (n) => { names = n; say("Live."); live?.control(Number(strength.value), caricature.checked); },
     onResult: (r, verts) => {
       if (!r.lost) viewer.update(verts, r.rotation);
-      recorder.add(r, verts);
+      recorder.add(r);
       hud();
     },
     onError: (m, fatal) => say(m, fatal),
@@ -231,7 +233,8 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
 function hud() {
   if (!live) return;
   const now = performance.now();
-  $("hud-fps").textContent = `${live.rate.rate(now).toFixed(1)} fps`;
+  $("hud-fps").textContent = `${viewer.drawn.rate(now).toFixed(1)} fps`;
+  $("hud-results").textContent = `${live.rate.rate(now).toFixed(1)} results/s`;
   $("hud-latency").textContent = `${Math.round(live.latency.percentile(50))} ms`;
   $("hud-dropped").textContent = `${live.dropped} dropped`;
 }
@@ -258,11 +261,25 @@ $<HTMLButtonElement>("record").onclick = () => {
   }
   const take = recorder.end(names);
   btn.textContent = "Record take";
-  const box = $<HTMLDivElement>("downloads");
+  const avatarId = liveAvatar, rig = caricature.checked ? "caricature" : "regular";
+  const glb = document.createElement("button");
+  glb.id = "take-glb";
+  glb.textContent = `take animation (${take.frames.length} frames, GLB)`;
+  glb.onclick = async () => {
+    glb.disabled = true;
+    try {
+      saveBlob(await api.takeAnimation(avatarId, take, rig), "take.glb");
+    } catch (e) {
+      say(`Could not make the take's GLB: ${explain(e)}`, true);
+    } finally {
+      glb.disabled = false;
+    }
+  };
   const json = document.createElement("button");
+  json.id = "take-json";
   json.textContent = `take weights (${take.frames.length} frames, JSON)`;
   json.onclick = () => saveBlob(new Blob([JSON.stringify(take)], { type: "application/json" }), "take.json");
-  box.replaceChildren(json);
+  $<HTMLDivElement>("downloads").replaceChildren(glb, json);
 };
 
 // ---- offline video ----

@@ -1,4 +1,4 @@
-// Small, tested pieces of the live loop: a rate meter and a latency window.
+// Small, tested pieces of the live loop: rate meter, latency window, frame pacer, present queue.
 
 /** Results per second over a sliding window of timestamps (ms). */
 export class RateMeter {
@@ -53,5 +53,30 @@ export class FramePacer {
   /** A result for `seq` also settles every older frame (the server drops stale ones). */
   received(seq: number) {
     for (const s of [...this.inFlight.keys()]) if (s <= seq) this.inFlight.delete(s);
+  }
+}
+
+/** Results waiting for the screen: at most one is shown per animation frame, so two results that
+ * arrive within one display refresh are both seen (one frame apart) instead of the first being
+ * drawn over; past `depth` the oldest is dropped, so waiting never adds more than `depth` frames. */
+export class PresentQueue<T> {
+  private items: T[] = [];
+  dropped = 0;
+  constructor(private depth = 2) {}
+
+  push(item: T) {
+    this.items.push(item);
+    while (this.items.length > this.depth) {
+      this.items.shift();
+      this.dropped++;
+    }
+  }
+
+  take(): T | undefined {
+    return this.items.shift();
+  }
+
+  get size() {
+    return this.items.length;
   }
 }

@@ -2,6 +2,7 @@
 import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
+import { PresentQueue, RateMeter } from "./metrics";
 
 const CM_TO_M = 0.01;
 
@@ -15,7 +16,10 @@ export class Viewer {
   /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
   private sourceVertex: Int32Array | null = null;
   renders = 0;
+  /** Frames drawn per second: what the HUD shows as fps. */
+  readonly drawn = new RateMeter();
   private renderPending = false;
+  private pending = new PresentQueue<{ vertices: Float32Array | null; rotation: number[] | null }>(2);
 
   constructor(private canvas: HTMLCanvasElement) {
     // No MSAA and pixel ratio 1: on a CPU-only machine the browser rasterizes in software, and
@@ -36,14 +40,23 @@ export class Viewer {
   }
 
   /** Renders on the next animation frame, once however often it is asked: the CPU the page does
-   * not spend redrawing an unchanged scene goes to encoding webcam frames. */
+   * not spend redrawing an unchanged scene goes to encoding webcam frames. Each animation frame
+   * shows the next waiting result; while more wait, the next frame is asked for too. */
   requestRender() {
     if (this.renderPending) return;
     this.renderPending = true;
     requestAnimationFrame(() => {
       this.renderPending = false;
+      const next = this.pending.take();
+      if (next) this.apply(next.vertices, next.rotation);
       this.render();
+      if (this.pending.size) this.requestRender();
     });
+  }
+
+  /** Results that never reached the screen (more than two arrived within one display frame). */
+  get skipped() {
+    return this.pending.dropped;
   }
 
   private resize() {
@@ -57,6 +70,7 @@ export class Viewer {
   private render() {
     this.renderer.render(this.scene, this.camera);
     this.renders++;
+    this.drawn.tick(performance.now());
   }
 
   async load(url: string, headers: Record<string, string>) {
@@ -88,8 +102,15 @@ export class Viewer {
     this.requestRender();
   }
 
-  /** vertices: model-frame cm (n*3). rotation: row-major model->camera (OpenCV), used for head turn. */
+  /** Shows a result on a coming animation frame (one result per frame, in arrival order).
+   * vertices: model-frame cm (n*3). rotation: row-major model->camera (OpenCV), used for head turn. */
   update(vertices: Float32Array | null, rotation: number[] | null) {
+    if (!this.mesh) return;
+    this.pending.push({ vertices, rotation });
+    this.requestRender();
+  }
+
+  private apply(vertices: Float32Array | null, rotation: number[] | null) {
     if (!this.mesh) return;
     if (vertices) {
       const pos = this.mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
@@ -119,7 +140,6 @@ export class Viewer {
       m.premultiply(mirror).multiply(mirror);
       this.head.quaternion.setFromRotationMatrix(m);
     }
-    this.requestRender();
   }
 
   snapshotPixels(): Uint8Array {

@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { FramePacer, LatencyWindow, RateMeter } from "../src/metrics";
+import { FramePacer, LatencyWindow, PresentQueue, RateMeter } from "../src/metrics";
 
 describe("RateMeter", () => {
   it("measures 30 results per second", () => {
@@ -39,5 +39,23 @@ describe("FramePacer", () => {
     p.sent(1, 0);
     expect(p.canSend(100)).toBe(false);
     expect(p.canSend(600)).toBe(true);
+  });
+});
+
+describe("PresentQueue", () => {
+  it("hands out results one at a time, oldest first", () => {
+    const q = new PresentQueue<number>(2);
+    q.push(1);
+    q.push(2);
+    expect(q.take()).toBe(1);
+    expect(q.size).toBe(1);
+    expect(q.take()).toBe(2);
+    expect(q.take()).toBeUndefined();
+  });
+  it("drops the oldest past its depth, so the screen never lags far behind", () => {
+    const q = new PresentQueue<number>(2);
+    for (let i = 1; i <= 5; i++) q.push(i);
+    expect([q.take(), q.take(), q.take()]).toEqual([4, 5, undefined]);
+    expect(q.dropped).toBe(3);
   });
 });

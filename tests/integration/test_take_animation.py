@@ -1,0 +1,122 @@
+"""A recorded take -> POST /v1/avatars/{id}/animation on the real gateway process -> an animated
+GLB of the avatar's own rig: valid glTF, one key per frame, the ARKit target names, the take's
+weights; other tenants 404, limits 413, bad takes 422."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import httpx
+import numpy as np
+import pytest
+
+from magicmirror.formats.glb import FaceMesh, write_glb
+from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+from magicmirror.infra.avatars import Avatar, AvatarState, AvatarStore
+from magicmirror.live.testing_avatar import builtin_blendshapes
+from tests.integration.conftest import REPO, TENANTS
+
+
+@pytest.fixture
+def gateway_and_avatar(stack_factory, tmp_path):
+    """A gateway (no worker needed) and tenant a's ready avatar with both rig GLBs as an avatar
+    build writes them: regular.glb of the builtin model, and for caricature.glb the same rig
+    widened (the route plays whichever rig the avatar has; the translator is tested elsewhere)."""
+    stack = stack_factory(workers=0)
+    rig = builtin_blendshapes()
+    avatar = Avatar(tenant=TENANTS["a"], state=AvatarState.ready, face_model=rig.face_model,
+                    blendshape_names=list(rig.names))
+    staging = stack.storage.staging_dir(f"test-{avatar.avatar_id}")
+    write_glb(staging / "regular.glb", FaceMesh(rig.b0, rig.triangles, rig.deltas, rig.names), "regular")
+    wide = rig.b0 * np.array([1.3, 1.0, 1.0], np.float32)
+    write_glb(staging / "caricature.glb", FaceMesh(wide, rig.triangles, rig.deltas * 1.5, rig.names), "caricature")
+    avatar.assets = sorted(p.name for p in staging.iterdir())
+    stack.storage.publish_folder(staging, f"avatars/{avatar.avatar_id}")
+    AvatarStore(stack.r).create(avatar)
+    return stack, avatar, rig
+
+
+@pytest.fixture(scope="module")
+def tracked_take(faces_dir, tmp_path_factory) -> dict:
+    """`magicmirror track --out` on 60 frames of a real talking-face video."""
+    out = tmp_path_factory.mktemp("take") / "weights.json"
+    subprocess.run([sys.executable, "-m", "magicmirror.cli.main", "track",
+                    str(faces_dir / "videos/liveportrait/d3.mp4"), "--avatar", "builtin",
+                    "--out", str(out), "--max-frames", "60"], check=True, cwd=REPO, timeout=300)
+    return json.loads(out.read_text())
+
+
+def post(stack, avatar_id: str, body, tenant: str = "a", **kw) -> httpx.Response:
+    return httpx.post(stack.url(f"/v1/avatars/{avatar_id}/animation"), json=body,
+                      headers=stack.headers(tenant), timeout=60, **kw)
+
+
+def test_a_tracked_take_becomes_a_valid_animated_glb_of_the_rig(gateway_and_avatar, tracked_take, tmp_path):
+    stack, avatar, rig = gateway_and_avatar
+    take = tracked_take
+    assert take["names"] == list(rig.names) and len(take["frames"]) == 60
+    reply = post(stack, avatar.avatar_id, take)
+    assert reply.status_code == 200, reply.text
+    assert reply.headers["content-type"] == "model/gltf-binary"
+    assert reply.headers["x-mm-rig"] == "caricature.glb"
+    blob = reply.content
+    assert blob[:4] == b"glTF"
+    doc, binary = parse_glb(blob)
+    assert doc["meshes"][0]["extras"]["targetNames"] == list(rig.names)  # ARKit names kept
+    anim = doc["animations"][-1]
+    times = read_accessor(doc, binary, anim["samplers"][0]["input"])
+    weights = read_accessor(doc, binary, anim["samplers"][0]["output"]).reshape(len(times), -1)
+    assert len(times) == 60 and times[0] == 0.0 and np.all(np.diff(times) > 0)
+    np.testing.assert_allclose(times[-1], take["frames"][-1]["time"] - take["frames"][0]["time"], atol=1e-5)
+    jaw = rig.names.index("jawOpen")
+    tracked = [(i, f) for i, f in enumerate(take["frames"]) if not f["lost"]]
+    assert len(tracked) > 50
+    np.testing.assert_allclose([weights[i, jaw] for i, _ in tracked],
+                               [f["weights"][jaw] for _, f in tracked], atol=1e-6)
+    assert np.ptp(weights[:, jaw]) > 0.02  # a talking face: the mouth moves in the animation
+    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation"]
+    path = tmp_path / "take.glb"
+    path.write_bytes(blob)
+    if validator_available():
+        report = validate_gltf(path)
+        assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+    regular = post(stack, avatar.avatar_id, {**take, "rig": "regular"})
+    assert regular.status_code == 200 and regular.headers["x-mm-rig"] == "regular.glb"
+    assert regular.content != blob
+
+
+def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
+    stack, avatar, rig = gateway_and_avatar
+    one = {"names": ["jawOpen"], "frames": [{"weights": [0.5]}]}
+    assert post(stack, avatar.avatar_id, one).status_code == 200
+    other = post(stack, avatar.avatar_id, one, tenant="b")
+    assert other.status_code == 404 and "no avatar" in other.json()["detail"]
+    assert httpx.post(stack.url(f"/v1/avatars/{avatar.avatar_id}/animation"), json=one).status_code == 401
+    many = {"names": ["jawOpen"], "frames": [{"weights": [0.1]}] * 9001}
+    reply = post(stack, avatar.avatar_id, many)
+    assert reply.status_code == 413 and "at most 9000" in reply.json()["detail"]
+    huge = b'{"names": ["jawOpen"], "frames": [' + b'{"weights": [0.1]},' * 900_000 + b'{}]}'
+    reply = httpx.post(stack.url(f"/v1/avatars/{avatar.avatar_id}/animation"), content=huge,
+                       headers={**stack.headers("a"), "content-type": "application/json"}, timeout=60)
+    assert reply.status_code == 413 and "16.0 MB" in reply.json()["detail"]
+    cases = {
+        "frames.1.weights: 2 values for 1 names": {"names": ["jawOpen"],
+                                                   "frames": [{"weights": [0.1]}, {"weights": [0.1, 0.2]}]},
+        "not morph targets of this rig: notAShape": {"names": ["notAShape"], "frames": [{"weights": [0.1]}]},
+        "all lost": {"names": ["jawOpen"], "frames": [{"lost": True, "weights": None}]},
+        "frames.1.time": {"names": ["jawOpen"], "frames": [{"time": 0.5, "weights": [0.1]},
+                                                           {"time": 0.5, "weights": [0.1]}]},
+        "less than or equal to 1": {"names": ["jawOpen"], "frames": [{"weights": [1.5]}]},
+        "not a 3×3 rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],
+                                                                 "pose": {"rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}}]},
+    }
+    for needle, body in cases.items():
+        reply = post(stack, avatar.avatar_id, body)
+        assert reply.status_code == 422 and needle in reply.json()["detail"], (needle, reply.text)
+    building = Avatar(tenant=TENANTS["a"], state=AvatarState.building, face_model=rig.face_model)
+    AvatarStore(stack.r).create(building)
+    reply = post(stack, building.avatar_id, one)
+    assert reply.status_code == 409 and "not ready" in reply.json()["detail"]

@@ -1,0 +1,65 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from magicmirror.formats.glb import FaceMesh, face_mesh_glb
+from magicmirror.formats.glb_animation import animate_rig_glb
+from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+
+FRONTAL = np.diag([1.0, -1.0, -1.0])
+
+
+@pytest.fixture
+def rig() -> bytes:
+    rng = np.random.default_rng(1)
+    v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5]], float)
+    deltas = rng.normal(scale=0.1, size=(3, 4, 3))
+    return face_mesh_glb(FaceMesh(v, np.array([[0, 1, 2], [1, 3, 2]]), deltas,
+                                  ("jawOpen", "eyeBlink_L", "mouthSmile_R")), "caricature")
+
+
+def test_weights_and_rotation_round_trip_and_validate(rig, tmp_path):
+    times = np.arange(5) / 30.0
+    weights = np.linspace(0, 1, 10).reshape(5, 2)  # two of the rig's three targets, in another order
+    yaw = Rotation.from_euler("y", np.linspace(-20, 20, 5)[:, None], degrees=True).as_matrix()
+    # The head turned about glTF's up axis, as tracking reports it (model -> OpenCV camera).
+    blob = animate_rig_glb(rig, times, weights, ["mouthSmile_R", "jawOpen"], FRONTAL @ yaw)
+    doc, binary = parse_glb(blob)
+    anim = doc["animations"][-1]
+    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation"]
+    np.testing.assert_allclose(read_accessor(doc, binary, anim["samplers"][0]["input"]), times, atol=1e-7)
+    w = read_accessor(doc, binary, anim["samplers"][0]["output"]).reshape(5, 3)
+    np.testing.assert_allclose(w[:, 0], weights[:, 1], atol=1e-7)  # jawOpen
+    np.testing.assert_allclose(w[:, 1], 0.0)                       # eyeBlink_L, not in the take
+    np.testing.assert_allclose(w[:, 2], weights[:, 0], atol=1e-7)  # mouthSmile_R
+    q = read_accessor(doc, binary, anim["samplers"][1]["output"])
+    # A frontal face is the identity in glTF's frame; the yaw comes back as a turn about +Y.
+    np.testing.assert_allclose(Rotation.from_quat(q).as_euler("yxz", degrees=True)[:, 0],
+                               np.linspace(-20, 20, 5), atol=1e-4)
+    assert doc["meshes"][0]["extras"]["targetNames"] == ["jawOpen", "eyeBlink_L", "mouthSmile_R"]
+    if validator_available():
+        path = tmp_path / "take.glb"
+        path.write_bytes(blob)
+        report = validate_gltf(path)
+        assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+
+
+def test_quaternions_stay_on_one_hemisphere(rig):
+    # A turn past 180° in small steps: the raw quaternions change sign, the stored ones must not.
+    turns = Rotation.from_euler("y", np.linspace(0, 300, 21)[:, None], degrees=True).as_matrix()
+    doc, binary = parse_glb(animate_rig_glb(rig, np.arange(21) / 10, np.zeros((21, 1)), ["jawOpen"],
+                                            FRONTAL @ turns))
+    q = read_accessor(doc, binary, doc["animations"][-1]["samplers"][1]["output"])
+    assert np.all(np.sum(q[1:] * q[:-1], axis=1) > 0)
+
+
+def test_refuses_unknown_names_bad_times_and_shapes(rig):
+    with pytest.raises(ValueError, match="not morph targets"):
+        animate_rig_glb(rig, [0.0], [[0.5]], ["noSuchShape"])
+    with pytest.raises(ValueError, match="increase strictly"):
+        animate_rig_glb(rig, [0.0, 0.0], [[0.1], [0.2]], ["jawOpen"])
+    with pytest.raises(ValueError, match="expected"):
+        animate_rig_glb(rig, [0.0, 0.1], [[0.1]], ["jawOpen"])
+    with pytest.raises(ValueError, match="not a glTF"):
+        animate_rig_glb(b"glTF" + b"\0" * 20, [0.0], [[0.1]], ["jawOpen"])
