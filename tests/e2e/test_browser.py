@@ -27,6 +27,29 @@ KEY = "e2e-key"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
+def _tree_cpu_s(root: int, match: str = "") -> float:
+    """CPU seconds (user + system) used so far by the descendants of `root` whose command line
+    contains `match`, from /proc."""
+    parent, cpu, cmd = {}, {}, {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            cmd[int(stat.parent.name)] = (stat.parent / "cmdline").read_bytes().decode(errors="replace")
+        except (OSError, IndexError):
+            continue
+        pid = int(stat.parent.name)
+        parent[pid], cpu[pid] = int(fields[1]), (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+    def below(pid: int) -> bool:
+        while pid in parent and pid > 1:
+            pid = parent[pid]
+            if pid == root:
+                return True
+        return False
+
+    return sum(c for pid, c in cpu.items() if match in cmd.get(pid, "") and below(pid))
+
+
 def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -59,7 +82,7 @@ def stack(tmp_path_factory):
     else:
         proc.terminate()
         pytest.fail("the services did not become ready in 120 s")
-    yield url
+    yield url, proc.pid
     proc.terminate()
     try:
         proc.wait(30)
@@ -86,6 +109,7 @@ def browser(faces_dir, tmp_path_factory):
 
 
 def test_create_avatar_then_live_session(stack, browser, faces_dir):
+    stack, services_pid = stack
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page = browser.new_page(viewport={"width": 1280, "height": 900})
     errors: list[str] = []
@@ -111,11 +135,14 @@ def test_create_avatar_then_live_session(stack, browser, faces_dir):
     page.wait_for_function("window.mm.live && window.mm.live.rate.rate(performance.now()) > 0", timeout=60_000)
     time.sleep(6)  # steady state
     # Over 5 s: frames the 3D view drew (the fps the HUD shows) and results that arrived.
+    # CPU per result, the browser's processes and the services': comparable across loads.
     counts = "[window.mm.viewer.renders, window.mm.live.results, performance.now()]"
-    (d0, n0, t0), load0 = page.evaluate(counts), os.getloadavg()
+    cpu = lambda: (_tree_cpu_s(os.getpid(), "chromium"), _tree_cpu_s(services_pid))  # noqa: E731
+    (d0, n0, t0), load0, (b0, s0) = page.evaluate(counts), os.getloadavg(), cpu()
     time.sleep(5)
-    (d1, n1, t1), load = page.evaluate(counts), os.getloadavg()
+    (d1, n1, t1), load, (b1, s1) = page.evaluate(counts), os.getloadavg(), cpu()
     rate, drawn = (n1 - n0) / ((t1 - t0) / 1000), (d1 - d0) / ((t1 - t0) / 1000)
+    browser_ms, services_ms = 1000 * (b1 - b0) / max(1, n1 - n0), 1000 * (s1 - s0) / max(1, n1 - n0)
     hud = page.text_content("#hud")
     shown_fps = float(page.text_content("#hud-fps").split()[0])
     a = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
@@ -123,12 +150,16 @@ def test_create_avatar_then_live_session(stack, browser, faces_dir):
     b = page.evaluate("Array.from(window.mm.viewer.snapshotPixels())")
     page.screenshot(path=str(SCREENSHOTS / "2-live-page.png"), full_page=True)
     page.locator("#stage").screenshot(path=str(SCREENSHOTS / "2-live.png"))
-    print(f"e2e live: {rate:.1f} results/s, {drawn:.1f} frames drawn/s, HUD '{hud}', load {load[0]:.2f}")
+    print(f"e2e live: {rate:.1f} results/s, {drawn:.1f} frames drawn/s, HUD '{hud}', load {load[0]:.2f}, "
+          f"CPU per result: browser {browser_ms:.1f} ms, services {services_ms:.1f} ms")
     # Recorded, not asserted: the CI machine is shared, so the fps the HUD shows varies with the load.
     (SCREENSHOTS / "e2e.json").write_text(json.dumps({
         "results_per_s": round(rate, 2), "frames_drawn_per_s": round(drawn, 2), "hud_fps": shown_fps,
         "hud": hud, "load_average_1min": [round(load0[0], 2), round(load[0], 2)], "cpus": os.cpu_count(),
-        "browser": f"chromium {browser.version}", "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
+        "cpu_ms_per_result": {"browser": round(browser_ms, 1), "services": round(services_ms, 1)},
+        "browser": f"chromium {browser.version}", "webgl": page.evaluate(
+            "[window.mm.viewer.glRenderer, document.querySelector('#canvas3d').width,"
+            " document.querySelector('#canvas3d').height]"), "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
         indent=1) + "\n")
     # A take: record 3 s, download it as the animated GLB of the avatar and as weights JSON.
     page.click("#record")
