@@ -1,10 +1,12 @@
 """Generated training data for the style translation (paper 5.2.1), pure and seeded.
 
-Regular domain X: identities drawn from the pack's identity space (coefficients ~ N(0, 1)) with
-sparse, plausible expression combinations from its expression space.
+Regular domain X: identities drawn from the pack's identity space with sparse, plausible expression
+combinations from its expression space. The identity coefficients follow a heavy-tailed scale
+mixture (`identity_coefficients`), not the pack's N(0, 1) prior: faces reconstructed from real
+photos have coefficients of rms ~2 and up to ~7, which N(0, 1) samples almost never reach.
 
 Caricature domain Y: other identities (a different random stream, so disjoint from X's), made
-caricatures by `exaggerate`: the deviation from the mean face is amplified with a global gain,
+caricatures by `exaggerate` (scaled back where it would fold a triangle): the deviation from the mean face is amplified with a global gain,
 per-region gains (nose, chin, jaw, forehead, cheeks, eyes, mouth, brows) and an anisotropic
 per-identity style, then curvature-driven: the difference of the Laplacian (differential
 coordinates) from the mean face's is amplified, which sharpens local features the way artists
@@ -30,6 +32,7 @@ from magicmirror.facemodel.arkit import mirror
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.translation.hierarchy import edges_from_triangles
 from magicmirror.translation.landmarks import REGION_ANCHORS
+from magicmirror.translation.metrics import flipped
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,9 @@ class DataConfig:
     caricature_expressions: int = 12
     test_identities: int = 20
     test_expressions: int = 12
+    identity_wide: float = 0.6          # share of identities with a widened scale
+    identity_max_scale: float = 3.5     # their per-identity scale is log-uniform in [1, this]
+    fold_backoff: float = 0.8           # a caricature style that folds a triangle is scaled by this, again
     seed: int = 0
 
 
@@ -151,8 +157,41 @@ def exaggerate(mean: np.ndarray, shape: np.ndarray, regions: np.ndarray, laplaci
     return y.astype(np.float32)
 
 
-def _identity_shapes(model: FaceModel, count: int, rng: np.random.Generator) -> np.ndarray:
-    coeffs = rng.standard_normal((count, model.identity_modes.shape[0])).astype(np.float32)
+def identity_coefficients(count: int, modes: int, rng: np.random.Generator, wide: float = 0.6,
+                          max_scale: float = 3.5) -> np.ndarray:
+    """(count, modes) float32 identity coefficients: N(0, s²) with a per-identity scale s that is 1
+    (the pack's prior) for a share 1 − wide of the identities and log-uniform in [1, max_scale] for
+    the others. The mixture keeps ordinary faces as common as before and covers real
+    reconstructions (measured on builtin avatars built from photos: rms ~2, largest |c| ~7)."""
+    scale = np.where(rng.random(count) < wide, np.exp(rng.uniform(0.0, np.log(max_scale), count)), 1.0)
+    return (scale[:, None] * rng.standard_normal((count, modes))).astype(np.float32)
+
+
+def scaled_style(style: Style, factor: float) -> Style:
+    """The style with its exaggeration (gain − 1, region gains, anisotropy, curvature) times factor."""
+    return Style(gain=1.0 + (style.gain - 1.0) * factor, region_gains=style.region_gains * factor,
+                 axis_gains=1.0 + (style.axis_gains - 1.0) * factor, curvature=style.curvature * factor)
+
+
+def fold_free_caricature(mean: np.ndarray, shape: np.ndarray, regions: np.ndarray, laplacian: sp.csr_matrix,
+                         style: Style, triangles: np.ndarray, backoff: float = 0.8) -> np.ndarray:
+    """`exaggerate`, with the style scaled back by `backoff` steps until no triangle is folded
+    against `shape` (n, 3) cm. Strong gains and the curvature term flip the small triangles of the
+    eyes and lips of the more distinctive faces (measured: 12% of the triangles over a wide-sampled
+    base set, 94% of its shapes had some); a network trained on folded caricatures folds its
+    outputs. Returns (n, 3) float32."""
+    factor = 1.0
+    for _ in range(20):
+        y = exaggerate(mean, shape, regions, laplacian, scaled_style(style, factor))
+        if not flipped(shape, y, triangles).any():
+            return y
+        factor *= backoff
+    return shape.astype(np.float32)
+
+
+def _identity_shapes(model: FaceModel, count: int, rng: np.random.Generator, config: DataConfig) -> np.ndarray:
+    coeffs = identity_coefficients(count, model.identity_modes.shape[0], rng, config.identity_wide,
+                                   config.identity_max_scale)
     return model.neutral + np.tensordot(coeffs, model.identity_modes, axes=1)
 
 
@@ -177,13 +216,15 @@ def smile_weights(model: FaceModel) -> np.ndarray:
     return w
 
 
-def caricature_neutrals(model: FaceModel, count: int, rng: np.random.Generator) -> np.ndarray:
-    """(count, n, 3) float32 exaggerated neutral identities with random styles."""
+def caricature_neutrals(model: FaceModel, count: int, rng: np.random.Generator,
+                        config: DataConfig = DataConfig()) -> np.ndarray:
+    """(count, n, 3) float32 exaggerated neutral identities (sampled as X's are) with random styles."""
     _, regions = region_weights(model)
     lap = umbrella_laplacian(model.n_vertices, model.triangles)
     mean = model.neutral.astype(np.float64)
-    shapes = _identity_shapes(model, count, rng)
-    return np.stack([exaggerate(mean, s, regions, lap, random_style(len(regions), rng)) for s in shapes])
+    shapes = _identity_shapes(model, count, rng, config)
+    return np.stack([fold_free_caricature(mean, s, regions, lap, random_style(len(regions), rng), model.triangles,
+                                          config.fold_backoff) for s in shapes])
 
 
 def generate(model: FaceModel, config: DataConfig = DataConfig()) -> TranslationData:
@@ -191,11 +232,11 @@ def generate(model: FaceModel, config: DataConfig = DataConfig()) -> Translation
     reproducible on its own."""
     streams = np.random.SeedSequence(config.seed).spawn(4)
     rx, ry, rt, re = (np.random.default_rng(s) for s in streams)
-    regular = _with_expressions(_identity_shapes(model, config.regular_identities, rx), model,
+    regular = _with_expressions(_identity_shapes(model, config.regular_identities, rx, config), model,
                                 config.regular_expressions, rx)
-    test = _with_expressions(_identity_shapes(model, config.test_identities, rt), model,
+    test = _with_expressions(_identity_shapes(model, config.test_identities, rt, config), model,
                              config.test_expressions, rt)
-    neutrals = caricature_neutrals(model, config.caricature_base, ry)
+    neutrals = caricature_neutrals(model, config.caricature_base, ry, config)
     smiling = ry.random(len(neutrals)) < 0.35
     w_base = np.where(smiling[:, None], smile_weights(model)[None], 0.0).astype(np.float32)
     base = DomainSet((neutrals + np.tensordot(w_base, model.expression_modes, axes=1)).astype(np.float32),

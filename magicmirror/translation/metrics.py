@@ -56,3 +56,11 @@ def exaggeration_ratio(inputs: np.ndarray, outputs: np.ndarray, mean: np.ndarray
     def rms(v: np.ndarray) -> np.ndarray:
         return np.sqrt(((v - mean) ** 2).sum(-1).mean(-1))
     return float(rms(outputs).mean() / rms(inputs).mean())
+
+
+def flipped(a: np.ndarray, b: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(..., f) bool: triangles whose orientation in b (..., n, 3) is opposite to that in a (a fold)."""
+    def normals(v: np.ndarray) -> np.ndarray:
+        t = v[..., triangles, :]
+        return np.cross(t[..., 1, :] - t[..., 0, :], t[..., 2, :] - t[..., 0, :])
+    return (normals(a) * normals(b)).sum(-1) < 0

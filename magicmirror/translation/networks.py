@@ -136,13 +136,23 @@ class MeshVAE(nn.Module):
         for conv, pool in zip(self.enc_convs, self.enc_pools, strict=True):
             h = pool(self.act(conv(h)))
         h = h.transpose(0, 1).reshape(vertices.shape[0], -1)
-        return self.fc_mu(h) + self.enc_skip(x.reshape(x.shape[0], -1)), self.fc_logvar(h)
+        return self.fc_mu(h) + self.whitened(vertices), self.fc_logvar(h)
+
+    def whitened(self, vertices: torch.Tensor) -> torch.Tensor:
+        """(b, n, 3) cm -> (b, latent) the linear (whitened PCA) path, computed in float64.
+
+        Its rows for the low-variance components have weights of ~1/σ (up to ~440 on the builtin
+        X set): their products with a face are sums of large terms that cancel to a small code, and
+        float32 loses ~1.6e-3 code units there (measured against float64), which the decoder turns
+        into ~5e-4 cm, more than the 1e-4 cm ONNX and PyTorch must agree to. In float64 both agree
+        to ~1e-5 cm, at ~0.05 ms a frame."""
+        x = (vertices.double() - self.mean.double()) / self.scale.double()
+        return (x.reshape(x.shape[0], -1) @ self.enc_skip.weight.double().T).to(vertices.dtype)
 
     def linear_residual(self, vertices: torch.Tensor) -> torch.Tensor:
         """(b, n, 3) cm -> the part of each shape outside the linear (PCA) paths' span, cm: the
         personal detail the domain's shape space cannot represent (zero on training shapes)."""
-        x = ((vertices - self.mean) / self.scale).reshape(vertices.shape[0], -1)
-        back = self.dec_skip(self.enc_skip(x))
+        back = self.dec_skip(self.whitened(vertices))
         return vertices - self.mean - self.scale * back.reshape(vertices.shape)
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:

@@ -53,3 +53,24 @@ def test_expressions_are_sparse_and_bounded():
     assert active.min() >= 1 and active.max() <= 7
     jaw, close = NAMES.index("jawOpen"), NAMES.index("mouthClose")
     assert np.all(w[:, jaw] >= w[:, close])
+
+
+def test_identity_sampling_covers_real_reconstructions():
+    from magicmirror.translation.data import identity_coefficients
+    c = identity_coefficients(4000, 40, np.random.default_rng(0))
+    rms, peak = np.sqrt((c**2).mean(1)), np.abs(c).max(1)
+    # builtin avatars reconstructed from photos: coefficient rms ~1.6-2, largest |c| ~5-7
+    assert np.mean(rms > 2.0) > 0.15 and np.mean(peak > 7.0) > 0.05
+    # the pack's prior stays the most common case
+    assert 0.3 < np.mean(rms < 1.2) < 0.6 and np.median(rms) < 1.6
+    narrow = identity_coefficients(4000, 40, np.random.default_rng(0), wide=0.0)
+    assert abs(np.sqrt((narrow**2).mean()) - 1.0) < 0.02 and np.abs(narrow).max() < 6
+
+
+def test_generated_identities_are_wider_than_the_prior(tiny_model):
+    wide = generate(tiny_model, SMALL).caricature
+    narrow = generate(tiny_model, DataConfig(**{**SMALL.__dict__, "identity_wide": 0.0})).caricature
+
+    def spread(v):
+        return np.abs(v - tiny_model.neutral).max()
+    assert spread(wide.vertices) > 1.3 * spread(narrow.vertices)
