@@ -93,13 +93,19 @@ def detect_landmarks(video: Path, max_frames: int | None) -> tuple[list, list, t
 
 def calibrated_builtin(marks: list, K: np.ndarray, settings: TrackerSettings) -> BlendshapeModel:
     from magicmirror.facemodel import load_builtin
-    from magicmirror.tracking.calibration import blendshapes_from_face_model, fit_identity
+    from magicmirror.tracking.calibration import (
+        blendshapes_from_face_model,
+        fit_identity,
+        fit_rest_expression,
+    )
 
     face = load_builtin()
     found = [m for m in marks if m is not None]
     sample = found[:: max(1, len(found) // CALIBRATION_FRAMES)]
-    beta = fit_identity(face, sample, K, settings=settings) if sample else None
-    return blendshapes_from_face_model(face, beta)
+    if not sample:
+        return blendshapes_from_face_model(face)
+    beta = fit_identity(face, sample, K, settings=settings)
+    return blendshapes_from_face_model(face, beta, fit_rest_expression(face, sample, K, beta, settings=settings))
 
 
 def euler_deg(R: np.ndarray) -> tuple[float, float, float]:

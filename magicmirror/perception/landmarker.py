@@ -65,10 +65,11 @@ class FaceLandmarker:
     detectors: all run on every image and their detections are merged; the short-range model misses
     faces under about a tenth of the frame, which the full-range model finds. A LiteRT interpreter
     is not thread-safe: use one FaceLandmarker per thread (create_landmarker takes ~50 ms).
+    eyes: an EyeLandmarker (perception.eyes) that VideoFaceTracker uses to re-draw the eyes, or None.
     """
 
     def __init__(self, landmark_model: str | Path | bytes, detectors: list[FaceDetector],
-                 num_threads: int = 1, presence_threshold: float = 0.5):
+                 num_threads: int = 1, presence_threshold: float = 0.5, eyes=None):
         if isinstance(landmark_model, bytes):
             self._interp = Interpreter(model_content=landmark_model, num_threads=num_threads)
         else:
@@ -79,6 +80,7 @@ class FaceLandmarker:
         self._presence, self._points = outs[0]["index"], outs[1]["index"]
         self.detectors = detectors
         self.presence_threshold = presence_threshold
+        self.eyes = eyes
 
     def find_faces(self, image: np.ndarray) -> list[Detection]:
         """Detections of all detectors, overlapping ones (IoU > 0.3) merged to the best, best first."""

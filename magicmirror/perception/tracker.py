@@ -3,6 +3,12 @@
 Each tracked face's next ROI comes from its current landmarks (rotation from points 33 -> 263, extent
 of all points × 1.5); the detectors run only when fewer than max_faces faces are tracked, which for
 a steady single face means on the first frame and after the landmark model's presence drops.
+
+Eyes (when the landmarker has an EyeLandmarker): the iris model re-draws the eye regions
+but their corners (perception.eyes). eyes_per_frame=2 refines both eyes on every frame; 1 (the default, so that
+landmarks + eyes + the tracking fit stay within 5 ms a frame on one core) refines the eyes in turn
+and moves the other one with the mesh: its refined points are the mesh's plus the offset
+measured when it was last refined, one frame ago. A new track refines both.
 """
 
 from __future__ import annotations
@@ -11,14 +17,20 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from magicmirror.perception.eyes import KEPT, SIDES, WRITTEN
 from magicmirror.perception.face import Face, Roi, roi_from_landmarks
 from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detection_roi
 
 
 @dataclass
 class _Track:
+    """roi for the next frame; eye_offsets {side: (69, 2) refined − mesh px (eyes.WRITTEN) at its last
+    refinement}; frames tracked so far."""
+
     roi: Roi
     score: float
+    eye_offsets: dict | None = None
+    frames: int = 0
 
 
 class VideoFaceTracker:
@@ -30,12 +42,16 @@ class VideoFaceTracker:
     its own parameters over time.
     """
 
-    def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1):
+    def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1, eyes_per_frame: int = 1):
+        if eyes_per_frame not in (1, 2):
+            raise ValueError(f"eyes_per_frame must be 1 or 2, got {eyes_per_frame}")
         self.landmarker = landmarker
         self.max_faces = max_faces
+        self.eyes_per_frame = eyes_per_frame
         self._tracks: list[_Track] = []
         self.detections_run = 0
         self.landmark_runs = 0
+        self.eye_runs = 0
 
     def reset(self) -> None:
         """Forget all tracks (a new stream, a cut)."""
@@ -50,7 +66,7 @@ class VideoFaceTracker:
             face = self._landmark(frame, track.roi, track.score)
             if face is not None:
                 faces.append(face)
-                kept.append(_Track(roi_from_landmarks(face.landmarks), track.score))
+                kept.append(self._refine_eyes(frame, face, track.score, track))
         if len(kept) < self.max_faces:
             self.detections_run += 1
             for det in self.landmarker.find_faces(frame):
@@ -62,10 +78,30 @@ class VideoFaceTracker:
                 face = self._landmark(frame, detection_roi(det), det.score)
                 if face is not None and not any(_contains(f.bbox, face.landmarks[1, :2]) for f in faces):
                     faces.append(face)
-                    kept.append(_Track(roi_from_landmarks(face.landmarks), det.score))
+                    kept.append(self._refine_eyes(frame, face, det.score, None))
         order = sorted(range(len(faces)), key=lambda i: -faces[i].area)
         self._tracks = [kept[i] for i in order]
         return [faces[i] for i in order]
+
+    def _refine_eyes(self, frame: np.ndarray, face: Face, score: float, track: _Track | None) -> _Track:
+        """Refine face's eye points in place (module docstring) -> the track for the next frame;
+        track: the face's track so far, None for a new one."""
+        mesh = face.landmarks
+        eyes = self.landmarker.eyes
+        offsets = dict(track.eye_offsets or {}) if track is not None else {}
+        frames = track.frames if track is not None else 0
+        if eyes is not None:
+            due = set(SIDES) if self.eyes_per_frame == 2 or not offsets else {"RL"[frames % 2]}
+            refined = mesh.copy()
+            for side, idx in WRITTEN.items():
+                if side in due:
+                    self.eye_runs += 1
+                    refined[idx, :2] = eyes.eye(frame, mesh, side)[0][KEPT]
+                    offsets[side] = refined[idx, :2] - mesh[idx, :2]
+                else:
+                    refined[idx, :2] = mesh[idx, :2] + offsets[side]
+            face.landmarks = refined
+        return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1)
 
     def _landmark(self, frame: np.ndarray, roi: Roi, score: float) -> Face | None:
         self.landmark_runs += 1

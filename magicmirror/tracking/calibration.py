@@ -18,12 +18,15 @@ from magicmirror.tracking.pose import projection_jacobian
 from magicmirror.tracking.tracker import Tracker, TrackerSettings
 
 
-def blendshapes_from_face_model(face: FaceModel, identity: np.ndarray | None = None) -> BlendshapeModel:
-    """b0 = neutral (+ identity (k_id,) · identity modes), deltas = the pack's expression modes.
+def blendshapes_from_face_model(face: FaceModel, identity: np.ndarray | None = None,
+                                rest: np.ndarray | None = None) -> BlendshapeModel:
+    """b0 = neutral (+ identity (k_id,) · identity modes) (+ rest (k_exp,) · expression modes),
+    deltas = the pack's expression modes.
 
     The expression modes are used as they are (not transferred onto the new identity): a fair
-    approximation for identity coefficients of order 1."""
-    b0 = face.shape(identity=identity)
+    approximation for identity coefficients of order 1. rest: the subject's resting expression
+    (fit_rest_expression), so that weights measure departures from it."""
+    b0 = face.shape(identity=identity, expression=rest)
     return BlendshapeModel(
         b0=b0, deltas=face.expression_modes.astype(np.float32), names=tuple(face.expression_names),
         triangles=face.triangles.astype(np.int32), landmark_triangles=face.landmark_triangles.astype(np.int32),
@@ -64,3 +67,24 @@ def fit_identity(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, round
             g += Jc.T @ r.reshape(-1)
         beta = beta - np.linalg.solve(H, g)
     return beta
+
+
+def fit_rest_expression(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, identity: np.ndarray | None,
+                        quantile: float = 0.2, settings: TrackerSettings | None = None) -> np.ndarray:
+    """(k_exp,) float64 expression weights of the subject's resting face: per shape, the `quantile`
+    of its weights over the landmark frames (tracked with b0 = neutral + identity).
+
+    A shape that is on in most frames belongs to the face, not to an expression: the builtin pack's
+    neutral has higher brows and narrower eyes than many people, which the fit otherwise explains
+    with browDown and eyeWide on every frame, and a blink then shows as eyeWide falling instead of
+    eyeBlink rising."""
+    settings = replace(settings or TrackerSettings(), mu_sm=0.0)
+    tracker = Tracker(blendshapes_from_face_model(face, identity), settings)
+    state, weights = tracker.new_state(), []
+    for lm in frames:
+        result, state = tracker.track(state, lm, None, K)
+        if not result.lost:
+            weights.append(result.weights)
+    if not weights:
+        return np.zeros(len(face.expression_names))
+    return np.quantile(np.array(weights), quantile, axis=0)

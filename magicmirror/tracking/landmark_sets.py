@@ -16,6 +16,10 @@ N_LANDMARKS = 468
 # so they are not fixed surface points and get a lower weight in E_fea.
 FACE_OVAL = tuple(sorted(topology.FACE_OVAL))
 
+# the lid margins, corners included (perception.eyes re-draws all but the corners with the iris model)
+EYELIDS = tuple(topology.EYELIDS_R + topology.EYELIDS_L)
+EYE_HALOS = tuple(topology.EYE_HALOS_R + topology.EYE_HALOS_L)
+
 EYE_OUTER_R, EYE_OUTER_L = 33, 263           # outer eye corners: the inter-ocular distance (IOD)
 EYE_INNER_R, EYE_INNER_L = 133, 362
 LID_UPPER_R, LID_LOWER_R = (159, 158, 160), (145, 153, 144)
@@ -24,13 +28,17 @@ LIP_INNER_UPPER, LIP_INNER_LOWER = 13, 14
 MOUTH_CORNER_R, MOUTH_CORNER_L = 61, 291
 
 
-def reliability_weights(n: int, oval_weight: float) -> np.ndarray:
-    """(n,) float64 per-landmark weights for E_fea: 1, and oval_weight on the face-oval contour.
+def reliability_weights(n: int, oval_weight: float, eyelid_weight: float = 1.0,
+                        halo_weight: float = 1.0) -> np.ndarray:
+    """(n,) float64 per-landmark weights for E_fea: 1, oval_weight on the face-oval contour,
+    eyelid_weight on the lid margins (EYELIDS) and halo_weight on the rings around them (EYE_HALOS).
 
     A landmark set other than MediaPipe's 468 (a stand-in model) gets uniform weights."""
     c = np.ones(n)
     if n == N_LANDMARKS:
         c[list(FACE_OVAL)] = oval_weight
+        c[list(EYELIDS)] = eyelid_weight
+        c[list(EYE_HALOS)] = halo_weight
     return c
 
 

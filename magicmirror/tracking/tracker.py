@@ -1,13 +1,24 @@
 """Per-frame face tracking (paper section 5.1, Eqs. 6–10): rigid pose and blendshape weights.
 
-E(R, t, w) = E_fea + μ_flow·E_flow + μ_spa·‖w‖₁ + μ_sm·‖w − p‖²,  0 ≤ w ≤ 1,
-p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)): with sm_damping = 0 this is Eq. 9's
-‖w(k−2) − 2w(k−1) + w‖²; 0.5 (default) damps the extrapolation, which on real clips amplified
-frame-to-frame jitter instead of lowering it. μ_sm trades jitter for lag (bench/results/
-tracking.json, "smoothing_tradeoff", medians over real clips): 30 → ~24 % less jitter on
-near-still frames at ~0.5 frame lag, 100 → ~30 % at ~1.4 frames, 300 (default) → ~43 % at ~2
-frames; on a jawOpen step the default lags 0.04 frame, on an eyeBlink step 1.7 (weak shapes are
-held longer). 300 is the default because the expression weights follow the face better with it.
+E(R, t, w) = E_fea + μ_flow·E_flow + Σ_j λ_j·w_j + Σ_j μ_j·(w_j − p_j)²,  0 ≤ w ≤ 1.
+
+E_sm: p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)) is the prediction. With a constant
+μ_j = μ_sm and sm_damping = 0 this is the paper's Eq. 9, μ_sm·‖w(k−2) − 2w(k−1) + w‖² (kept as
+settings: sm_motion_iod = 0, sm_damping = 0). A constant weight trades jitter for lag: on real
+clips (bench/results/tracking.json, "smoothing_tradeoff") Eq. 9 lowered near-still jitter little at
+~1.5 frames of lag, and μ_sm = 300 with damping 0.5 by ~50 % at ~2 frames. The default makes the
+weight motion-adaptive, as the One-Euro filter adapts its cut-off: μ_j = μ_sm / (1 + (v_j /
+sm_motion_iod)²), v_j the non-rigid landmark motion since the last frame (the detected motion
+less what the pose change explains) averaged over the landmarks shape j moves, in %IOD. Still
+landmarks (MediaPipe's frame-to-frame noise on a still face is ~0.3 %IOD a point) hold the weights
+firmly (μ_sm = 3000); a moving part of the face releases its own shapes at once, so a blink is not
+held back by a still mouth. Measured: ~64 % less jitter on near-still frames at ~0.4 frame lag
+(median of the real clips, none over 0.6).
+
+E_spa: λ_j = ½·μ_spa·spa_scale_j; the default scales (EYE_SPA_SCALE) favour eyeBlink for the lids.
+E_fea weights: the lid margins, which perception.eyes re-draws with the iris model, weigh
+eyelid_weight = 3 and the two rings around them (whose points the pack's eyeBlink drags along
+more than the eye skin moves) eye_halo_weight = 0.1.
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
 lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
@@ -54,12 +65,19 @@ from magicmirror.tracking.pose import (
 
 FEA_WEIGHT_SUM = 75.0
 
+# L1 weight factors (of μ_spa) that make the lids' closing a blink: the builtin pack's browDown,
+# eyeSquint, eyeWide and eyeLookDown move the lids too, and on the liveportrait clips they took
+# most of the closing (eyeBlink peaked at 0.2-0.4 for closed eyes); their own evidence (brows,
+# lower lids, gaze) still sets them, at three times the cost.
+EYE_SPA_SCALE = (("eyeBlink_L", 0.2), ("eyeBlink_R", 0.2),
+                 *((f"{n}_{s}", 3.0) for n in ("browDown", "eyeSquint", "eyeWide", "eyeLookDown") for s in "LR"))
+
 
 @dataclass(frozen=True)
 class _FrameSystem:
     """Per-frame linearization: Aw (2L, k), Ap (2L, 6) scaled Jacobians of the landmark pixels
     (x rows, then y rows) in w and in the pose; Awc, Apc the same times the weights c;
-    G = Awᵀ C Aw (+ μ_sm·I), Gwp = Awᵀ C Ap, Hinv = (Apᵀ C Ap)⁻¹, and G_reduced, the Schur
+    G = Awᵀ C Aw (+ diag μ), Gwp = Awᵀ C Ap, Hinv = (Apᵀ C Ap)⁻¹, and G_reduced, the Schur
     complement G − Gwp·Hinv·Gwpᵀ (the pose minimized out); S (k, k) E_sm's quadratic form."""
 
     Aw: np.ndarray
@@ -78,8 +96,10 @@ class TrackerSettings:
 
     mu_flow: float = 0.0
     mu_spa: float = 10.0
-    mu_sm: float = 300.0
+    spa_scale: tuple[tuple[str, float], ...] = EYE_SPA_SCALE
+    mu_sm: float = 3000.0
     sm_damping: float = 0.5
+    sm_motion_iod: float = 0.1
     alternations: int = 3
     pose_in_weight_step: bool = True
     pose_iterations: int = 1
@@ -88,6 +108,8 @@ class TrackerSettings:
     lasso_sweeps: int = 50
     lasso_tol: float = 1e-4
     oval_weight: float = 0.25
+    eyelid_weight: float = 3.0
+    eye_halo_weight: float = 0.1
     poor_error_iod: float = 0.05
     reject_error_iod: float = 0.25
 
@@ -95,7 +117,8 @@ class TrackerSettings:
 @dataclass(frozen=True)
 class TrackerState:
     """One session's tracking state: last pose (None until a face is acquired), the last two
-    weight vectors (None where the history is shorter), frames since the face was last seen."""
+    weight vectors (None where the history is shorter), frames since the face was last seen, and
+    the last frame's detected landmarks u1 (L, 2) px."""
 
     R: np.ndarray | None = None
     t: np.ndarray | None = None
@@ -103,6 +126,7 @@ class TrackerState:
     w2: np.ndarray | None = None
     lost_frames: int = 0
     frames: int = 0
+    u1: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -132,12 +156,18 @@ class Tracker:
         # (3, L, k): one matrix product rotates the whole landmark basis
         self.basis = np.ascontiguousarray(
             model.landmarks(model.deltas.astype(np.float64)).transpose(2, 1, 0))
-        c = reliability_weights(len(self.base), self.settings.oval_weight)
+        c = reliability_weights(len(self.base), self.settings.oval_weight, self.settings.eyelid_weight,
+                                self.settings.eye_halo_weight)
         self.c = c * (FEA_WEIGHT_SUM / c.sum())
         self.c2 = np.tile(self.c, 2)
         self.c2_32 = self.c2.astype(np.float32)
         self.basis32 = self.basis.astype(np.float32)
         self.basis_flat = self.basis32.reshape(-1, self.k)                               # (3L, k)
+        # (k, L): where each shape moves the landmarks (image-plane size of its delta), rows sum to 1
+        reach = np.hypot(self.basis[0], self.basis[1]).T
+        self.footprint = reach / np.maximum(reach.sum(axis=1, keepdims=True), 1e-12)
+        scale = dict(self.settings.spa_scale)
+        self.lam = 0.5 * self.settings.mu_spa * np.array([scale.get(n, 1.0) for n in self.names])
         flow = FlowTerm(model) if self.settings.mu_flow > 0 else None
         self.flow = flow if flow is not None and flow.active else None  # flat albedo: no E_flow
 
@@ -174,8 +204,15 @@ class Tracker:
             if state.w2 is not None:
                 prior = state.w1 + (1.0 - s.sm_damping) * (state.w1 - state.w2)
         scale = 100.0 / iod
+        R0, t0 = R, t
         R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
-        system = self._frame_system(w, R, t, K, scale, prior is not None)
+        mu = None
+        if prior is not None and s.mu_sm > 0:
+            mu = np.full(self.k, s.mu_sm)
+            if s.sm_motion_iod > 0 and state.u1 is not None:
+                mu = mu / (1.0 + (self._shape_motion(w, R0, t0, R, t, u, state.u1, K, scale)
+                                  / s.sm_motion_iod) ** 2)
+        system = self._frame_system(w, R, t, K, scale, mu)
         for i in range(s.alternations):
             if i and s.later_pose_iterations:
                 R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.later_pose_iterations)
@@ -186,10 +223,18 @@ class Tracker:
             return self._lost(state)
         quality = "good" if err <= s.poor_error_iod else "poor"
         result = FrameResult(False, quality, R, t, w, err, fitted)
-        new = TrackerState(R, t, w, state.w1 if state.R is not None else None, 0, state.frames + 1)
+        new = TrackerState(R, t, w, state.w1 if state.R is not None else None, 0, state.frames + 1, u)
         return result, new
 
-    def _frame_system(self, w, R, t, K, scale, smooth) -> _FrameSystem:
+    def _shape_motion(self, w, R0, t0, R, t, u, u1, K, scale) -> np.ndarray:
+        """(k,) non-rigid landmark motion since the last frame in %IOD, averaged over each shape's
+        footprint: the detected motion u − u1 less what the pose change (R0, t0) -> (R, t) moves
+        the last fitted face (weights w)."""
+        X = self.landmark_points(w)
+        rigid = project(X @ R.T + t, K) - project(X @ R0.T + t0, K)
+        return self.footprint @ (np.linalg.norm(u - u1 - rigid, axis=1) * scale)
+
+    def _frame_system(self, w, R, t, K, scale, mu) -> _FrameSystem:
         """Jacobians and Gram blocks at (w, R, t), built once per frame: later alternations move
         the pose and weights little, so they only refresh the residual."""
         L = len(self.base)
@@ -211,8 +256,8 @@ class Tracker:
         Apc = Ap * self.c2[:, None]
         G = (Awc.T @ Aw).astype(np.float64)
         S = None
-        if smooth and self.settings.mu_sm > 0:
-            S = self.settings.mu_sm * np.eye(self.k)
+        if mu is not None:
+            S = np.diag(mu)
             G = G + S
         Gwp = (Awc.T @ Ap.astype(np.float32)).astype(np.float64)
         Hinv = np.linalg.inv(Apc.T @ Ap)
@@ -240,7 +285,7 @@ class Tracker:
             b = b + s.mu_flow * bf
         if prior is not None and fs.S is not None:
             b = b + fs.S @ prior
-        w_new, _ = box_lasso(G, b, 0.5 * s.mu_spa, w, max_sweeps=s.lasso_sweeps, tol=s.lasso_tol)
+        w_new, _ = box_lasso(G, b, self.lam, w, max_sweeps=s.lasso_sweeps, tol=s.lasso_tol)
         if s.pose_in_weight_step:
             # residual e = Aw w' + Ap δ − y  ->  δ = Hinv (Apᵀ C y − Gpw w')
             R, t = apply_pose_update(R, t, fs.Hinv @ (bp - fs.Gwp.T @ w_new))

@@ -5,13 +5,19 @@ import numpy as np
 import pytest
 
 from magicmirror.tracking import Tracker, default_camera
-from magicmirror.tracking.calibration import blendshapes_from_face_model, fit_identity
+from magicmirror.tracking.calibration import (
+    blendshapes_from_face_model,
+    fit_identity,
+    fit_rest_expression,
+)
 from magicmirror.tracking.signals import landmark_signals
 
 pytestmark = pytest.mark.slow
 
 
 def video_landmarks(path):
+    """(T, 468, 3) video-mode landmarks, eyes re-drawn by the iris model (one eye a frame, the
+    default: perception.eyes, perception.tracker), and the camera."""
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
@@ -31,17 +37,19 @@ def tracked(request, faces_dir):
 
     marks, K = video_landmarks(faces_dir / f"videos/liveportrait/{request.param}.mp4")
     face = load_builtin()
-    model = blendshapes_from_face_model(face, fit_identity(face, list(marks[:: len(marks) // 40]), K))
+    sample = list(marks[:: len(marks) // 40])
+    identity = fit_identity(face, sample, K)
+    model = blendshapes_from_face_model(face, identity, fit_rest_expression(face, sample, K, identity))
     tracker = Tracker(model)
     state, results = tracker.new_state(), []
     for lm in marks:
         r, state = tracker.track(state, lm, None, K)
         results.append(r)
-    return model, marks, results
+    return model, marks, results, request.param
 
 
 def test_fit_error_is_small(tracked):
-    _, _, results = tracked
+    _, _, results, _ = tracked
     assert not any(r.lost for r in results)
     assert np.mean([r.error_iod for r in results]) <= 0.03
 
@@ -49,17 +57,24 @@ def test_fit_error_is_small(tracked):
 @pytest.mark.parametrize("shape, signal, sign", [("jawOpen", "mouth_opening", 1), ("mouthSmile_L", "mouth_width", 1),
                                                  ("mouthSmile_R", "mouth_width", 1)])
 def test_weights_follow_landmark_signals(tracked, shape, signal, sign):
-    model, marks, results = tracked
+    model, marks, results, _ = tracked
     w = np.array([r.weights[model.names.index(shape)] for r in results])
     assert np.corrcoef(w, sign * landmark_signals(marks)[signal])[0, 1] >= 0.8
 
 
-@pytest.mark.xfail(strict=True, reason="known gap: MediaPipe's 468 landmarks show no blink in these "
-                   "clips (eye aperture never below ~75 % of open; d3's wink is missed), and the eye "
-                   "narrowing that does occur comes with lowered brows, which the fit explains with browDown")
+# d18's subject's left eye: 0.73. Its two blinks are found (eyeBlink_L 0.5 at the lids' closing),
+# but between them the lid narrows by ~10 % of open while the subject smiles (frames 115-155),
+# which the fit gives to browDown and eyeSquint, not to eyeBlink.
+KNOWN_GAPS = {("d18", "L")}
+
+
 @pytest.mark.parametrize("side", ["L", "R"])
-def test_eye_blink_follows_the_eye_aperture(tracked, side):
-    model, marks, results = tracked
+def test_eye_blink_follows_the_eye_aperture(tracked, side, request):
+    """eyeBlink against the eye aperture measured on the same landmarks, whose lids are the iris
+    model's (perception.eyes), not the 468-point mesh's, which hardly close."""
+    model, marks, results, clip = tracked
+    if (clip, side) in KNOWN_GAPS:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=f"known gap on {clip} eyeBlink_{side}"))
     w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
     a = -landmark_signals(marks)[f"eye_aperture_{side}"]
     assert w.std() > 0 and np.corrcoef(w, a)[0, 1] >= 0.8

@@ -87,10 +87,41 @@ def test_garbage_landmarks_are_lost_not_a_crash(model):
 
 
 def test_temporal_smoothing_lowers_jitter_on_still_frames(model):
-    seq = make_sequence(model, frames=50, noise_px=1.0, still=True, seed=6)
+    """Landmark noise σ = 0.13 px at an IOD of ~78 px moves a point ~0.3 % IOD from frame to
+    frame, what MediaPipe's video mode shows on a still face (perception.tracker)."""
+    seq = make_sequence(model, frames=50, noise_px=0.13, still=True, seed=6)
 
     def jitter(mu_sm):
         W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu_sm)), seq)])[5:]
         return np.abs(np.diff(W, axis=0)).mean()
 
     assert jitter(TrackerSettings().mu_sm) <= 0.6 * jitter(0.0)
+
+
+def _half_crossing(model, settings, shape="eyeBlink_L"):
+    """Frame (interpolated) where `shape`'s weight first reaches 0.4 when the face's true weight
+    steps 0 -> 0.8 over frames 30-33 on a still head (0.13 px landmark noise)."""
+    base = make_sequence(model, frames=60, noise_px=0.0, still=True, seed=3)
+    j = model.names.index(shape)
+    weights = np.zeros((60, len(model.names)), np.float32)
+    weights[:, j] = np.clip((np.arange(60) - 30) / 3.0, 0, 1) * 0.8
+    pts = model.landmarks(model.evaluate(weights).astype(np.float64))
+    cam = np.einsum("ij,tlj->tli", base.R[0], pts) + base.t[0]
+    uv = cam[..., :2] / cam[..., 2:3] * base.K[0, 0] + base.K[:2, 2]
+    uv += np.random.default_rng(0).normal(0, 0.13, uv.shape)
+    marks = np.concatenate([uv, np.zeros((60, uv.shape[1], 1))], -1)
+    tracker, w = Tracker(model, settings), []
+    state = tracker.new_state()
+    for lm in marks:
+        r, state = tracker.track(state, lm, None, base.K)
+        w.append(r.weights[j])
+    k = int(np.argmax(np.array(w) >= 0.4))
+    return k - 1 + (0.4 - w[k - 1]) / (w[k] - w[k - 1])
+
+
+def test_motion_adaptive_smoothing_does_not_hold_a_blink_back(model):
+    """The default (motion-adaptive) smoothing lags a blink by under a frame; the same weight held
+    constant (sm_motion_iod = 0) lags it by more."""
+    free = _half_crossing(model, TrackerSettings(mu_sm=0.0))
+    assert _half_crossing(model, TrackerSettings()) - free <= 1.0
+    assert _half_crossing(model, TrackerSettings(sm_motion_iod=0.0)) - free > 1.0
