@@ -51,11 +51,21 @@ $(VALIDATOR)/node_modules/.installed: $(VALIDATOR)/package.json
 run: models web
 	$(PY) -m services.launcher
 
-# Debian's Chromium for the end-to-end tests; they skip with the reason when it cannot be installed.
-browser:
+# Debian's Chromium and Firefox ESR (with Xvfb, for Firefox's WebGL) for the end-to-end tests, and
+# the Firefox driver (puppeteer-core over WebDriver BiDi); each test skips with the reason when its
+# browser cannot be installed.
+FIREFOX_DRIVER := tests/e2e/firefox
+browser: $(FIREFOX_DRIVER)/node_modules/.installed
 	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
 	  echo "note: chromium could not be installed; browser tests will be skipped"
+	@{ command -v firefox-esr && command -v xvfb-run; } >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq firefox-esr xvfb xauth >/dev/null; } || \
+	  echo "note: firefox-esr could not be installed; the Firefox smoke test will be skipped"
+
+$(FIREFOX_DRIVER)/node_modules/.installed: $(FIREFOX_DRIVER)/package.json
+	cd $(FIREFOX_DRIVER) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
 
 test: models web browser validator lint
 	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi

@@ -6,24 +6,17 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
-import subprocess
-import sys
 import time
 from pathlib import Path
 
-import httpx
 import pytest
 
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from tests.e2e.conftest import KEY, SCREENSHOTS
 from tests.e2e.y4m import video_to_y4m
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
-REPO = Path(__file__).resolve().parents[2]
-DIST = REPO / "clients" / "web" / "dist" / "index.html"
-SCREENSHOTS = Path(os.environ.get("MM_E2E_SCREENSHOTS", REPO / "var" / "e2e-screenshots"))
-KEY = "e2e-key"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
 
@@ -50,48 +43,10 @@ def _tree_cpu_s(root: int, match: str = "") -> float:
     return sum(c for pid, c in cpu.items() if match in cmd.get(pid, "") and below(pid))
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
-    if not CHROMIUM:
-        pytest.skip("Debian's chromium is not installed (make test installs it where apt-get works)")
-    if not DIST.is_file():
-        pytest.skip("the web client is not built (make web)")
-    port = _free_port()
-    data = tmp_path_factory.mktemp("e2e-data")
-    env = {**os.environ, "MM_PORT": str(port), "MM_DATA_DIR": str(data), "MM_API_KEYS": f"{KEY}:e2e"}
-    env.pop("REDIS_URL", None)
-    log = (data / "launcher.log").open("wb")
-    proc = subprocess.Popen([sys.executable, "-m", "services.launcher"], env=env, stdout=log,
-                            stderr=subprocess.STDOUT, cwd=REPO)
-    url = f"http://127.0.0.1:{port}"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        try:
-            if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                break
-        except httpx.HTTPError:
-            pass
-        assert proc.poll() is None, (data / "launcher.log").read_text()[-3000:]
-        time.sleep(0.3)
-    else:
-        proc.terminate()
-        pytest.fail("the services did not become ready in 120 s")
-    yield url, proc.pid
-    proc.terminate()
-    try:
-        proc.wait(30)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-
-
 @pytest.fixture(scope="module")
 def browser(faces_dir, tmp_path_factory):
+    if not CHROMIUM:
+        pytest.skip("Debian's chromium is not installed (make test installs it where apt-get works)")
     from playwright.sync_api import sync_playwright
 
     y4m = tmp_path_factory.mktemp("webcam") / "webcam.y4m"
@@ -108,7 +63,7 @@ def browser(faces_dir, tmp_path_factory):
         b.close()
 
 
-def test_create_avatar_then_live_session(stack, browser, faces_dir):
+def test_create_avatar_then_live_session(browser, stack, faces_dir):
     stack, services_pid = stack
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
     page = browser.new_page(viewport={"width": 1280, "height": 900})

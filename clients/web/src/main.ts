@@ -190,7 +190,18 @@ $<HTMLButtonElement>("create-submit").onclick = async () => {
 };
 
 // ---- live ----
-const viewer = new Viewer($<HTMLCanvasElement>("canvas3d"));
+// Without WebGL (blocked, or no driver) the page still works: the 3D view says why it is empty
+// and a live session still runs (weights, HUD, takes).
+let viewer: Viewer | null = null;
+try {
+  viewer = new Viewer($<HTMLCanvasElement>("canvas3d"));
+} catch {
+  const note = document.createElement("p");
+  note.id = "no-webgl";
+  note.className = "error";
+  note.textContent = "The 3D view needs WebGL, which this browser cannot use here (turned off, or no graphics driver).";
+  $("viewport").replaceChildren(note);
+}
 const recorder = new Recorder();
 let live: LiveSession | null = null;
 let liveAvatar = "";
@@ -209,8 +220,9 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
     return say("Camera permission denied or no camera.", true);
   }
   try {
-    await viewer.load(api.assetUrl(id, "caricature.glb"), { "X-API-Key": api.apiKey })
-      .catch(() => viewer.load(api.assetUrl(id, "regular.glb"), { "X-API-Key": api.apiKey }));
+    const v = viewer;
+    await v?.load(api.assetUrl(id, "caricature.glb"), { "X-API-Key": api.apiKey })
+      .catch(() => v.load(api.assetUrl(id, "regular.glb"), { "X-API-Key": api.apiKey }));
   } catch (e) {
     return say(`Could not load the avatar: ${explain(e)}`, true);
   }
@@ -218,7 +230,7 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   live = new LiveSession(api.liveUrl(id, location), webcam, {
     onStart: (n) => { names = n; say("Live."); live?.control(Number(strength.value), caricature.checked); },
     onResult: (r, verts) => {
-      if (!r.lost) viewer.update(verts, r.rotation);
+      if (!r.lost) viewer?.update(verts, r.rotation);
       recorder.add(r);
       hud();
     },
@@ -233,7 +245,7 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
 function hud() {
   if (!live) return;
   const now = performance.now();
-  $("hud-fps").textContent = `${viewer.drawn.rate(now).toFixed(1)} fps`;
+  $("hud-fps").textContent = viewer ? `${viewer.drawn.rate(now).toFixed(1)} fps` : "no 3D view";
   $("hud-results").textContent = `${live.rate.rate(now).toFixed(1)} results/s`;
   $("hud-latency").textContent = `${Math.round(live.latency.percentile(50))} ms`;
   $("hud-dropped").textContent = `${live.dropped} dropped`;
