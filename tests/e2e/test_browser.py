@@ -116,9 +116,10 @@ def test_create_avatar_then_live_session(browser, stack, faces_dir):
             "[window.mm.viewer.glRenderer, document.querySelector('#canvas3d').width,"
             " document.querySelector('#canvas3d').height]"), "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
         indent=1) + "\n")
-    # A take: record 3 s, download it as the animated GLB of the avatar and as weights JSON.
+    # A take of 45 results (1.5 s at 30 per second), downloaded as the avatar's animated GLB and as JSON.
+    start = page.evaluate("window.mm.live.results")
     page.click("#record")
-    time.sleep(3)
+    page.wait_for_function(f"window.mm.live.results >= {start + 45}", timeout=30_000)
     page.click("#record")
     with page.expect_download() as got:
         page.click("#take-glb")
