@@ -1,7 +1,9 @@
 """Tracking benchmark (paper section 5.1): accuracy on synthetic ground truth and real videos,
 temporal smoothing (jitter and lag), E_flow on/off, and per-frame cost on one thread at 640×480.
 
-`python -m bench.tracking [--quick]` prints the figures and writes bench/results/tracking.json.
+`python -m bench.tracking [--quick]` prints the figures and writes bench/results/tracking.json;
+`--timing-only` re-measures only the per-frame costs ("synthetic", "whole_step_640x480") into the
+existing file, for a moment when the shared machine is quieter.
 Times are medians of per-call wall time and of per-call thread CPU time (the latter is what the
 work costs when other processes share the cores).
 """
@@ -10,6 +12,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
+import os
 import time
 from pathlib import Path
 
@@ -17,10 +21,14 @@ import cv2
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from bench.common import machine_info, write_result
+from bench.common import RESULTS_DIR, machine_info, write_result
 from magicmirror.facemodel import load_builtin
 from magicmirror.tracking import Tracker, TrackerSettings, default_camera
-from magicmirror.tracking.calibration import blendshapes_from_face_model, fit_identity
+from magicmirror.tracking.calibration import (
+    blendshapes_from_face_model,
+    fit_identity,
+    fit_rest_expression,
+)
 from magicmirror.tracking.flow import albedo_from_frame
 from magicmirror.tracking.landmark_sets import interocular
 from magicmirror.tracking.signals import WEIGHT_SIGNALS, landmark_signals
@@ -64,20 +72,28 @@ def synthetic(model) -> dict:
 
 
 def smoothing(model) -> dict:
-    """Jitter on a still synthetic face; lag of a step (a shape ramped 0 -> 0.8 in 3 frames)."""
-    still = make_sequence(model, frames=80, noise_px=1.0, still=True, seed=2)
+    """Jitter on a still synthetic face, with landmark noise at MediaPipe's still-face level
+    (σ 0.13 px at an IOD of ~78 px: ~0.3 % IOD frame to frame) and at 1 px (which the adaptive
+    weight takes for motion); lag of a step (a shape ramped 0 -> 0.8 in 3 frames)."""
     out = {}
-    for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
-        W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), still.landmarks, still.K)[0]])[5:]
-        out[label] = {"mu_sm": mu, "jitter": float(np.abs(np.diff(W, axis=0)).mean()), "std": float(W.std(0).mean())}
-    out["jitter_reduction"] = 1 - out["on"]["jitter"] / out["off"]["jitter"]
+    for noise in (0.13, 1.0):
+        still = make_sequence(model, frames=80, noise_px=noise, still=True, seed=2)
+        res = {}
+        for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
+            W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), still.landmarks, still.K)[0]])[5:]
+            res[label] = {"mu_sm": mu, "jitter": float(np.abs(np.diff(W, axis=0)).mean()), "std": float(W.std(0).mean())}
+        res["jitter_reduction"] = 1 - res["on"]["jitter"] / res["off"]["jitter"]
+        out[f"noise_{noise}px"] = res
     out["step_lag_frames"] = {s: step_lag(model, s) for s in ("jawOpen", "mouthSmile_L", "eyeBlink_L")}
+    out["step_lag_frames_constant_weight"] = {s: step_lag(model, s, TrackerSettings(sm_motion_iod=0.0))
+                                             for s in ("jawOpen", "mouthSmile_L", "eyeBlink_L")}
     return out
 
 
-def step_lag(model, shape: str) -> float:
-    """Frames by which the smoothed weight's 50 % crossing trails the unsmoothed one when `shape`
-    steps from 0 to 0.8 within 3 frames on a still head (0.3 px landmark noise)."""
+def step_lag(model, shape: str, smoothed: TrackerSettings | None = None) -> float:
+    """Frames by which the smoothed weight's 50 % crossing (settings `smoothed`, default the
+    default) trails the unsmoothed one when `shape` steps from 0 to 0.8 within 3 frames on a still
+    head (0.3 px landmark noise)."""
     j = model.names.index(shape)
     base = make_sequence(model, frames=60, noise_px=0.0, still=True, seed=3)
     weights = np.zeros((60, len(model.names)))
@@ -88,8 +104,8 @@ def step_lag(model, shape: str) -> float:
     rng = np.random.default_rng(0)
     marks = np.concatenate([uv + rng.normal(0, 0.3, uv.shape), np.zeros((60, 468, 1))], -1)
     crossings = []
-    for mu in (0.0, TrackerSettings().mu_sm):
-        w = np.array([r.weights[j] for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), marks, base.K)[0]])
+    for settings in (TrackerSettings(mu_sm=0.0), smoothed or TrackerSettings()):
+        w = np.array([r.weights[j] for r in run(Tracker(model, settings), marks, base.K)[0]])
         k = int(np.argmax(w >= 0.4))
         crossings.append(k - 1 + (0.4 - w[k - 1]) / (w[k] - w[k - 1]))
     return float(crossings[1] - crossings[0])
@@ -107,11 +123,13 @@ def trace_lag(raw: np.ndarray, smooth: np.ndarray) -> float:
     return float(shifts[int(np.argmin(cost))])
 
 
-def clip_landmarks(path: Path, max_frames: int) -> tuple[list, np.ndarray, list]:
+def clip_landmarks(path: Path, max_frames: int, eyes_per_frame: int = 1) -> tuple[list, np.ndarray, list]:
+    """Video-mode landmarks (None where no face), the camera, grey frames; eyes re-drawn by the
+    iris model, `eyes_per_frame` eyes a frame (perception.tracker)."""
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
-    follower = VideoFaceTracker(create_landmarker(threads=1))
+    follower = VideoFaceTracker(create_landmarker(threads=1), eyes_per_frame=eyes_per_frame)
     marks, grays = [], []
     for i, _, rgb in iter_frames(path):
         if i >= max_frames:
@@ -129,7 +147,7 @@ def real_clip(face, name: str, max_frames: int) -> dict:
     out = {"frames": len(marks), "frames_with_face": len(found)}
     if len(found) < 10:
         return out
-    model = blendshapes_from_face_model(face, fit_identity(face, found[:: max(1, len(found) // 40)], K))
+    model = calibrated(face, found, K)
     res, wall, cpu = run(Tracker(model), marks, K)
     ok = [i for i, r in enumerate(res) if not r.lost]
     out.update(error_iod_mean=float(np.mean([res[i].error_iod for i in ok])),
@@ -142,18 +160,40 @@ def real_clip(face, name: str, max_frames: int) -> dict:
         out["correlation"] = {wn: _corr(W[:, model.names.index(wn)], s * sig[sn])
                               for wn, (sn, s) in WEIGHT_SIGNALS.items()}
         out["signal_range"] = {k: [float(v.min()), float(v.max())] for k, v in sig.items()}
+        out["eyeBlink_correlation_both_eyes_every_frame"] = both_eyes_blinks(face, name, max_frames)
     out["near_still"] = near_still_jitter(model, marks, K)
     if name == "liveportrait/d18.mp4":
         out["flow"] = flow_on_off(model, marks, K, grays, res[ok[0]])
     return out
 
 
+def calibrated(face, found: list, K: np.ndarray):
+    """Blendshapes of the builtin pack fitted to ~40 of the frames: identity, then resting expression."""
+    sample = found[:: max(1, len(found) // 40)]
+    identity = fit_identity(face, sample, K)
+    return blendshapes_from_face_model(face, identity, fit_rest_expression(face, sample, K, identity))
+
+
+def both_eyes_blinks(face, name: str, max_frames: int) -> dict:
+    """eyeBlink correlations as in real_clip, with both eyes refined on every frame."""
+    marks, K, _ = clip_landmarks(VIDEOS / name, max_frames, eyes_per_frame=2)
+    found = [m for m in marks if m is not None]
+    model = calibrated(face, found, K)
+    res = run(Tracker(model), found, K)[0]
+    W, sig = np.array([r.weights for r in res]), landmark_signals(np.array(found))
+    return {wn: _corr(W[:, model.names.index(wn)], s * sig[sn]) for wn, (sn, s) in WEIGHT_SIGNALS.items()
+            if wn.startswith("eyeBlink")}
+
+
 def _corr(a, b) -> float | None:
     return float(np.corrcoef(a, b)[0, 1]) if a.std() > 1e-9 and b.std() > 1e-9 else None
 
 
-SMOOTHING_OPTIONS = {"eq9_mu100": TrackerSettings(mu_sm=100.0, sm_damping=0.0),
-                     "mu30": TrackerSettings(mu_sm=30.0), "mu100": TrackerSettings(mu_sm=100.0),
+# the paper's Eq. 9, constant weights (the previous default: mu300), and the motion-adaptive default
+SMOOTHING_OPTIONS = {"eq9_mu100": TrackerSettings(mu_sm=100.0, sm_damping=0.0, sm_motion_iod=0.0),
+                     "mu100": TrackerSettings(mu_sm=100.0, sm_motion_iod=0.0),
+                     "mu300": TrackerSettings(mu_sm=300.0, sm_motion_iod=0.0),
+                     "adaptive_mu1000": TrackerSettings(mu_sm=1000.0),
                      "default": TrackerSettings()}
 
 
@@ -197,39 +237,46 @@ def flow_on_off(model, marks, K, grays, first) -> dict:
     return out
 
 
+STEP_VARIANTS = {"default": (True, 1), "both_eyes_every_frame": (True, 2), "mesh_only": (False, 1)}
+
+
 def whole_step(face, frames: int = 120) -> dict:
-    """Landmarks in video mode + fit, on d12's frames scaled to 640×480, one thread."""
+    """Landmarks in video mode (eyes included) + fit, on d12's frames scaled to 640×480, one
+    thread, for each of STEP_VARIANTS (iris model on, eyes a frame); the variants take turns on
+    every frame, so a change in the machine's load falls on all of them."""
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
     rgbs = [cv2.resize(rgb, (640, 480)) for i, _, rgb in iter_frames(VIDEOS / "liveportrait/d12.mp4") if i < frames]
     K = default_camera(640, 480)
-    follower = VideoFaceTracker(create_landmarker(threads=1))
-    marks = [f[0].landmarks if (f := follower.process(rgb)) else None for rgb in rgbs]
-    found = [m for m in marks if m is not None]
-    tracker = Tracker(blendshapes_from_face_model(face, fit_identity(face, found[::3], K)))
-    follower.reset()
-    state = tracker.new_state()
-    lm_t, fit_t, all_t = [], [], []
+    followers = {k: VideoFaceTracker(create_landmarker(threads=1, eyes=eyes), eyes_per_frame=n)
+                 for k, (eyes, n) in STEP_VARIANTS.items()}
+    marks = [f[0].landmarks if (f := followers["default"].process(rgb)) else None for rgb in rgbs]
+    tracker = Tracker(calibrated(face, [m for m in marks if m is not None], K))
+    followers["default"].reset()
+    states = {k: tracker.new_state() for k in STEP_VARIANTS}
+    times = {k: [] for k in STEP_VARIANTS}
     for rgb in rgbs:
-        w0, c0 = time.perf_counter(), time.thread_time()
-        faces = follower.process(rgb)
-        w1, c1 = time.perf_counter(), time.thread_time()
-        _, state = tracker.track(state, faces[0].landmarks if faces else None, None, K)
-        w2, c2 = time.perf_counter(), time.thread_time()
-        lm_t.append((w1 - w0, c1 - c0))
-        fit_t.append((w2 - w1, c2 - c1))
-        all_t.append((w2 - w0, c2 - c0))
-    med = lambda xs, k: float(np.median([x[k] for x in xs[5:]]) * 1e3)  # noqa: E731
-    return {"frames": len(rgbs), "size": [640, 480],
-            "landmarks_ms_median_wall": med(lm_t, 0), "landmarks_ms_median_cpu": med(lm_t, 1),
-            "fit_ms_median_wall": med(fit_t, 0), "fit_ms_median_cpu": med(fit_t, 1),
-            "step_ms_median_wall": med(all_t, 0), "step_ms_median_cpu": med(all_t, 1)}
+        for k, follower in followers.items():
+            w0, c0 = time.perf_counter(), time.thread_time()
+            faces = follower.process(rgb)
+            w1, c1 = time.perf_counter(), time.thread_time()
+            _, states[k] = tracker.track(states[k], faces[0].landmarks if faces else None, None, K)
+            w2, c2 = time.perf_counter(), time.thread_time()
+            times[k].append((w1 - w0, c1 - c0, w2 - w1, c2 - c1, w2 - w0, c2 - c0))
+    out = {"frames": len(rgbs), "size": [640, 480], "load_average": [round(x, 2) for x in os.getloadavg()]}
+    for k, ts in times.items():
+        med = np.median(np.array(ts[5:]), axis=0) * 1e3
+        keys = ("landmarks_ms_median_wall", "landmarks_ms_median_cpu", "fit_ms_median_wall", "fit_ms_median_cpu",
+                "step_ms_median_wall", "step_ms_median_cpu")
+        out[k] = dict(zip(keys, map(float, med), strict=True))
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="fewer frames per clip")
+    parser.add_argument("--timing-only", action="store_true", help="re-measure only the per-frame costs")
     args = parser.parse_args()
     threadpool_limits(1, user_api="blas")
     face = load_builtin()
@@ -237,6 +284,14 @@ def main() -> None:
     result = {"machine": machine_info(), "settings": dataclasses.asdict(TrackerSettings())}
     result["synthetic"] = synthetic(model)
     print("synthetic", result["synthetic"], flush=True)
+    if args.timing_only:
+        result["whole_step_640x480"] = whole_step(face)
+        print("whole step", result["whole_step_640x480"], flush=True)
+        old = json.loads((RESULTS_DIR / "tracking.json").read_text())
+        old.pop("machine", None)
+        path = write_result("tracking", {**old, **{k: v for k, v in result.items() if k != "machine"}})
+        print(f"updated {path}")
+        return
     result["smoothing"] = smoothing(model)
     print("smoothing", result["smoothing"], flush=True)
     result["whole_step_640x480"] = whole_step(face)
@@ -252,9 +307,11 @@ def main() -> None:
         result["videos_summary"] = {"error_iod_mean_of_clips": float(np.mean(errs)),
                                     "error_iod_worst_clip": float(np.max(errs))}
         result["smoothing_tradeoff"] = {
-            label: {"settings": {"mu_sm": st.mu_sm, "sm_damping": st.sm_damping},
+            label: {"settings": {"mu_sm": st.mu_sm, "sm_damping": st.sm_damping, "sm_motion_iod": st.sm_motion_iod},
                     "near_still_jitter_reduction_median": float(np.median([c[label]["reduction"] for c in still])),
                     "lag_frames_median": float(np.median([c[label]["lag_frames"] for c in still])),
+                    "near_still_jitter_reduction_min": float(np.min([c[label]["reduction"] for c in still])),
+                    "lag_frames_max": float(np.max([c[label]["lag_frames"] for c in still])),
                     "clips": len(still)}
             for label, st in SMOOTHING_OPTIONS.items()}
         print("smoothing trade-off on real clips", result["smoothing_tradeoff"])

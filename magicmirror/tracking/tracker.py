@@ -97,7 +97,7 @@ class TrackerSettings:
     mu_flow: float = 0.0
     mu_spa: float = 10.0
     spa_scale: tuple[tuple[str, float], ...] = EYE_SPA_SCALE
-    mu_sm: float = 3000.0
+    mu_sm: float = 2000.0
     sm_damping: float = 0.5
     sm_motion_iod: float = 0.1
     alternations: int = 3
