@@ -13,7 +13,7 @@ import time
 
 BENCHMARKS = (
     "perception", "perception_accuracy", "static_modeling", "texture", "tracking",
-    "translation", "live", "burst", "soak",
+    "translation", "live", "burst", "soak", "browser",
 )
 
 

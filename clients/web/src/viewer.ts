@@ -7,8 +7,8 @@ import { PresentQueue, RateMeter } from "./metrics";
 const CM_TO_M = 0.01;
 /** Where the browser rasterizes WebGL on the CPU (no GPU), the cost of a frame grows with its
  * pixels (drawing, then copying the canvas to the screen): the 3D view is drawn at most this many
- * pixels (400 × 300) and scaled up. Measured in headless Chromium on 2 cores: 23 instead of 35 ms
- * of browser CPU per result at half the pixels. */
+ * pixels (400 × 300) and scaled up. Measured in headless Chromium on 2 cores, browser CPU per
+ * result: 33–36 ms at 596 × 447, 30 ms at 400 × 300, 23 ms at 298 × 224. */
 const SOFTWARE_MAX_PIXELS = 400 * 300;
 
 export class Viewer {
