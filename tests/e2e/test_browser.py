@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 from tests.e2e.conftest import KEY, SCREENSHOTS
 from tests.e2e.y4m import video_to_y4m
 
@@ -136,6 +137,9 @@ def test_create_avatar_then_live_session(browser, stack, faces_dir):
     assert doc["meshes"][0]["extras"]["targetNames"] == take["names"]
     assert {c["target"]["path"] for c in anim["channels"]} == {"weights", "rotation"}
     (SCREENSHOTS / "take.glb").write_bytes(glb)
+    if validator_available():
+        report = validate_gltf(SCREENSHOTS / "take.glb")
+        assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
     assert rate >= 20, f"only {rate:.1f} results per second"
     assert sum(abs(x - y) for x, y in zip(a, b, strict=True)) > 0, "the 3D canvas did not change between frames"
     face = sum(1 for i in range(0, len(a), 4) if abs(a[i] - 32) + abs(a[i + 1] - 36) + abs(a[i + 2] - 40) > 30)
