@@ -193,7 +193,7 @@ def _corr(a, b) -> float | None:
 SMOOTHING_OPTIONS = {"eq9_mu100": TrackerSettings(mu_sm=100.0, sm_damping=0.0, sm_motion_iod=0.0),
                      "mu100": TrackerSettings(mu_sm=100.0, sm_motion_iod=0.0),
                      "mu300": TrackerSettings(mu_sm=300.0, sm_motion_iod=0.0),
-                     "adaptive_mu1000": TrackerSettings(mu_sm=1000.0),
+                     "adaptive_mu2000": TrackerSettings(mu_sm=2000.0),
                      "default": TrackerSettings()}
 
 

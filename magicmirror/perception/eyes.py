@@ -7,10 +7,12 @@ wheel) sees one eye in a 64×64 RGB crop in [0, 1] — a square of side 2.3 × t
 around the corners' midpoint, rotated so the corners are level, mirrored for the subject's left
 eye — and returns 71 eye-region points (x, y, z in crop pixels) and 5 iris points; on the same
 clips its lid aperture falls to ~20 % of open. MediaPipe's own "refine landmarks" option writes
-the 71 points over their mesh points (x and y; the mesh keeps its z); `refine` does the same except
-for the eye corners, which define the inter-ocular distance that all landmark measures are divided
-by: the mesh's corners are the steadier (with the iris model's, the mouth-width signal of d3 follows
-the eyes closing as much as the mouth).
+all 71 points over their mesh points; `refine` writes only the lid margins (x and y; the mesh
+keeps its z), and not the corners: the corners define the inter-ocular distance that all landmark
+measures are divided by, and the mesh's are the steadier (with the iris model's, d3's mouth-width
+signal followed the eyes closing); the halos and brows of the iris model fit the face-model pack
+worse than the mesh's (mean reprojection error of the 224-px LRS3 clip 0.032 IOD with all 71
+points, 0.026 with the lids alone; d3 0.018 and 0.016).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from ai_edge_litert.interpreter import Interpreter
 
 from magicmirror.perception.face import Roi
 from magicmirror.perception.landmarker import crop_roi
-from magicmirror.perception.topology import EYE_POINTS_L, EYE_POINTS_R
+from magicmirror.perception.topology import EYE_POINTS_L, EYE_POINTS_R, EYELID_COUNT
 
 CROP = 64
 ROI_SCALE = 2.3
@@ -30,7 +32,7 @@ ROI_SCALE = 2.3
 # side -> (mesh indices of its 71 points, whether its crop is mirrored); sides are the subject's
 SIDES = {"R": (EYE_POINTS_R, False), "L": (EYE_POINTS_L, True)}
 CORNERS = (0, 8)  # outer and inner corner among the 71
-KEPT = np.array([i for i in range(71) if i not in CORNERS])  # the points refine writes
+KEPT = np.array([i for i in range(EYELID_COUNT) if i not in CORNERS])  # the lid points refine writes
 # side -> mesh indices that refine writes, in KEPT's order
 WRITTEN = {side: np.asarray(points)[KEPT] for side, (points, _) in SIDES.items()}
 
@@ -80,7 +82,7 @@ class EyeLandmarker:
         return out[0], out[1]
 
     def refine(self, image: np.ndarray, landmarks: np.ndarray, sides: tuple[str, ...] = ("R", "L")) -> np.ndarray:
-        """(468, 3) landmarks -> a copy with x, y of each side's eye-region points but the corners
+        """(468, 3) landmarks -> a copy with x, y of each side's lid margins but the corners
         (WRITTEN) from the iris model."""
         out = np.array(landmarks, np.float32, copy=True)
         for side in sides:

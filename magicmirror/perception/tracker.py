@@ -4,8 +4,8 @@ Each tracked face's next ROI comes from its current landmarks (rotation from poi
 of all points × 1.5); the detectors run only when fewer than max_faces faces are tracked, which for
 a steady single face means on the first frame and after the landmark model's presence drops.
 
-Eyes (when the landmarker has an EyeLandmarker): the iris model re-draws the eye regions
-but their corners (perception.eyes). eyes_per_frame=2 refines both eyes on every frame; 1 (the default, so that
+Eyes (when the landmarker has an EyeLandmarker): the iris model re-draws the lid margins but the
+corners (perception.eyes). eyes_per_frame=2 refines both eyes on every frame; 1 (the default, so that
 landmarks + eyes + the tracking fit stay within 5 ms a frame on one core) refines the eyes in turn
 and moves the other one with the mesh: its refined points are the mesh's plus the offset
 measured when it was last refined, one frame ago. A new track refines both.
@@ -24,7 +24,7 @@ from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detecti
 
 @dataclass
 class _Track:
-    """roi for the next frame; eye_offsets {side: (69, 2) refined − mesh px (eyes.WRITTEN) at its last
+    """roi for the next frame; eye_offsets {side: (14, 2) refined − mesh px (eyes.WRITTEN) at its last
     refinement}; frames tracked so far."""
 
     roi: Roi

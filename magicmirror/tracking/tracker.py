@@ -5,20 +5,23 @@ E(R, t, w) = E_fea + μ_flow·E_flow + Σ_j λ_j·w_j + Σ_j μ_j·(w_j − p_j)
 E_sm: p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)) is the prediction. With a constant
 μ_j = μ_sm and sm_damping = 0 this is the paper's Eq. 9, μ_sm·‖w(k−2) − 2w(k−1) + w‖² (kept as
 settings: sm_motion_iod = 0, sm_damping = 0). A constant weight trades jitter for lag: on real
-clips (bench/results/tracking.json, "smoothing_tradeoff") Eq. 9 lowered near-still jitter little at
-~1.5 frames of lag, and μ_sm = 300 with damping 0.5 by ~50 % at ~2 frames. The default makes the
-weight motion-adaptive, as the One-Euro filter adapts its cut-off: μ_j = μ_sm / (1 + (v_j /
-sm_motion_iod)²), v_j the non-rigid landmark motion since the last frame (the detected motion
+clips (bench/results/tracking.json, "smoothing_tradeoff", medians of 8 clips) Eq. 9 (μ_sm = 100)
+lowered near-still jitter by 12 % at 1.45 frames of lag, and μ_sm = 300 with damping 0.5 (the
+previous default) by 49 % at 2 frames. The default makes the weight motion-adaptive, as the
+One-Euro filter adapts its cut-off: μ_j = μ_sm / (1 + (v_j / sm_motion_iod)²), v_j the non-rigid landmark motion since the last frame (the detected motion
 less what the pose change explains) averaged over the landmarks shape j moves, in %IOD. Still
 landmarks (MediaPipe's frame-to-frame noise on a still face is ~0.3 %IOD a point) hold the weights
-firmly (μ_sm = 3000); a moving part of the face releases its own shapes at once, so a blink is not
-held back by a still mouth. Measured: ~64 % less jitter on near-still frames at ~0.4 frame lag
-(median of the real clips, none over 0.6).
+firmly (μ_sm = 1000); a moving part of the face releases its own shapes at once, so a blink is not
+held back by a still mouth. Measured: 55 % less jitter on near-still frames (40 % on the worst of
+8 clips) at 0.37 frame lag (0.6 on the worst); a synthetic eyeBlink step lags 0.02 frame (2.7
+frames with the same μ_sm held constant). μ_sm = 2000 lowers jitter more (61 %) but lags d3 by 1.5
+frames, in jawForward and eyeLook*, which the landmarks hardly determine. Landmark noise far above
+a still face's (1 px at an IOD of 78 px) reads as motion, and smoothing then does little (5 %).
 
 E_spa: λ_j = ½·μ_spa·spa_scale_j; the default scales (EYE_SPA_SCALE) favour eyeBlink for the lids.
 E_fea weights: the lid margins, which perception.eyes re-draws with the iris model, weigh
 eyelid_weight = 3 and the two rings around them (whose points the pack's eyeBlink drags along
-more than the eye skin moves) eye_halo_weight = 0.1.
+more than the skin moves in a real blink) eye_halo_weight = 0.1.
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
 lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
@@ -97,7 +100,7 @@ class TrackerSettings:
     mu_flow: float = 0.0
     mu_spa: float = 10.0
     spa_scale: tuple[tuple[str, float], ...] = EYE_SPA_SCALE
-    mu_sm: float = 2000.0
+    mu_sm: float = 1000.0
     sm_damping: float = 0.5
     sm_motion_iod: float = 0.1
     alternations: int = 3

@@ -62,9 +62,10 @@ def test_weights_follow_landmark_signals(tracked, shape, signal, sign):
     assert np.corrcoef(w, sign * landmark_signals(marks)[signal])[0, 1] >= 0.8
 
 
-# d18's subject's left eye: 0.73. Its two blinks are found (eyeBlink_L 0.5 at the lids' closing),
-# but between them the lid narrows by ~10 % of open while the subject smiles (frames 115-155),
-# which the fit gives to browDown and eyeSquint, not to eyeBlink.
+# d18's subject's left eye: 0.57 (d3 L 0.83, R 0.92; d18 R 0.88). Its two blinks are found, but
+# between them the lid narrows by ~10 % of open while the subject smiles (frames 115-155), which
+# the fit gives to browDown, not to eyeBlink (0.73 when the iris model's brows replace the mesh's
+# too, but that raises the reprojection error; perception.eyes).
 KNOWN_GAPS = {("d18", "L")}
 
 
