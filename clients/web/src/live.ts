@@ -16,6 +16,8 @@ export class LiveSession {
   private seq = 0;
   private timer: number | null = null;
   private canvas = document.createElement("canvas");
+  // A CPU-backed canvas: every frame is read back (encoded), which a GPU-backed one would copy.
+  private capture = this.canvas.getContext("2d", { willReadFrequently: true })!;
   readonly rate = new RateMeter();
   readonly latency = new LatencyWindow();
   private pacer = new FramePacer(3);
@@ -69,9 +71,12 @@ export class LiveSession {
     try {
       const scale = Math.min(1, this.maxWidth / v.videoWidth);
       const w = Math.round(v.videoWidth * scale), h = Math.round(v.videoHeight * scale);
-      this.canvas.width = w;
-      this.canvas.height = h;
-      this.canvas.getContext("2d")!.drawImage(v, 0, 0, w, h);
+      // Resizing a canvas reallocates it: only when the camera's size changes, not every frame.
+      if (this.canvas.width !== w || this.canvas.height !== h) {
+        this.canvas.width = w;
+        this.canvas.height = h;
+      }
+      this.capture.drawImage(v, 0, 0, w, h);
       const blob = await new Promise<Blob | null>((r) => this.canvas.toBlob(r, "image/jpeg", 0.7));
       if (!blob) return;
       const bytes = new Uint8Array(await blob.arrayBuffer());
