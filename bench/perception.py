@@ -1,4 +1,4 @@
-"""Perception benchmark: detection, landmark and video-mode times at 640×480 on one thread, landmark
+"""Perception benchmark: detection, landmark, eye and video-mode times at 640×480 on one thread, landmark
 accuracy on 68-point ground truth, and tracking on every fixture video.
 
 `python -m bench.perception` prints the figures and writes bench/results/perception.json. Times are
@@ -72,6 +72,9 @@ def timing(landmarker, frames: list[np.ndarray], runs: int) -> dict:
         "landmark_model_invoke_ms": median_ms(landmarker._interp.invoke, runs),
         "still_image_detect_ms": median_ms(lambda: landmarker.detect(frame), max(runs // 4, 50)),
     }
+    if landmarker.eyes is not None:  # the iris model on one eye (video mode runs one a frame)
+        out["eye_ms"] = median_ms(lambda: landmarker.eyes.eye(frame, face.landmarks, "R"), runs)
+        out["eye_model_invoke_ms"] = median_ms(landmarker.eyes._interp.invoke, runs)
     out["p10_detection_ms"] = _p10_ms(lambda: short.detect(frame), runs)
     out["p10_landmark_ms"] = _p10_ms(lambda: landmarker.landmarks_in_roi(frame, roi), runs)
     tracker = VideoFaceTracker(landmarker)
