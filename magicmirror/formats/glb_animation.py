@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from magicmirror.formats.glb import FaceMesh, add_face_mesh, split_uv_seams
-from magicmirror.formats.gltf_builder import GltfBuilder
+from magicmirror.formats.gltf_builder import GltfBuilder, parse_glb, read_accessor
 
 # OpenCV camera (y down, z forward) -> glTF view (y up, z towards the viewer).
 CV_TO_GLTF = np.diag([1.0, -1.0, -1.0])
@@ -73,6 +73,41 @@ def animated_glb(frames: np.ndarray, triangles: np.ndarray, fps: float, *, uv: n
         builder.add("animations", {"name": "performance", "samplers": [sampler],
                                    "channels": [{"sampler": 0, "target": {"node": node, "path": "weights"}}]})
         builder.doc["meshes"][0]["weights"] = [float(w) for w in weights[0]]
+    return builder.to_glb()
+
+
+def _rig_accessors(doc: dict) -> tuple[dict, list[int]]:
+    """(the rig mesh's extras, [POSITION, NORMAL, each target's POSITION] accessor indices)."""
+    node = next(n for n in doc["nodes"] if "mesh" in n)
+    mesh = doc["meshes"][node["mesh"]]
+    prim = mesh["primitives"][0]
+    return (mesh.get("extras", {}),
+            [prim["attributes"]["POSITION"], prim["attributes"]["NORMAL"]]
+            + [t["POSITION"] for t in prim.get("targets", [])])
+
+
+def blend_rig_glbs(regular: bytes, caricature: bytes, strength: float) -> bytes:
+    """The caricature rig at another exaggeration strength: x + s·(y − x) for the base shape and each
+    morph target, x from the regular rig and y from the caricature rig (both formats.glb, the same
+    vertices and target names, as an avatar build writes them), like the live translation's
+    strength (translation.smoothing.apply_strength); normals blend and renormalize. ValueError when
+    the two rigs do not match vertex for vertex."""
+    doc_r, bin_r = parse_glb(regular)
+    doc_c, bin_c = parse_glb(caricature)
+    (extras_r, acc_r), (extras_c, acc_c) = _rig_accessors(doc_r), _rig_accessors(doc_c)
+    if extras_r.get("targetNames") != extras_c.get("targetNames") or \
+            extras_r.get("sourceVertex") != extras_c.get("sourceVertex") or len(acc_r) != len(acc_c):
+        raise ValueError("the regular and caricature rigs differ in targets or vertices")
+    builder = GltfBuilder.from_glb(caricature)
+    for k, (i, j) in enumerate(zip(acc_r, acc_c, strict=True)):
+        x, y = read_accessor(doc_r, bin_r, i), read_accessor(doc_c, bin_c, j)
+        if x.shape != y.shape:
+            raise ValueError("the regular and caricature rigs differ in vertices")
+        blended = x + strength * (y - x)
+        if k == 1:  # normals
+            length = np.linalg.norm(blended, axis=1, keepdims=True)
+            blended = np.where(length > 0, blended / np.maximum(length, 1e-20), y)
+        builder.overwrite_accessor(j, blended)
     return builder.to_glb()
 
 

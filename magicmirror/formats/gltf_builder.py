@@ -39,6 +39,22 @@ class GltfBuilder:
         builder._chunks, builder._length = [padded], len(padded)
         return builder
 
+    def overwrite_accessor(self, index: int, array: np.ndarray) -> None:
+        """Replace the data of float accessor `index` (tightly packed, as this builder writes) by an
+        array of the same shape; min/max, where present, follow."""
+        acc = self.doc["accessors"][index]
+        a = np.ascontiguousarray(array, dtype=_DTYPES[acc["componentType"]])
+        width = {v: k for k, v in _TYPES.items()}[acc["type"]]
+        if a.shape not in ((acc["count"], width), (acc["count"],) if width == 1 else ()):
+            raise ValueError(f"accessor {index} holds {acc['count']}×{width}, not {a.shape}")
+        start = self.doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
+        binary = bytearray(b"".join(self._chunks))
+        binary[start:start + a.nbytes] = a.tobytes()
+        self._chunks = [bytes(binary)]
+        if "min" in acc:
+            flat = a.reshape(acc["count"], width)
+            acc["min"], acc["max"] = [float(x) for x in flat.min(0)], [float(x) for x in flat.max(0)]
+
     def add_buffer_view(self, data: bytes, target: int | None = None) -> int:
         """Append raw bytes as a bufferView (padded to 4 bytes); returns its index."""
         view = {"buffer": 0, "byteOffset": self._length, "byteLength": len(data)}

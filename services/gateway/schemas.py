@@ -91,3 +91,6 @@ class TakeIn(BaseModel):
     rig: Literal["caricature", "regular"] = Field(
         "caricature", description="which of the avatar's GLBs plays the take (caricature.glb falls "
                                   "back to regular.glb when the avatar has none)")
+    strength: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
+        1.0, description="caricature exaggeration, as the live slider's: regular + strength × "
+                         "(caricature − regular) for the rig's shape and targets; 1 is caricature.glb")

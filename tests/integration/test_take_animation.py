@@ -78,14 +78,23 @@ def test_a_tracked_take_becomes_a_valid_animated_glb_of_the_rig(gateway_and_avat
                                [f["weights"][jaw] for _, f in tracked], atol=1e-6)
     assert np.ptp(weights[:, jaw]) > 0.02  # a talking face: the mouth moves in the animation
     assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation"]
-    path = tmp_path / "take.glb"
-    path.write_bytes(blob)
-    if validator_available():
-        report = validate_gltf(path)
-        assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
     regular = post(stack, avatar.avatar_id, {**take, "rig": "regular"})
     assert regular.status_code == 200 and regular.headers["x-mm-rig"] == "regular.glb"
-    assert regular.content != blob
+    # The live slider's strength: halfway between the regular and the caricature rig.
+    half = post(stack, avatar.avatar_id, {**take, "strength": 0.5})
+    assert half.status_code == 200 and half.headers["x-mm-rig"] == "caricature.glb at strength 0.5"
+    base = {}
+    for name, body in (("regular", regular.content), ("caricature", blob), ("half", half.content)):
+        d, b = parse_glb(body)
+        base[name] = read_accessor(d, b, d["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
+    assert np.abs(base["caricature"] - base["regular"]).max() > 0.005  # metres: the rigs differ
+    np.testing.assert_allclose(base["half"], (base["regular"] + base["caricature"]) / 2, atol=1e-6)
+    if validator_available():
+        for name, body in (("take", blob), ("half", half.content)):
+            path = tmp_path / f"{name}.glb"
+            path.write_bytes(body)
+            report = validate_gltf(path)
+            assert report["issues"]["numErrors"] == 0, (name, report["issues"]["messages"])
 
 
 def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
@@ -110,6 +119,8 @@ def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
         "frames.1.time": {"names": ["jawOpen"], "frames": [{"time": 0.5, "weights": [0.1]},
                                                            {"time": 0.5, "weights": [0.1]}]},
         "less than or equal to 1": {"names": ["jawOpen"], "frames": [{"weights": [1.5]}]},
+        "strength: Input should be less than or equal to 2": {"names": ["jawOpen"], "strength": 3,
+                                                              "frames": [{"weights": [0.1]}]},
         "not a 3×3 rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],
                                                                  "pose": {"rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}}]},
     }

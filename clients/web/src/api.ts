@@ -126,12 +126,13 @@ export class Api {
     });
   }
 
-  /** A recorded take (weights JSON) played on the avatar's rig: the animated GLB. */
-  async takeAnimation(avatarId: string, take: object, rig: "caricature" | "regular"): Promise<Blob> {
+  /** A recorded take (weights JSON) played on the avatar's rig (caricature at `strength`, or the
+   * regular face): the animated GLB. */
+  async takeAnimation(avatarId: string, take: object, rig: "caricature" | "regular", strength = 1): Promise<Blob> {
     const res = await this.request(`/v1/avatars/${encodeURIComponent(avatarId)}/animation`, {
       method: "POST",
       headers: { "Content-Type": "application/json" },
-      body: JSON.stringify({ ...take, rig }),
+      body: JSON.stringify({ ...take, rig, strength }),
     });
     return res.blob();
   }

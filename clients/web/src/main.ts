@@ -273,14 +273,15 @@ $<HTMLButtonElement>("record").onclick = () => {
   }
   const take = recorder.end(names);
   btn.textContent = "Record take";
-  const avatarId = liveAvatar, rig = caricature.checked ? "caricature" : "regular";
+  // The take plays on the rig the live view showed at its end: caricature or regular, the slider's strength.
+  const avatarId = liveAvatar, rig = caricature.checked ? "caricature" : "regular", level = Number(strength.value);
   const glb = document.createElement("button");
   glb.id = "take-glb";
   glb.textContent = `take animation (${take.frames.length} frames, GLB)`;
   glb.onclick = async () => {
     glb.disabled = true;
     try {
-      saveBlob(await api.takeAnimation(avatarId, take, rig), "take.glb");
+      saveBlob(await api.takeAnimation(avatarId, take, rig, level), "take.glb");
     } catch (e) {
       say(`Could not make the take's GLB: ${explain(e)}`, true);
     } finally {

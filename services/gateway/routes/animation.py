@@ -9,7 +9,7 @@ from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
-from magicmirror.formats.glb_animation import animate_rig_glb
+from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.infra.avatars import Avatar, AvatarState
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
@@ -67,12 +67,29 @@ def _held(values: list[np.ndarray | None]) -> np.ndarray:
     return np.stack(out)
 
 
-def rig_glb(services: Services, avatar: Avatar, rig: str) -> tuple[str, bytes]:
+def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
+    path = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/{name}") \
+        if name in avatar.assets else None
+    return None if path is None else path.read_bytes()
+
+
+def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float) -> tuple[str, bytes]:
+    """(the GLB's name, the rig GLB the take plays on): caricature.glb (at `strength`, blended with
+    regular.glb), else regular.glb."""
     for name in GLB[rig]:
-        path = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/{name}") \
-            if name in avatar.assets else None
-        if path is not None:
-            return name, path.read_bytes()
+        glb = _asset(services, avatar, name)
+        if glb is None:
+            continue
+        if name != "caricature.glb" or strength == 1.0:
+            return name, glb
+        regular = _asset(services, avatar, "regular.glb")
+        if regular is None:
+            raise Conflict(f"avatar {avatar.avatar_id} has no regular.glb: strength {strength} needs it "
+                           "(send strength 1 for caricature.glb as it is)")
+        try:
+            return f"caricature.glb at strength {strength:g}", blend_rig_glbs(regular, glb, strength)
+        except ValueError as exc:
+            raise Conflict(f"avatar {avatar.avatar_id}: {exc}; send strength 1") from None
     raise Conflict(f"avatar {avatar.avatar_id} has no {' or '.join(GLB[rig])} to play the take on")
 
 
@@ -82,8 +99,8 @@ def rig_glb(services: Services, avatar: Avatar, rig: str) -> tuple[str, bytes]:
     summary="A recorded take (weights JSON) as an animated GLB of the avatar",
     description="The body is the take's weights JSON (the format `magicmirror track --out` writes; "
                 "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
-                "(or regular.glb, `rig`) with one LINEAR animation of its ARKit-named morph weights and "
-                f"of the head's rotation. At most {MAX_TAKE_FRAMES} frames and "
+                "(or regular.glb, `rig`; `strength` blends the two like the live slider) with one LINEAR "
+                f"animation of its ARKit-named morph weights and of the head's rotation. At most {MAX_TAKE_FRAMES} frames and "
                 f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.")
 async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, tenant: TenantDep) -> Response:
     avatar = owned_avatar(services, tenant, avatar_id)
@@ -96,7 +113,7 @@ async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, te
 
     def build() -> tuple[str, bytes]:
         times, weights, rotations = take_arrays(take)
-        name, glb = rig_glb(services, avatar, take.rig)
+        name, glb = rig_glb(services, avatar, take.rig, take.strength)
         try:
             return name, animate_rig_glb(glb, times, weights, take.names, rotations)
         except ValueError as exc:

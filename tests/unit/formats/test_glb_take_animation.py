@@ -3,7 +3,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from magicmirror.formats.glb import FaceMesh, face_mesh_glb
-from magicmirror.formats.glb_animation import animate_rig_glb
+from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 
@@ -63,3 +63,29 @@ def test_refuses_unknown_names_bad_times_and_shapes(rig):
         animate_rig_glb(rig, [0.0, 0.1], [[0.1]], ["jawOpen"])
     with pytest.raises(ValueError, match="not a glTF"):
         animate_rig_glb(b"glTF" + b"\0" * 20, [0.0], [[0.1]], ["jawOpen"])
+
+
+def test_blend_is_regular_at_0_caricature_at_1_and_linear_between(rig):
+    doc_c, bin_c = parse_glb(rig)
+    prim = doc_c["meshes"][0]["primitives"][0]
+    wide = FaceMesh(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.5]], float) * 0.5,
+                    np.array([[0, 1, 2], [1, 3, 2]]), np.zeros((3, 4, 3)), ("jawOpen", "eyeBlink_L", "mouthSmile_R"))
+    regular = face_mesh_glb(wide, "regular")
+    doc_r, bin_r = parse_glb(regular)
+
+    def positions(blob, accessor):
+        doc, binary = parse_glb(blob)
+        return read_accessor(doc, binary, accessor)
+
+    x = read_accessor(doc_r, bin_r, prim["attributes"]["POSITION"])
+    y = read_accessor(doc_c, bin_c, prim["attributes"]["POSITION"])
+    for s in (0.0, 0.5, 1.0, 2.0):
+        blob = blend_rig_glbs(regular, rig, s)
+        np.testing.assert_allclose(positions(blob, prim["attributes"]["POSITION"]), x + s * (y - x), atol=1e-6)
+        target = positions(blob, prim["targets"][0]["POSITION"])
+        np.testing.assert_allclose(target, s * read_accessor(doc_c, bin_c, prim["targets"][0]["POSITION"]), atol=1e-6)
+        normals = positions(blob, prim["attributes"]["NORMAL"])
+        np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
+    other = face_mesh_glb(FaceMesh(wide.vertices, wide.triangles, wide.deltas[:1], ("jawOpen",)))
+    with pytest.raises(ValueError, match="differ"):
+        blend_rig_glbs(other, rig, 0.5)
