@@ -7,7 +7,8 @@ the animated morph weights (LINEAR interpolation between frames), with as few co
 requested accuracy needs. three.js and Blender play weight animations of morph targets.
 
 animate_rig_glb instead adds an animation of the rig's own ARKit-named morph weights (and the head's
-rotation) to an avatar's GLB: a recorded take played on the avatar's rig.
+rotation) to an avatar's GLB: a recorded take played on the avatar's rig; blend_rig_glbs makes that
+rig at another caricature strength from the regular and caricature GLBs.
 """
 
 from __future__ import annotations
