@@ -7,6 +7,7 @@ Runs under Xvfb when xvfb-run exists (Firefox's WebGL needs a display), headless
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import subprocess
 
@@ -36,7 +37,7 @@ def test_page_builds_an_avatar_and_runs_a_live_session_in_firefox(firefox, stack
     photos = sorted((faces_dir / "multiview/facegeo_S3_man_phone").glob("*.png"))[:4]
     display = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24"] if shutil.which("xvfb-run") else []
     subprocess.run([*display, "node", str(DRIVER / "smoke.mjs"), url, KEY, str(out), *map(str, photos)],
-                   check=True, timeout=600, env={"PATH": "/usr/bin:/bin", "FIREFOX": firefox, "HOME": "/tmp"})
+                   check=True, timeout=600, env={**os.environ, "FIREFOX": firefox})
     seen = json.loads(out.read_text())
     print(f"firefox: {seen.get('browser')}, webgl {seen.get('webgl')}, "
           f"{seen.get('results_per_s', 0):.1f} results/s, HUD '{seen.get('hud')}'")
