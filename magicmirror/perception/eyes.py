@@ -1,4 +1,4 @@
-"""Eye refinement: MediaPipe's iris model re-draws the eyelids, brows and eye surroundings.
+"""Eye refinement: MediaPipe's iris model re-draws the eyelids that the 468-point mesh hardly closes.
 
 The 468-point model hardly closes the eyelids (on the liveportrait d3/d18 blinks and winks the
 aperture between points 159 and 145 never falls below ~75 % of open), so blinks are invisible to
@@ -51,7 +51,8 @@ def eye_roi(landmarks: np.ndarray, side: str) -> Roi:
 class EyeLandmarker:
     """The iris model on LiteRT: `eye(image, landmarks, side)` and `refine(image, landmarks)`.
 
-    About 1.3 ms of one core per eye. Not thread-safe (one per thread, like FaceLandmarker)."""
+    About 1.2-1.4 ms of one core per eye (bench/results/perception.json, "eye_ms"). Not thread-safe
+    (one per thread, like FaceLandmarker)."""
 
     def __init__(self, model: str | Path | bytes, num_threads: int = 1):
         if isinstance(model, bytes):
