@@ -240,10 +240,12 @@ def flow_on_off(model, marks, K, grays, first) -> dict:
 STEP_VARIANTS = {"default": (True, 1), "both_eyes_every_frame": (True, 2), "mesh_only": (False, 1)}
 
 
-def whole_step(face, frames: int = 120) -> dict:
+def whole_step(face, frames: int = 120, rounds: int = 2) -> dict:
     """Landmarks in video mode (eyes included) + fit, on d12's frames scaled to 640×480, one
-    thread, for each of STEP_VARIANTS (iris model on, eyes a frame); the variants take turns on
-    every frame, so a change in the machine's load falls on all of them."""
+    thread, for each of STEP_VARIANTS (iris model on, eyes a frame). Each variant runs the clip
+    alone, as one session would (taking turns frame by frame evicts each other's model weights
+    from the caches: ~0.6 ms a frame more), and the variants alternate over `rounds` passes so
+    that a change in the machine's load falls on all of them."""
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
@@ -253,23 +255,25 @@ def whole_step(face, frames: int = 120) -> dict:
                  for k, (eyes, n) in STEP_VARIANTS.items()}
     marks = [f[0].landmarks if (f := followers["default"].process(rgb)) else None for rgb in rgbs]
     tracker = Tracker(calibrated(face, [m for m in marks if m is not None], K))
-    followers["default"].reset()
-    states = {k: tracker.new_state() for k in STEP_VARIANTS}
     times = {k: [] for k in STEP_VARIANTS}
-    for rgb in rgbs:
+    for _ in range(rounds):
         for k, follower in followers.items():
-            w0, c0 = time.perf_counter(), time.thread_time()
-            faces = follower.process(rgb)
-            w1, c1 = time.perf_counter(), time.thread_time()
-            _, states[k] = tracker.track(states[k], faces[0].landmarks if faces else None, None, K)
-            w2, c2 = time.perf_counter(), time.thread_time()
-            times[k].append((w1 - w0, c1 - c0, w2 - w1, c2 - c1, w2 - w0, c2 - c0))
-    out = {"frames": len(rgbs), "size": [640, 480], "load_average": [round(x, 2) for x in os.getloadavg()]}
+            follower.reset()
+            state = tracker.new_state()
+            for i, rgb in enumerate(rgbs):
+                w0, c0 = time.perf_counter(), time.thread_time()
+                faces = follower.process(rgb)
+                w1, c1 = time.perf_counter(), time.thread_time()
+                _, state = tracker.track(state, faces[0].landmarks if faces else None, None, K)
+                w2, c2 = time.perf_counter(), time.thread_time()
+                if i >= 5:  # the first frames detect the face and warm up
+                    times[k].append((w1 - w0, c1 - c0, w2 - w1, c2 - c1, w2 - w0, c2 - c0))
+    out = {"frames": len(rgbs), "rounds": rounds, "size": [640, 480],
+           "load_average": [round(x, 2) for x in os.getloadavg()]}
+    keys = ("landmarks_ms_median_wall", "landmarks_ms_median_cpu", "fit_ms_median_wall", "fit_ms_median_cpu",
+            "step_ms_median_wall", "step_ms_median_cpu")
     for k, ts in times.items():
-        med = np.median(np.array(ts[5:]), axis=0) * 1e3
-        keys = ("landmarks_ms_median_wall", "landmarks_ms_median_cpu", "fit_ms_median_wall", "fit_ms_median_cpu",
-                "step_ms_median_wall", "step_ms_median_cpu")
-        out[k] = dict(zip(keys, map(float, med), strict=True))
+        out[k] = dict(zip(keys, map(float, np.median(np.array(ts), axis=0) * 1e3), strict=True))
     return out
 
 
