@@ -11,6 +11,8 @@
 - ablations with short trainings on the trained VAEs (no L_ang, no L_pair, shape-space CycleGAN)
   and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
 - ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
+"Ours" is scored exactly as served: each person's neutral face anchors the codes (a session's b0;
+magicmirror.translation.anchoring); the paper's per-frame codes are an ablation row.
 Writes bench/results/translation_quality.json.
 """
 
@@ -33,6 +35,7 @@ from magicmirror.translation.metrics import (
     angle_correlation,
     exaggeration_ratio,
     expression_change_correlation,
+    flipped,
     identity_consistency,
 )
 from magicmirror.translation.serving import PACKAGED, Translator
@@ -64,10 +67,21 @@ def score(name: str, inputs: np.ndarray, outputs: np.ndarray, model, test, ident
 
 
 def _flipped_fraction(a: np.ndarray, b: np.ndarray, tri: np.ndarray) -> float:
-    def normals(v):
-        t = v[:, tri]
-        return np.cross(t[:, :, 1] - t[:, :, 0], t[:, :, 2] - t[:, :, 0])
-    return float(((normals(a) * normals(b)).sum(-1) < 0).mean())
+    return float(flipped(a, b, tri).mean())
+
+
+def translate_people(translator: Translator, test, strength: float | None = None,
+                     anchored: bool = True) -> np.ndarray:
+    """Each test person's shapes translated as one session: anchored to that person's neutral shape
+    (the session's b0) unless anchored=False. (m, n, 3) in test order."""
+    out = np.empty_like(test.vertices)
+    neutral = ~np.any(test.expression > 0, axis=1)
+    for pid in np.unique(test.identity):
+        rows = np.flatnonzero(test.identity == pid)
+        translator.set_neutral(test.vertices[rows[neutral[rows]][0]] if anchored else None)
+        out[rows] = translator.translate_batch(test.vertices[rows], strength)
+    translator.set_neutral(None)
+    return out
 
 
 def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick: bool, ours_gain: float) -> dict:
@@ -86,10 +100,12 @@ def _torch_rows(model, data, weights: Path, ckpt_path: Path, test, ident, quick:
     x = test.vertices
     with torch.no_grad():
         xt = torch.from_numpy(x)
-        ref = EncoderG(ck["vae_x"], ck["g"])(xt)
-        ref = (ck["vae_y"].decode(ref[0]) + ref[1]).numpy()
-    onnx_out = Translator.create("builtin", weights).translate_batch(x)
-    out = {"onnx_vs_pytorch_max_abs_cm": float(np.abs(onnx_out - ref).max()), "ablations": []}
+        code, residual = EncoderG(ck["vae_x"], ck["g"])(xt)
+        ref = (ck["vae_y"].decode(code) + residual).numpy()
+    translator = Translator.create("builtin", weights)
+    onnx_out = translator.translate_batch(x)
+    out = {"onnx_vs_pytorch_max_abs_cm": float(np.abs(onnx_out - ref).max()),
+           "onnx_vs_pytorch_shapes": int(len(x)), "ablations": []}
     epochs = 1  # short trainings (the shipped model has TrainConfig.gan_epochs); same budget for every row
     base = TrainConfig(gan_epochs=epochs, threads=1, progress=False)
     variants = [("ours, short CycleGAN", {}), ("no L_ang", {"use_ang": False}), ("no L_pair", {"use_pair": False})]
@@ -131,26 +147,39 @@ def _l_exp_ablation(model, data, test, quick: bool, train_vae, TrainConfig) -> l
 
 
 def score_real(avatar: Path, weights_json: Path, weights: Path, ident) -> dict:
-    """A real tracked sequence: the avatar's rig driven by tracking's weights, translated with
-    smoothing. Θ correlation per frame; ΔΘ against the sequence's mean; identity over frames."""
+    """A real tracked sequence as the live service translates it: the avatar's rig driven by
+    tracking's weights, anchored to the rig's b0, smoothed. Θ correlation per frame; ΔΘ against the
+    sequence's mean; identity over frames; folded triangles at strengths 1, 1.5 and 2."""
     from magicmirror.facemodel import load_blendshapes
     from magicmirror.translation.avatar import read_weights_json, translate_weights
 
     rig = load_blendshapes(avatar / "blendshapes.npz")
     w, fps = read_weights_json(weights_json, rig.names)
     x = rig.evaluate(w).astype(np.float32)
-    y = translate_weights(Translator.create(rig.face_model, weights), rig, w)
+    translator = Translator.create(rig.face_model, weights)
+    y = translate_weights(translator, rig, w)
     ti, to = lmk.polygon_angles(rig.landmarks(x)), lmk.polygon_angles(rig.landmarks(y))
     f = ident.run(None, {"vertices": y})[0]
     f /= np.linalg.norm(f, axis=1, keepdims=True)
     sim = f @ f.T
+    builtin = load_builtin()
     r = {"avatar": str(avatar), "weights": str(weights_json), "frames": len(x),
+         "identity_coefficients": _identity_coefficient_stats(builtin, rig.b0),
          "angle_correlation": angle_correlation(ti, to),
          "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
-         "exaggeration": exaggeration_ratio(x, y, load_builtin().neutral),
-         "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean())}
+         "exaggeration": exaggeration_ratio(x, y, builtin.neutral),
+         "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean()),
+         "flipped_triangles": {str(s): _flipped_fraction(x, translate_weights(translator, rig, w, s), rig.triangles)
+                               for s in (1.0, 1.5, 2.0)}}
     print("real sequence", r)
     return r
+
+
+def _identity_coefficient_stats(model, b0: np.ndarray) -> dict:
+    """Least-squares coefficients of b0 − mean in the pack's identity modes: rms and max |c|."""
+    basis = model.identity_modes.reshape(len(model.identity_modes), -1).T.astype(np.float64)
+    c = np.linalg.lstsq(basis, (b0 - model.neutral).ravel().astype(np.float64), rcond=None)[0]
+    return {"rms": float(np.sqrt(np.mean(c**2))), "max_abs": float(np.abs(c).max())}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -167,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     ident = _identity_net(args.weights)
     translator = Translator.create("builtin", args.weights)
     x = test.vertices
-    ours = translator.translate_batch(x)
+    ours = translate_people(translator, test)
     rows = [score("ours (VAE-CycleGAN)", x, ours, model, test, ident)]
     gain = max(1.5, rows[0]["exaggeration"])
     rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
@@ -175,10 +204,13 @@ def main(argv: list[str] | None = None) -> int:
                                  np.asarray(lmk.EXPRESSION_LANDMARKS))
     base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
     rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
-    strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translator.translate_batch(x, s),
+    per_frame = score("ours, per-frame codes (paper)", x, translate_people(translator, test, anchored=False),
+                      model, test, ident)
+    strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translate_people(translator, test, s),
                                                            model, test, ident).items() if k != "method"}}
                  for s in (0.0, 0.5, 1.5, 2.0)]
     seq = x[: test.identity.tolist().count(0)]
+    translator.set_neutral(seq[0])
     translator.reset()
     timing = {"translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
               "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
@@ -198,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
         result.update(_torch_rows(model, data, args.weights, ckpt, test, ident, args.quick, gain))
     elif not ckpt.is_file():
         result["ablations_skipped"] = f"no training checkpoint at {ckpt}"
+    result.setdefault("ablations", []).insert(0, per_frame)
     ok = rows[0]
     result["acceptance"] = {
         "identity_within_ge_0.95": ok["identity_within_mean"] >= 0.95,

@@ -83,10 +83,11 @@ def save_checkpoint(trained, path: Path) -> None:
     path.with_name(path.name + ".part").replace(path)
 
 
-def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None) -> int:
+def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None, cache_dir: Path, seed: int = 0) -> int:
     """Re-export ONNX from the last training's checkpoint (after an export-format change)."""
     import torch
 
+    from magicmirror.translation.data import DataConfig
     from magicmirror.translation.export import export_models
     from magicmirror.translation.serving import PACKAGED
 
@@ -96,7 +97,8 @@ def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None) -> i
     out = out or (PACKAGED / model.name if model.name == "builtin" else checkpoint.parent)
     meta = json.loads((out / "meta.json").read_text()) if (out / "meta.json").is_file() else {
         "face_model": model.name, "mu_smo": 1e-3}
-    export_models(out, ck["vae_x"], ck["vae_y"], ck["id_y"], ck["g"], model.triangles, meta)
+    data = cached_data(model, DataConfig(**meta["data"]) if "data" in meta else DataConfig(seed=seed), cache_dir)
+    export_models(out, ck["vae_x"], ck["vae_y"], ck["id_y"], ck["g"], model.triangles, meta, data.caricature_expr)
     print(f"weights written to {out}")
     return 0
 
@@ -112,14 +114,14 @@ def retrain_cyclegan(checkpoint: Path, model: FaceModel, args: argparse.Namespac
         raise InputError(f"{checkpoint}: no training checkpoint (run `magicmirror train` first)")
     ck = torch.load(checkpoint, weights_only=False)
     data = cached_data(model, DataConfig(seed=args.seed), cache_dir)
-    config = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair)
+    config = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair, mu_ang=args.mu_ang)
     config.gan_epochs = max(1, round(config.gan_epochs * args.epoch_scale))
     torch.set_num_threads(config.threads)
     ck["g"], ck["f"], ck["log"]["cyclegan"] = train_cyclegan(model, ck["vae_x"], ck["vae_y"], data.regular,
                                                              data.caricature_expr, config)
     torch.save(ck, checkpoint)
     out = Path(args.out) if args.out else None
-    export_checkpoint(checkpoint, model, out)
+    export_checkpoint(checkpoint, model, out, cache_dir, args.seed)
     target = out or (Path(__file__).resolve().parents[1] / "data" / "translation" / model.name)
     if (target / "train_log.json").is_file():
         log = json.loads((target / "train_log.json").read_text())
@@ -139,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     model = resolve_face_model(args.face_model)
     checkpoint = settings.cache_dir / "translation" / model.name / "checkpoint.pt"
     if args.export_only:
-        return export_checkpoint(checkpoint, model, Path(args.out) if args.out else None)
+        return export_checkpoint(checkpoint, model, Path(args.out) if args.out else None, settings.cache_dir, args.seed)
     if args.gan_only:
         return retrain_cyclegan(checkpoint, model, args, settings.cache_dir)
     dconf = DataConfig(seed=args.seed) if not args.quick else DataConfig(
@@ -154,7 +156,7 @@ def run(args: argparse.Namespace) -> int:
             np.concatenate([base.expression, np.zeros((len(extra), base.expression.shape[1]), np.float32)])),
             data.caricature_expr, data.regular_test)
     scale = args.epoch_scale if not args.quick else 0.05
-    tconf = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair)
+    tconf = TrainConfig(threads=args.threads, seed=args.seed, mu_pair=args.mu_pair, mu_ang=args.mu_ang)
     tconf.vae_epochs_x = max(1, round(tconf.vae_epochs_x * scale))
     tconf.vae_epochs_y = max(1, round(tconf.vae_epochs_y * scale))
     tconf.gan_epochs = max(1, round(tconf.gan_epochs * scale))
@@ -171,7 +173,8 @@ def run(args: argparse.Namespace) -> int:
     save_checkpoint(trained, checkpoint)
     export_models(out, trained.vae_x, trained.vae_y, trained.id_y, trained.g, model.triangles,
                   {"face_model": model.name, "mu_smo": 1e-3, "data": asdict(dconf),
-                   "final_losses": {k: trained.log[k][-1] for k in ("vae_x", "vae_y", "cyclegan")}})
+                   "final_losses": {k: trained.log[k][-1] for k in ("vae_x", "vae_y", "cyclegan")}},
+                  data.caricature_expr)
     print(f"weights written to {out}")
     return 0
 
@@ -187,6 +190,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--mu-pair", type=float, default=12.0,
                    help="weight of the contrastive loss (paper: 1; measured held-out identity consistency "
                         "0.89 at 1, 0.94 at 5, 0.97 at 12, expression transfer unchanged)")
+    p.add_argument("--mu-ang", type=float, default=5.0, help="weight of the landmark-angle loss (paper: 5)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
     p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")

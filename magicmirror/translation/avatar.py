@@ -21,8 +21,10 @@ CARICATURE_GLB, CARICATURE_FRAMES, CARICATURE_ANIMATED_GLB = "caricature.glb", "
 
 def caricature_rig(translator: Translator, rig: BlendshapeModel, strength: float = 1.0
                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Translate b0 and every b0 + delta_i (independently, no smoothing); the caricature rig is
-    b0' = T(b0), delta_i' = T(b0 + delta_i) − b0'. Returns b0' (n, 3), deltas' (k, n, 3), cm."""
+    """Translate b0 and every b0 + delta_i (independently, no smoothing, anchored to b0 as the live
+    service is); the caricature rig is b0' = T(b0), delta_i' = T(b0 + delta_i) − b0'. Returns
+    b0' (n, 3), deltas' (k, n, 3), cm."""
+    translator.set_neutral(rig.b0)
     shapes = np.concatenate([rig.b0[None], rig.b0[None] + rig.deltas]).astype(np.float32)
     out = np.concatenate([translator.translate_batch(shapes[i:i + 64], strength)
                           for i in range(0, len(shapes), 64)])
@@ -31,7 +33,9 @@ def caricature_rig(translator: Translator, rig: BlendshapeModel, strength: float
 
 def translate_weights(translator: Translator, rig: BlendshapeModel, weights: np.ndarray,
                       strength: float = 1.0) -> np.ndarray:
-    """(F, k) per-frame weights -> (F, n, 3) caricature vertices, frame by frame with smoothing."""
+    """(F, k) per-frame weights -> (F, n, 3) caricature vertices, frame by frame with smoothing and
+    anchored to the rig's b0 (as the live service translates)."""
+    translator.set_neutral(rig.b0)
     translator.reset()
     return np.stack([translator.translate(rig.evaluate(w), strength) for w in weights])
 

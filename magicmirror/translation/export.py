@@ -6,6 +6,9 @@ A weights folder holds:
   decoder.onnx    code (1, latent_y) -> vertices (1, n, 3) float32 cm: D_Y
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
+  serving.npz     expression_basis (latent_y, r) float32: orthonormal basis of Ȳ's expression
+                  subspace, for the identity anchoring (magicmirror.translation.anchoring);
+                  triangles (f, 3) int32, for the fold-safe strength (smoothing.apply_strength)
   meta.json       face model, vertex count, triangle checksum, latent sizes, μ_smo, configs, losses
 """
 
@@ -18,9 +21,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from magicmirror.translation.networks import IdentityHead, LatentMap, MeshVAE
+from magicmirror.translation.anchoring import expression_basis
+from magicmirror.translation.data import DomainSet
+from magicmirror.translation.networks import Gather, IdentityHead, LatentMap, MeshVAE
+from magicmirror.translation.training import encode_all
 
-FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "meta.json")
+FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "serving.npz", "meta.json")
 
 
 # Serving clips the regular code to ±3σ of its (whitened) training distribution. Measured on a
@@ -28,6 +34,11 @@ FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "meta.json")
 # generated identities barely vary in, whitening turns that into code entries of ~60σ and the
 # caricature explodes (exaggeration 6×, ΔΘ correlation −0.2); clipped: 3.8× and 0.86.
 CODE_CLIP = 3.0
+
+# Graph operators up to this many (rows × columns) entries are exported as dense MatMuls: the
+# coarse levels and the first pooling of the builtin mesh (117 × 468). Measured per frame on one
+# thread: decoder 1.16 -> 0.99 ms, encoder 1.50 -> 1.41 ms against gathers everywhere.
+DENSE_MAX_ENTRIES = 60_000
 
 
 class EncoderG(torch.nn.Module):
@@ -67,6 +78,9 @@ def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: t
     """dynamic=False fixes the batch at the example's (1): every shape computation then folds into
     constants, which removes about a hundred tiny Shape/Concat/Reshape nodes from the per-frame path."""
     module.eval()
+    for op in module.modules():
+        if isinstance(op, Gather):
+            op.dense_for_export(DENSE_MAX_ENTRIES)
     # The TorchScript exporter: the torch.export-based one needs onnxscript, which we do not ship.
     torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=list(names[1:]),
                       dynamic_axes={n: {0: "batch"} for n in names} if dynamic else None,
@@ -74,8 +88,9 @@ def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: t
 
 
 def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityHead, g: LatentMap,
-                  triangles: np.ndarray, meta: dict) -> Path:
-    """Write the four files into out_dir (created), via temporary names then renames."""
+                  triangles: np.ndarray, meta: dict, caricature_expr: DomainSet) -> Path:
+    """Write the FILES into out_dir (created), via temporary names then renames. caricature_expr:
+    the labelled Y set (identities × expressions), whose codes span Ȳ's expression subspace."""
     out_dir.mkdir(parents=True, exist_ok=True)
     n = int(vae_x.mean.shape[0])
     x = vae_x.mean[None].clone()
@@ -88,7 +103,11 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
         tmp = out_dir / (name + ".part")
         _export(module, example, tmp, io, dynamic)
         tmp.replace(out_dir / name)
+    basis = expression_basis(encode_all(vae_y, caricature_expr.vertices), caricature_expr.identity)
+    with open(out_dir / "serving.npz.part", "wb") as fh:
+        np.savez(fh, expression_basis=basis, triangles=np.asarray(triangles, np.int32))
+    (out_dir / "serving.npz.part").replace(out_dir / "serving.npz")
     full = {**meta, "n_vertices": n, "triangles_sha256": triangles_checksum(triangles),
-            "latent_x": vae_x.latent, "latent_y": vae_y.latent}
+            "latent_x": vae_x.latent, "latent_y": vae_y.latent, "expression_basis_rank": int(basis.shape[1])}
     (out_dir / "meta.json").write_text(json.dumps(full, indent=1) + "\n")
     return out_dir

@@ -23,8 +23,8 @@ class Gather(nn.Module):
     The networks keep features vertex-major, (n, batch, c), so that the graph operators are plain
     (rows, n) × (n, batch·c) products with no transposes. Training multiplies by the equivalent
     sparse CSR matrix (several times faster forward + backward on a CPU than gather + scatter-add);
-    the ONNX export uses gather, which ONNX Runtime runs fast for any topology. Both give the same
-    numbers to float rounding."""
+    the ONNX export uses gather, which ONNX Runtime runs fast for any topology, or a dense MatMul
+    for small operators (dense_for_export). All give the same numbers to float rounding."""
 
     def __init__(self, op: Operator, n_in: int):
         super().__init__()
@@ -38,11 +38,23 @@ class Gather(nn.Module):
             warnings.simplefilter("ignore", UserWarning)  # "sparse CSR support is in beta"
             self._matrix = coo.coalesce().to_sparse_csr()
 
+    def dense_for_export(self, max_entries: int) -> None:
+        """Export this operator as one dense MatMul when it has at most max_entries entries (the
+        coarse levels): one node instead of four, cheaper than gather + weight + sum there."""
+        if self.rows * self._matrix.shape[1] <= max_entries:
+            self.register_buffer("dense", self._matrix.to_dense(), persistent=False)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, b, c = x.shape
+        if torch.onnx.is_in_onnx_export() and hasattr(self, "dense"):
+            return (self.dense @ x.reshape(n, b * c)).reshape(self.rows, b, c)
         if torch.onnx.is_in_onnx_export():
-            g = torch.index_select(x, 0, self.index).reshape(self.rows, self.width, b, c)
-            return (g * self.weight).sum(1)
+            # Neighbour-major, (width, rows, b, c): the weighted sum then adds whole contiguous
+            # slabs, which ONNX Runtime's ReduceSum does several times faster than a sum over an
+            # inner axis (the exported index and weights are constants, transposed at export).
+            index = self.index.reshape(self.rows, self.width).T.reshape(-1)
+            g = torch.index_select(x, 0, index).reshape(self.width, self.rows, b, c)
+            return (g * self.weight.transpose(0, 1)).sum(0)
         return (self._matrix @ x.reshape(n, b * c)).reshape(self.rows, b, c)
 
 

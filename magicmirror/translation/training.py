@@ -34,7 +34,7 @@ class TrainConfig:
 
     vae_epochs_x: int = 8
     vae_epochs_y: int = 5
-    gan_epochs: int = 8
+    gan_epochs: int = 10
     batch: int = 50
     lr: float = 1e-4
     vae_lr: float = 1e-3         # ours: lr 1e-4 converges too slowly for a 30-minute CPU budget

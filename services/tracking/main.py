@@ -72,7 +72,7 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
     except ImportError:
         return None
     try:
-        translator = Translator.create(model.face_model, threads=settings.threads)
+        translator = Translator.create(model.face_model, threads=settings.threads, neutral=model.b0)
     except MagicMirrorError as exc:  # no trained weights for this face model: regular only
         log.warning("no translator for face model %s (%s); serving regular meshes", model.face_model, exc)
         return None

@@ -32,7 +32,7 @@ def tiny_trained(tiny_model, tmp_path_factory):
     trained = train_all(tiny_model, data, config)
     out = tmp_path_factory.mktemp("weights")
     export_models(out, trained.vae_x, trained.vae_y, trained.id_y, trained.g, tiny_model.triangles,
-                  {"face_model": tiny_model.name, "mu_smo": 1e-3})
+                  {"face_model": tiny_model.name, "mu_smo": 1e-3}, data.caricature_expr)
     return trained, data, out
 
 

@@ -74,3 +74,22 @@ def test_generated_identities_are_wider_than_the_prior(tiny_model):
     def spread(v):
         return np.abs(v - tiny_model.neutral).max()
     assert spread(wide.vertices) > 1.3 * spread(narrow.vertices)
+
+
+def test_fold_free_caricature_backs_off_only_as_needed(tiny_model):
+    from magicmirror.translation.data import fold_free_caricature
+    from magicmirror.translation.metrics import flipped
+    names, regions = region_weights(tiny_model)
+    lap = umbrella_laplacian(tiny_model.n_vertices, tiny_model.triangles)
+    mean = tiny_model.neutral.astype(np.float64)
+    shape = mean + 2 * tiny_model.identity_modes[0]
+    tri = tiny_model.triangles
+    wild = Style(2.0, np.ones(len(names)), np.array([1.0, 1.0, 1.0]), 8.0)
+    assert flipped(shape, exaggerate(mean, shape, regions, lap, wild), tri).any()
+    safe = fold_free_caricature(mean, shape, regions, lap, wild, tri)
+    assert not flipped(shape, safe, tri).any()
+    assert np.abs(safe - mean).max() > 1.5 * np.abs(shape - mean).max()  # still a caricature
+    mild = Style(1.5, np.zeros(len(names)), np.ones(3), 0.2)
+    assert not flipped(shape, exaggerate(mean, shape, regions, lap, mild), tri).any()
+    np.testing.assert_array_equal(fold_free_caricature(mean, shape, regions, lap, mild, tri),
+                                  exaggerate(mean, shape, regions, lap, mild))

@@ -33,3 +33,40 @@ def test_pca_initialised_vae_reconstructs_a_linear_shape_space(tiny_model):
     std = mu.numpy().std(0)
     np.testing.assert_allclose(std[:6], 1.0, atol=0.05)
     assert np.all(std[6:] < 1e-3) and float(logvar.max()) < -7
+
+
+def test_export_paths_match_the_sparse_product(tiny_model):
+    from unittest import mock
+    h = build_hierarchy(tiny_model.neutral, tiny_model.triangles)
+    x = torch.from_numpy(np.random.default_rng(1).normal(size=(h.sizes[0], 1, 6)).astype(np.float32))
+    for op, n_in in ((h.laplacians[0], h.sizes[0]), (h.down[0], h.sizes[0])):
+        g = Gather(op, n_in)
+        ref = g(x)
+        with mock.patch("torch.onnx.is_in_onnx_export", return_value=True):
+            gathered = g(x)  # neighbour-major gather + weighted sum
+            g.dense_for_export(10**9)
+            dense = g(x)
+        assert hasattr(g, "dense")
+        np.testing.assert_allclose(gathered.numpy(), ref.numpy(), atol=1e-5)
+        np.testing.assert_allclose(dense.numpy(), ref.numpy(), atol=1e-5)
+
+
+def test_whitened_path_is_exact_for_ill_conditioned_weights(tiny_model):
+    """The low-variance PCA rows carry weights of hundreds; the product must not lose the small
+    code to float32 cancellation."""
+    rng = np.random.default_rng(2)
+    n = tiny_model.n_vertices
+    vae = MeshVAE(build_hierarchy(tiny_model.neutral, tiny_model.triangles), tiny_model.neutral, 1.0,
+                  latent=8, channels=(4, 8), k=3)
+    q, _ = np.linalg.qr(rng.standard_normal((3 * n, 8)))
+    weights = (q.T * np.geomspace(1, 500, 8)[:, None]).astype(np.float32)
+    with torch.no_grad():
+        vae.enc_skip.weight.copy_(torch.from_numpy(weights))
+    # faces far out along the first (weight-1) direction, with a code of about 1 along the last
+    coeffs = np.stack([rng.uniform(30, 60, 4), rng.uniform(-0.004, 0.004, 4)], 1)
+    x = (tiny_model.neutral + (coeffs @ q[:, [0, 7]].T).reshape(4, n, 3)).astype(np.float32)
+    exact = (x.astype(np.float64) - tiny_model.neutral).reshape(4, -1) @ weights.astype(np.float64).T
+    with torch.no_grad():
+        out = vae.whitened(torch.from_numpy(x)).numpy()
+    in_float32 = (x - tiny_model.neutral).reshape(4, -1) @ weights.T
+    assert np.abs(out - exact).max() < 2e-5 < 1e-4 < np.abs(in_float32 - exact)[:, 7].max()

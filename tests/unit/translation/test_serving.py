@@ -10,9 +10,10 @@ from magicmirror.translation.serving import PACKAGED, Translator
 
 
 def test_onnx_matches_pytorch(tiny_trained):
+    """The issue's figure: ONNX and PyTorch outputs agree to 1e-4 cm, on every held-out shape."""
     torch = pytest.importorskip("torch")
     trained, data, weights = tiny_trained
-    x = data.regular_test.vertices[:4]
+    x = data.regular_test.vertices
     with torch.no_grad():
         code = trained.g(trained.vae_x.encode(torch.from_numpy(x))[0].clamp(-3, 3))
         residual = trained.vae_x.linear_residual(torch.from_numpy(x)).numpy()
@@ -42,6 +43,30 @@ def test_session_state_and_strength(tiny_trained):
         a.translate(seq[0][:-1])
     with pytest.raises(InputError):
         Translator.create("builtin", weights)  # weights are for another face model
+
+
+def test_anchoring_to_the_session_neutral(tiny_trained):
+    _, data, weights = tiny_trained
+    test = data.regular_test
+    person = test.vertices[test.identity == 0]
+    assert not np.any(test.expression[test.identity == 0][0])  # row 0: the neutral face
+    with np.load(weights / "serving.npz") as z:
+        basis = z["expression_basis"]
+    assert basis.shape[0] == 24 and 0 < basis.shape[1] < 24
+    t = Translator.create("synthetic", weights)
+    free_codes, free = t.encode(person), t.translate_batch(person)
+    t.set_neutral(person[0])
+    codes, anchored = t.encode(person), t.translate_batch(person)
+    np.testing.assert_allclose(anchored[0], free[0], atol=1e-5)  # the neutral face itself is unchanged
+    d = codes - codes[0]
+    np.testing.assert_allclose(d - (d @ basis) @ basis.T, 0.0, atol=1e-4)  # only expression moves
+    np.testing.assert_allclose(d @ basis, (free_codes - free_codes[0]) @ basis, atol=1e-4)  # all of it
+    assert np.abs(anchored[1:] - free[1:]).max() > 1e-3  # the identity drift is gone
+    same = Translator.create("synthetic", weights, neutral=person[0])
+    np.testing.assert_array_equal(same.translate_batch(person), anchored)
+    np.testing.assert_array_equal(same.translate(person[1]), anchored[1])  # live path, first frame
+    t.set_neutral(None)
+    np.testing.assert_array_equal(t.translate_batch(person), free)
 
 
 def test_serving_does_not_import_torch():

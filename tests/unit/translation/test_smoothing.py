@@ -38,3 +38,36 @@ def test_strength_endpoints_and_range():
     np.testing.assert_allclose(apply_strength(x, y, 2.0) - x, 2 * (y - x), atol=1e-5)
     with pytest.raises(InputError):
         apply_strength(x, y, 2.5)
+
+
+def test_fold_limit_is_where_the_first_triangle_folds(tiny_model):
+    from magicmirror.translation.metrics import flipped
+    from magicmirror.translation.smoothing import fold_limit
+    rng = np.random.default_rng(0)
+    x = tiny_model.neutral.astype(np.float64)
+    tri = tiny_model.triangles
+    assert fold_limit(x, x, tri) == np.inf
+    assert fold_limit(x, 2 * x, tri) == np.inf  # a uniform scaling never folds
+    y = x + 0.3 * np.ptp(x) * rng.standard_normal(x.shape)
+    s = fold_limit(x, y, tri)
+    assert 0 < s < 50
+    path = lambda t: x + t * (y - x)  # noqa: E731
+    assert not flipped(x, path(0.999 * s), tri).any()
+    assert flipped(x, path(1.001 * s), tri).any()
+
+
+def test_strength_above_one_stops_before_a_fold(tiny_model):
+    from magicmirror.translation.metrics import flipped
+    from magicmirror.translation.smoothing import FOLD_MARGIN, fold_limit
+    rng = np.random.default_rng(1)
+    x = tiny_model.neutral.astype(np.float32)
+    tri = tiny_model.triangles
+    y = (x + 0.05 * np.ptp(x) * rng.standard_normal(x.shape)).astype(np.float32)
+    limit = fold_limit(x, y, tri)
+    assert 1.0 < limit < 2.0 / FOLD_MARGIN  # this caricature would fold when doubled
+    assert flipped(x, apply_strength(x, y, 2.0), tri).any()
+    safe = apply_strength(x, y, 2.0, tri)
+    assert not flipped(x, safe, tri).any()
+    np.testing.assert_allclose(safe, x + FOLD_MARGIN * limit * (y - x), atol=1e-5)
+    for s in (0.0, 0.5, 1.0):  # up to the trained mapping nothing changes
+        np.testing.assert_array_equal(apply_strength(x, y, s, tri), apply_strength(x, y, s))
