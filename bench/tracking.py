@@ -159,6 +159,9 @@ def real_clip(face, name: str, max_frames: int) -> dict:
         sig = landmark_signals(lm)
         out["correlation"] = {wn: _corr(W[:, model.names.index(wn)], s * sig[sn])
                               for wn, (sn, s) in WEIGHT_SIGNALS.items()}
+        # the first reference for blinks; a smile's lower-lid raise narrows it too (tracking.signals)
+        out["eyeBlink_correlation_with_aperture"] = {f"eyeBlink_{s}": _corr(W[:, model.names.index(f"eyeBlink_{s}")],
+                                                                            -sig[f"eye_aperture_{s}"]) for s in "LR"}
         out["signal_range"] = {k: [float(v.min()), float(v.max())] for k, v in sig.items()}
         out["eyeBlink_correlation_both_eyes_every_frame"] = both_eyes_blinks(face, name, max_frames)
     out["near_still"] = near_still_jitter(model, marks, K)

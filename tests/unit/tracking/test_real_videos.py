@@ -62,20 +62,38 @@ def test_weights_follow_landmark_signals(tracked, shape, signal, sign):
     assert np.corrcoef(w, sign * landmark_signals(marks)[signal])[0, 1] >= 0.8
 
 
-# d18's subject's left eye: 0.57 (d3 L 0.83, R 0.92; d18 R 0.88). Its two blinks are found, but
-# between them the lid narrows by ~10 % of open while the subject smiles (frames 115-155), which
-# the fit gives to browDown, not to eyeBlink (0.73 when the iris model's brows replace the mesh's
-# too, but that raises the reprojection error; perception.eyes).
-KNOWN_GAPS = {("d18", "L")}
+@pytest.mark.parametrize("side", ["L", "R"])
+def test_eye_blink_follows_the_upper_lid(tracked, side):
+    """eyeBlink against the upper lid's height above the line through the eye's corners, on the
+    same landmarks, whose lids are the iris model's (perception.eyes), not the 468-point mesh's,
+    which hardly close. The upper lid, not the aperture, because a blink is the upper lid coming
+    down, while a smile's cheek raise narrows the eye from below (tracking.signals): on d18 the
+    left eye's aperture falls by 13 % of open while the subject smiles with the upper lid open.
+
+    Its dips below 70 % of the open eye's height (the clip's 90th percentile) are d18's two blinks
+    (frames ~96, ~186) and, on d3, its blinks, its right-eye wink (~38), its downcast, nearly
+    closed eyes (~49-158, ~213-254), looking down (~64-98: the lid follows the gaze) and its
+    squeezed left-eye wink (frames 5-20), which eyeBlink misses (<= 0.12; browDown_L takes the
+    lid at 1.0; the iris model puts that closed eye still ~45 % open) and the aperture shows too."""
+    model, marks, results, _ = tracked
+    w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
+    assert w.std() > 0 and np.corrcoef(w, -landmark_signals(marks)[f"upper_lid_{side}"])[0, 1] >= 0.8
+
+
+# The aperture (upper to lower lid) on d18's left eye: 0.57 (d3 L 0.83, R 0.92; d18 R 0.88). The
+# subject's smile (frames 115-155) raises the lower lid to as little as 18 % of its resting depth
+# with the upper lid open, so the aperture narrows without a blink: an eyeBlink exactly linear in
+# the upper lid's height would score 0.59 on it, and the tracked one raised by a constant over the
+# smile peaks at ~0.75 (0.05-0.3 scanned).
+APERTURE_GAPS = {("d18", "L")}
 
 
 @pytest.mark.parametrize("side", ["L", "R"])
 def test_eye_blink_follows_the_eye_aperture(tracked, side, request):
-    """eyeBlink against the eye aperture measured on the same landmarks, whose lids are the iris
-    model's (perception.eyes), not the 468-point mesh's, which hardly close."""
+    """eyeBlink against the aperture between the (iris-model) lids, where no smile narrows it."""
     model, marks, results, clip = tracked
-    if (clip, side) in KNOWN_GAPS:
-        request.applymarker(pytest.mark.xfail(strict=True, reason=f"known gap on {clip} eyeBlink_{side}"))
+    if (clip, side) in APERTURE_GAPS:
+        request.applymarker(pytest.mark.xfail(strict=True, reason=f"{clip}'s smile narrows the {side} eye from below"))
     w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
     a = -landmark_signals(marks)[f"eye_aperture_{side}"]
     assert w.std() > 0 and np.corrcoef(w, a)[0, 1] >= 0.8
