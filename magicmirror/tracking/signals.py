@@ -7,10 +7,11 @@ Blinks are read from the upper lid alone. A blink is the upper lid coming down (
 relaxation; the lower lid hardly moves, and the builtin pack's eyeBlink moves the upper lid
 11× as far as the lower); a smile's cheek raise narrows the eye from below (ARKit's eyeSquint).
 The aperture mixes the two: on liveportrait d18, whose subject smiles with the lower lid raised
-to ~20 % of its resting depth and the upper lid open, the aperture falls by 13 % of open during
-the smile and correlates only 0.59 with the upper lid's height. The upper lid's height is taken
-from the line through the eye's corners, so it also falls when the eye looks down (the lid
-follows the gaze), which the aperture, with both lids moving down, does not show.
+to as little as 18 % of its resting depth and the upper lid open, the aperture falls by 13 % of
+its median during the smile and correlates only 0.59 with the upper lid's height. The upper
+lid's height is taken from the line through the eye's corners, so it also falls when the eye
+looks down (the lid follows the gaze; d3, frames ~64-98: to 24-40 % of its open height, the
+aperture to 54-60 %).
 """
 
 from __future__ import annotations

@@ -68,13 +68,15 @@ def test_eye_blink_follows_the_upper_lid(tracked, side):
     same landmarks, whose lids are the iris model's (perception.eyes), not the 468-point mesh's,
     which hardly close. The upper lid, not the aperture, because a blink is the upper lid coming
     down, while a smile's cheek raise narrows the eye from below (tracking.signals): on d18 the
-    left eye's aperture falls by 13 % of open while the subject smiles with the upper lid open.
+    left eye's aperture falls by 13 % of its median while the subject smiles with the upper lid open.
 
-    Its dips below 70 % of the open eye's height (the clip's 90th percentile) are d18's two blinks
+    Its dips below 70 % of the open eye's height (the clip's 90th percentile) find d18's two blinks
     (frames ~96, ~186) and, on d3, its blinks, its right-eye wink (~38), its downcast, nearly
     closed eyes (~49-158, ~213-254), looking down (~64-98: the lid follows the gaze) and its
     squeezed left-eye wink (frames 5-20), which eyeBlink misses (<= 0.12; browDown_L takes the
-    lid at 1.0; the iris model puts that closed eye still ~45 % open) and the aperture shows too."""
+    lid at 1.0; the iris model puts that closed eye still ~45 % open) and the aperture shows too.
+    The other dips are shallow (48-70 % of open: d18's right eye while smiling, a few on d3), and
+    eyeBlink stays <= 0.23 at them."""
     model, marks, results, _ = tracked
     w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
     assert w.std() > 0 and np.corrcoef(w, -landmark_signals(marks)[f"upper_lid_{side}"])[0, 1] >= 0.8
