@@ -82,6 +82,19 @@ def test_eye_blink_follows_the_upper_lid(tracked, side):
     assert w.std() > 0 and np.corrcoef(w, -landmark_signals(marks)[f"upper_lid_{side}"])[0, 1] >= 0.8
 
 
+
+@pytest.mark.parametrize("side", ["L", "R"])
+def test_an_eye_narrowed_from_below_is_no_blink(tracked, side):
+    """Frames whose lower lid is raised to under half its median depth below the corner line while
+    the upper lid is at or above its median height (d18's smile, where the aperture falls to 0.76-
+    0.88 of its median; d3's cheek raises): eyeBlink stays near 0 (measured <= 0.02)."""
+    model, marks, results, _ = tracked
+    sig = landmark_signals(marks)
+    up, lo = sig[f"upper_lid_{side}"], sig[f"lower_lid_{side}"]
+    narrowed = (lo < 0.5 * np.median(lo)) & (up >= np.median(up))
+    w = np.array([r.weights[model.names.index(f"eyeBlink_{side}")] for r in results])
+    assert narrowed.sum() >= 2 and w[narrowed].mean() < 0.05
+
 # The aperture (upper to lower lid) on d18's left eye: 0.57 (d3 L 0.83, R 0.92; d18 R 0.88). The
 # subject's smile (frames 115-155) raises the lower lid to as little as 18 % of its resting depth
 # with the upper lid open, so the aperture narrows without a blink: an eyeBlink exactly linear in
