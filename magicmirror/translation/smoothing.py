@@ -36,7 +36,7 @@ class LatentSmoother:
         return out.astype(np.float32)
 
 
-# Above 1, the strength stops this far short of the first fold.
+# Above 1, the strength goes this share of the way to the first new fold.
 FOLD_MARGIN = 0.95
 
 
@@ -52,23 +52,26 @@ def apply_strength(regular: np.ndarray, caricature: np.ndarray, strength: float,
     decoder produces along that direction. Interpolating latent codes instead would need a regular
     face's code in Ȳ, which the caricature VAE never saw.
 
-    With the mesh's triangles (f, 3), a strength above 1 is lowered to FOLD_MARGIN × fold_limit
-    where extrapolating further would fold a triangle (not below 1: the trained mapping itself is
-    kept). Measured on a real tracked sequence without it: 15% of the triangles folded at s = 1.5,
-    28% at s = 2."""
+    With the mesh's triangles (f, 3), a strength above 1 stops FOLD_MARGIN of the way from 1 to
+    where extrapolating further would fold a triangle the trained mapping (s = 1) has unfolded, so
+    s > 1 adds no fold to those of the mapping itself. Measured on a real tracked sequence without
+    it: 15% of the triangles folded at s = 1.5, 28% at s = 2."""
     if not 0.0 <= strength <= 2.0:
         raise InputError(f"strength {strength}: must be in [0, 2]")
     if triangles is not None and strength > 1.0:
-        strength = min(strength, max(1.0, FOLD_MARGIN * fold_limit(regular, caricature, triangles)))
+        limit = fold_limit(regular, caricature, triangles, start=1.0)
+        strength = min(strength, 1.0 + FOLD_MARGIN * (limit - 1.0))
     return (regular + strength * (caricature - regular)).astype(np.float32)
 
 
-def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarray) -> float:
-    """The largest s for which no triangle of x + s'·(y − x), s' in [0, s], is folded against x.
+def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarray, start: float = 0.0) -> float:
+    """The largest s ≥ start for which no triangle that is unfolded at `start` gets folded (against
+    x) on x + s'·(y − x), s' in [start, s].
 
     regular x, caricature y: (n, 3) cm; triangles (f, 3). A triangle's normal along the path is
-    quadratic in s, so its dot product with x's normal is a + b·s + c·s² with a = |n_x|² > 0; the
-    limit is the smallest positive root over all triangles (inf when none has one)."""
+    quadratic in s, so its dot product with x's normal is q(s) = a + b·s + c·s² with a = |n_x|² > 0;
+    the limit is the smallest root above start over the triangles with q(start) > 0 (inf when
+    there is none). Triangles already folded at start are left out: they stay what they are."""
     x = np.asarray(regular, np.float64)[triangles]
     d = np.asarray(caricature, np.float64)[triangles] - x
     e1, e2 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]
@@ -77,12 +80,13 @@ def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarra
     a = (n0 * n0).sum(-1)
     b = ((np.cross(e1, f2) + np.cross(f1, e2)) * n0).sum(-1)
     c = (np.cross(f1, f2) * n0).sum(-1)
+    disc = b * b - 4 * a * c
     with np.errstate(divide="ignore", invalid="ignore"):
-        root = np.sqrt(np.maximum(b * b - 4 * a * c, 0.0))
-        linear = np.where(b < 0, -a / b, np.inf)
-        lo, hi = (-b - root) / (2 * c), (-b + root) / (2 * c)
-        quad = np.where(b * b - 4 * a * c < 0, np.inf,
-                        np.minimum(np.where(lo > 0, lo, np.inf), np.where(hi > 0, hi, np.inf)))
-        limits = np.where(np.abs(c) < 1e-12 * a, linear, quad)
-    limits = np.where(a > 0, limits, np.inf)  # degenerate input triangles have no orientation
+        root = np.sqrt(np.maximum(disc, 0.0))
+        candidates = np.stack([-a / b, (-b - root) / (2 * c), (-b + root) / (2 * c)])
+    linear = np.abs(c) < 1e-12 * a
+    valid = np.stack([linear & (b != 0), ~linear & (disc >= 0), ~linear & (disc >= 0)])
+    above = np.where(valid & (candidates > start), candidates, np.inf).min(0)
+    unfolded = (a + b * start + c * start * start > 0) & (a > 0)  # degenerate inputs have no orientation
+    limits = np.where(unfolded, above, np.inf)
     return float(limits.min()) if len(limits) else float("inf")

@@ -63,11 +63,26 @@ def test_strength_above_one_stops_before_a_fold(tiny_model):
     x = tiny_model.neutral.astype(np.float32)
     tri = tiny_model.triangles
     y = (x + 0.05 * np.ptp(x) * rng.standard_normal(x.shape)).astype(np.float32)
-    limit = fold_limit(x, y, tri)
-    assert 1.0 < limit < 2.0 / FOLD_MARGIN  # this caricature would fold when doubled
+    limit = fold_limit(x, y, tri, start=1.0)
+    assert not flipped(x, y, tri).any() and 1.0 < limit < 1.0 + 1.0 / FOLD_MARGIN  # doubling would fold
     assert flipped(x, apply_strength(x, y, 2.0), tri).any()
     safe = apply_strength(x, y, 2.0, tri)
     assert not flipped(x, safe, tri).any()
-    np.testing.assert_allclose(safe, x + FOLD_MARGIN * limit * (y - x), atol=1e-5)
+    np.testing.assert_allclose(safe, x + (1 + FOLD_MARGIN * (limit - 1)) * (y - x), atol=1e-5)
     for s in (0.0, 0.5, 1.0):  # up to the trained mapping nothing changes
         np.testing.assert_array_equal(apply_strength(x, y, s, tri), apply_strength(x, y, s))
+
+
+def test_a_fold_of_the_mapping_itself_does_not_freeze_the_strength(tiny_model):
+    from magicmirror.translation.metrics import flipped
+    x = tiny_model.neutral.astype(np.float32)
+    tri = tiny_model.triangles
+    y = 1.3 * x  # a uniform exaggeration ...
+    v = tri[0, 0]
+    y[v] += 3 * (x[tri[0, 1]] + x[tri[0, 2]] - 2 * x[v])  # ... with one vertex pushed across its triangles
+    folded = flipped(x, y, tri)
+    assert folded.any()
+    out = apply_strength(x, y, 2.0, tri)
+    used = float(np.linalg.norm(out - x) / np.linalg.norm(y - x))
+    assert used > 1.2  # the slider still exaggerates
+    np.testing.assert_array_equal(flipped(x, out, tri) & ~folded, False)  # and adds no new fold
