@@ -11,6 +11,9 @@
 - ablations with short trainings on the trained VAEs (no L_ang, no L_pair, shape-space CycleGAN)
   and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
 - ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
+`--ict-timing` times instead the per-frame translation of the ICT pack's architecture (9,409
+vertices, five poolings) with untrained networks: the cost depends on the graphs' sizes, not on the
+weights' values. It adds timing.ict_* to the existing JSON and skips, with the reason, without the pack.
 "Ours" is scored exactly as served: each person's neutral face anchors the codes (a session's b0;
 magicmirror.translation.anchoring); the paper's per-frame codes are an ablation row.
 Writes bench/results/translation_quality.json.
@@ -19,14 +22,17 @@ Writes bench/results/translation_quality.json.
 from __future__ import annotations
 
 import argparse
+import collections
+import json
 import os
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import onnxruntime as ort
 
-from bench.common import median_ms, write_result
+from bench.common import RESULTS_DIR, median_ms, write_result
 from magicmirror.facemodel import load_builtin
 from magicmirror.translation import landmarks as lmk
 from magicmirror.translation.baselines import LandmarkLaplacianBaseline, edfm
@@ -182,6 +188,94 @@ def _identity_coefficient_stats(model, b0: np.ndarray) -> dict:
     return {"rms": float(np.sqrt(np.mean(c**2))), "max_abs": float(np.abs(c).max())}
 
 
+def _kernel_ms(path: Path, feeds: dict, runs: int = 20) -> dict[str, float]:
+    """ONNX Runtime's per-node kernel time of one graph (one thread, ms a run), summed by op type
+    and for the five costliest nodes."""
+    o = ort.SessionOptions()
+    o.intra_op_num_threads, o.inter_op_num_threads = 1, 1
+    o.enable_profiling = True
+    o.profile_file_prefix = str(path.with_suffix(""))
+    sess = ort.InferenceSession(str(path), o, providers=["CPUExecutionProvider"])
+    for _ in range(runs):
+        sess.run(None, feeds)
+    profile = Path(sess.end_profiling())
+    by_node: dict[str, float] = collections.defaultdict(float)
+    by_op: dict[str, float] = collections.defaultdict(float)
+    for e in json.loads(profile.read_text()):
+        if e.get("cat") == "Node" and e["name"].endswith("_kernel_time"):
+            by_node[e["name"].removesuffix("_kernel_time")] += e["dur"] / runs / 1e3
+            by_op[e["args"]["op_name"]] += e["dur"] / runs / 1e3
+    profile.unlink()
+    top = sorted(by_node.items(), key=lambda kv: -kv[1])[:5]
+    return {"total": sum(by_op.values()), **{f"op {k}": v for k, v in sorted(by_op.items(), key=lambda kv: -kv[1])[:5]},
+            **{f"node {k}": v for k, v in top}}
+
+
+def ict_timing(runs: int) -> dict:
+    """Per-frame translation of the ICT architecture, untrained: the VAEs as `magicmirror train
+    --face-model ict` builds them (TrainConfig's latents, channels, K; the mesh pooling hierarchy),
+    with their linear paths set to the PCA of a small generated set (zero training epochs), G as
+    initialised; exported by export_models into a temporary folder (never kept) and run by the
+    serving Translator on one thread, anchored to a person's neutral face, over that person's
+    expressions in turn."""
+    import torch
+
+    from magicmirror.assets.packs import ict_pack_path, ict_source_path
+    from magicmirror.facemodel import load_face_model
+    from magicmirror.translation.export import export_models
+    from magicmirror.translation.hierarchy import build_hierarchy
+    from magicmirror.translation.networks import LatentMap
+    from magicmirror.translation.training import TrainConfig, train_vae
+
+    if not (ict_pack_path().is_file() or ict_source_path().is_file()):
+        return {"ict_skipped": f"no ICT pack at {ict_pack_path()} nor ICT-FaceKit source at {ict_source_path()}"}
+    torch.set_num_threads(1)
+    model = load_face_model("ict")
+    data = generate(model, DataConfig(regular_identities=10, regular_expressions=6, caricature_base=60,
+                                      caricature_expr_identities=10, caricature_expressions=6,
+                                      test_identities=2, test_expressions=8))
+    cfg = TrainConfig(threads=1, progress=False)
+    vae_x, _, _ = train_vae(model, data.regular.vertices, data.regular.identity, cfg.latent_x, 0, cfg, "x")
+    y = np.concatenate([data.caricature.vertices, data.caricature_expr.vertices])
+    labels = np.concatenate([np.full(len(data.caricature), -1, np.int32), data.caricature_expr.identity])
+    vae_y, id_y, _ = train_vae(model, y, labels, cfg.latent_y, 0, cfg, "y")
+    g = LatentMap(cfg.latent_x, cfg.latent_y)
+    test = data.regular_test
+    seq = test.vertices[test.identity == 0]
+    with tempfile.TemporaryDirectory(prefix="mm-ict-timing-") as tmp:
+        weights = Path(tmp)
+        export_models(weights, vae_x, vae_y, id_y, g, model.triangles, {"face_model": "ict", "mu_smo": 1e-3},
+                      data.caricature_expr)
+        translator = Translator.create("ict", weights, threads=1, neutral=seq[0])
+        frame = iter(np.resize(np.arange(len(seq)), 10 * runs))
+        ms = median_ms(lambda: translator.translate(seq[next(frame)]), runs=runs)
+        encoder_ms = median_ms(lambda: translator.encode(seq[1:2]), runs=runs)
+        code = translator.encode(seq[1:2])
+        decoder_ms = median_ms(lambda: translator.decode(code), runs=runs)
+        sizes_mb = {p.name: p.stat().st_size / 2**20 for p in sorted(weights.glob("*.onnx"))}
+        kernels = {"encoder_g": _kernel_ms(weights / "encoder_g.onnx", {"vertices": seq[1:2]}),
+                   "decoder": _kernel_ms(weights / "decoder.onnx", {"code": code})}
+    detail = {"vertices": model.n_vertices,
+              "pooling_sizes": list(build_hierarchy(model.neutral, model.triangles).sizes),
+              "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "onnx_mb": sizes_mb,
+              "kernel_ms_per_run": kernels, "frames_cycled": len(seq), "runs": runs,
+              "load_average_1min": os.getloadavg()[0],
+              "note": "untrained weights (timing only): the graphs of `magicmirror train --face-model ict`"}
+    return {"ict_untrained_ms_median_1thread": ms, "ict_untrained": detail}
+
+
+def _with_ict_timing(runs: int) -> int:
+    """Add timing.ict_* to the existing translation_quality.json, leaving every other figure as is."""
+    path = RESULTS_DIR / "translation_quality.json"
+    result = json.loads(path.read_text())
+    ict = ict_timing(runs)
+    print(json.dumps(ict, indent=1))
+    result["timing"] = {k: v for k, v in result["timing"].items() if not k.startswith("ict_")} | ict
+    path.write_text(json.dumps(result, indent=2) + "\n")
+    print(path)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--weights", type=Path, default=PACKAGED / "builtin")
@@ -189,7 +283,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="skip ablations, fewer timing runs")
     ap.add_argument("--real", nargs=2, type=Path, metavar=("AVATAR_DIR", "WEIGHTS_JSON"), action="append",
                     default=[], help="also score a real tracked sequence (builtin avatar + tracking's weights.json)")
+    ap.add_argument("--ict-timing", action="store_true",
+                    help="only time the ICT architecture (untrained) and add timing.ict_* to the existing JSON")
     args = ap.parse_args(argv)
+    if args.ict_timing:
+        return _with_ict_timing(runs=50 if args.quick else 200)
     model = load_builtin()
     data = generate(model, DataConfig())
     test = data.regular_test
@@ -219,6 +317,9 @@ def main(argv: list[str] | None = None) -> int:
     timing["decoder_ms"] -= timing["encoder_g_ms"]
     # The machine is shared: the load average says how far these times are from an idle CPU.
     timing["load_average_1min"] = os.getloadavg()[0]
+    previous = RESULTS_DIR / "translation_quality.json"
+    if previous.is_file():  # the ICT figures come from --ict-timing runs: keep the last one
+        timing |= {k: v for k, v in json.loads(previous.read_text()).get("timing", {}).items() if k.startswith("ict_")}
     print(timing)
     result = {"description": "builtin pack (468 vertices); held-out generated identities "
                              f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
