@@ -80,7 +80,7 @@ def _export(module: torch.nn.Module, example: torch.Tensor, path: Path, names: t
     module.eval()
     for op in module.modules():
         if isinstance(op, Gather):
-            op.dense_for_export(DENSE_MAX_ENTRIES)
+            op.prepare_export(DENSE_MAX_ENTRIES)
     # The TorchScript exporter: the torch.export-based one needs onnxscript, which we do not ship.
     torch.onnx.export(module, (example,), str(path), input_names=[names[0]], output_names=list(names[1:]),
                       dynamic_axes={n: {0: "batch"} for n in names} if dynamic else None,

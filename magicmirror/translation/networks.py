@@ -24,7 +24,7 @@ class Gather(nn.Module):
     (rows, n) × (n, batch·c) products with no transposes. Training multiplies by the equivalent
     sparse CSR matrix (several times faster forward + backward on a CPU than gather + scatter-add);
     the ONNX export uses gather, which ONNX Runtime runs fast for any topology, or a dense MatMul
-    for small operators (dense_for_export). All give the same numbers to float rounding."""
+    for small operators (prepare_export). All give the same numbers to float rounding."""
 
     def __init__(self, op: Operator, n_in: int):
         super().__init__()
@@ -38,24 +38,72 @@ class Gather(nn.Module):
             warnings.simplefilter("ignore", UserWarning)  # "sparse CSR support is in beta"
             self._matrix = coo.coalesce().to_sparse_csr()
 
-    def dense_for_export(self, max_entries: int) -> None:
-        """Export this operator as one dense MatMul when it has at most max_entries entries (the
-        coarse levels): one node instead of four, cheaper than gather + weight + sum there."""
-        if self.rows * self._matrix.shape[1] <= max_entries:
+    def prepare_export(self, max_dense_entries: int) -> None:
+        """Choose the exported form: one dense MatMul when the operator has at most
+        max_dense_entries entries (the coarse levels: one node instead of four), else gathers over
+        rows grouped by their number of non-zero weights (_width_groups). Set at export time
+        from the index and weight buffers, so that modules pickled by older code export too."""
+        if self.rows * self._matrix.shape[1] <= max_dense_entries:
             self.register_buffer("dense", self._matrix.to_dense(), persistent=False)
+        else:
+            self._groups = _width_groups(self.index.reshape(self.rows, self.width).numpy(),
+                                         self.weight[:, :, 0, 0].numpy())
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, b, c = x.shape
         if torch.onnx.is_in_onnx_export() and hasattr(self, "dense"):
             return (self.dense @ x.reshape(n, b * c)).reshape(self.rows, b, c)
         if torch.onnx.is_in_onnx_export():
-            # Neighbour-major, (width, rows, b, c): the weighted sum then adds whole contiguous
-            # slabs, which ONNX Runtime's ReduceSum does several times faster than a sum over an
-            # inner axis (the exported index and weights are constants, transposed at export).
-            index = self.index.reshape(self.rows, self.width).T.reshape(-1)
-            g = torch.index_select(x, 0, index).reshape(self.width, self.rows, b, c)
-            return (g * self.weight.transpose(0, 1)).sum(0)
+            groups = getattr(self, "_groups", None) or _width_groups(
+                self.index.reshape(self.rows, self.width).numpy(), self.weight[:, :, 0, 0].numpy())
+            parts = []
+            for index, weight in groups.parts:
+                # Neighbour-major, (width, rows, b, c): the weighted sum then adds whole contiguous
+                # slabs, which ONNX Runtime's ReduceSum does several times faster than a sum over
+                # an inner axis. The weights are constants of the full (width, rows, 1, c) shape:
+                # ONNX Runtime's Mul broadcasting over a small inner axis (c = 3..8) ran ~3× slower
+                # (measured on the ICT mesh's Laplacian: 3.2 -> 1.4 ms at c = 8 with the grouping).
+                width, rows = weight.shape
+                g = torch.index_select(x, 0, index).reshape(width, rows, b, c)
+                parts.append((g * weight[:, :, None, None].expand(width, rows, 1, c).contiguous()).sum(0))
+            out = parts[0] if len(parts) == 1 else torch.cat(parts, 0)
+            return out if groups.order is None else torch.index_select(out, 0, groups.order)
         return (self._matrix @ x.reshape(n, b * c)).reshape(self.rows, b, c)
+
+
+class _WidthGroups:
+    """Rows of a padded operator grouped by their count of non-zero weights, each group padded only
+    to its own widest row: parts [(index (width·rows,) neighbour-major, weight (width, rows))], and
+    order (rows,), the permutation back to the operator's row order (None when not regrouped)."""
+
+    def __init__(self, parts: list[tuple[torch.Tensor, torch.Tensor]], order: torch.Tensor | None):
+        self.parts, self.order = parts, order
+
+
+def _width_groups(index: np.ndarray, weight: np.ndarray) -> _WidthGroups:
+    """index, weight (rows, width) -> groups of rows by non-zero count rounded up to a power of two.
+
+    Regrouped only when that saves at least half the padded entries: the ICT mesh's first pooling
+    has clusters of 2 to 94 vertices, 2353 × 94 padded entries for 9409 real ones (measured per
+    frame on one thread: 8.4 -> 0.4 ms at c = 8); a Laplacian's rows are near-uniform and stay one
+    group (the extra gathers and the reordering would cost more than they save)."""
+    nonzero = weight != 0
+    order = np.argsort(~nonzero, axis=1, kind="stable")  # non-zero entries first in each row
+    index, weight = np.take_along_axis(index, order, 1), np.take_along_axis(weight, order, 1)
+    counts = np.maximum(nonzero.sum(1), 1)
+    bucket = np.minimum(2 ** np.ceil(np.log2(counts)).astype(np.int64), index.shape[1])
+    widths = np.unique(bucket)
+    grouped = sum(int(w) * int(np.sum(bucket == w)) for w in widths)
+
+    def part(rows: np.ndarray, width: int) -> tuple[torch.Tensor, torch.Tensor]:
+        return (torch.from_numpy(np.ascontiguousarray(index[rows, :width].T).reshape(-1)),
+                torch.from_numpy(np.ascontiguousarray(weight[rows, :width].T)))
+
+    if len(widths) == 1 or 2 * grouped > index.size:
+        return _WidthGroups([part(np.arange(len(index)), int(counts.max()))], None)
+    members = [np.flatnonzero(bucket == w) for w in widths]
+    inverse = np.argsort(np.concatenate(members))
+    return _WidthGroups([part(r, int(w)) for r, w in zip(members, widths, strict=True)], torch.from_numpy(inverse))
 
 
 class ChebConv(nn.Module):

@@ -44,11 +44,38 @@ def test_export_paths_match_the_sparse_product(tiny_model):
         ref = g(x)
         with mock.patch("torch.onnx.is_in_onnx_export", return_value=True):
             gathered = g(x)  # neighbour-major gather + weighted sum
-            g.dense_for_export(10**9)
+            g.prepare_export(10**9)
             dense = g(x)
         assert hasattr(g, "dense")
         np.testing.assert_allclose(gathered.numpy(), ref.numpy(), atol=1e-5)
         np.testing.assert_allclose(dense.numpy(), ref.numpy(), atol=1e-5)
+
+
+def test_uneven_rows_export_as_width_groups_with_the_same_product():
+    """A pooling whose clusters range from 1 to 40 vertices (like the ICT mesh's first level, 2 to
+    94) is exported as gathers over rows grouped by width, reordered back: same numbers."""
+    from unittest import mock
+
+    from magicmirror.translation.hierarchy import Operator
+    from magicmirror.translation.networks import _width_groups
+    rng = np.random.default_rng(3)
+    n_in, rows, width = 300, 60, 40
+    counts = np.where(rng.random(rows) < 0.9, rng.integers(1, 5, rows), rng.integers(5, width + 1, rows))
+    index = rng.integers(0, n_in, (rows, width))
+    weight = np.where(np.arange(width)[None] < counts[:, None], rng.random((rows, width)), 0.0).astype(np.float32)
+    # zeros first in some rows: the grouping must move the non-zero entries to the front
+    weight[::7] = weight[::7, ::-1]
+    index[::7] = index[::7, ::-1]
+    op = Operator(index.astype(np.int64), weight)
+    g = Gather(op, n_in)
+    x = torch.from_numpy(rng.normal(size=(n_in, 1, 6)).astype(np.float32))
+    ref = op.apply(np.moveaxis(x.numpy(), 1, 0))
+    assert len(_width_groups(op.index, op.weight).parts) > 1
+    with mock.patch("torch.onnx.is_in_onnx_export", return_value=True):
+        g.prepare_export(0)
+        grouped = g(x)
+    assert not hasattr(g, "dense")
+    np.testing.assert_allclose(grouped.numpy(), np.moveaxis(ref, 0, 1), atol=1e-5)
 
 
 def test_whitened_path_is_exact_for_ill_conditioned_weights(tiny_model):
