@@ -82,17 +82,19 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
     return texture, None
 
 
-def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress) -> None:
+def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,
+                     cache_dir: Path) -> None:
     """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
 
-    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=) with texture the
-    TextureResult or None; the build does not depend on it."""
+    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=) with
+    texture the TextureResult or None; the build does not depend on it."""
     try:
-        from magicmirror.translation import caricature_avatar
+        from magicmirror.translation import caricature_avatar, weights_dir_for
     except ImportError:
         return
     caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
-                      progress=lambda f: report("caricature", f))
+                      progress=lambda f: report("caricature", f),
+                      weights_dir=weights_dir_for(blendshapes.face_model, cache_dir))
 
 
 def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
@@ -184,7 +186,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         _write_meshes(tmp, result, model, texture)
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report)
+        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture)
         write_json(tmp / AVATAR_JSON, doc)

@@ -16,6 +16,7 @@ from magicmirror.live import bus
 from magicmirror.live.pipeline import TrackingPipeline
 from magicmirror.live.runtime import Role
 from magicmirror.perception.face import Roi
+from magicmirror.settings import get_settings
 from services.common.live_service import serve
 from services.common.logging import configure_logging
 from services.tracking.settings import LiveServiceSettings, live_service_settings
@@ -69,10 +70,12 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
     where no trained translator is available (results then say mode REGULAR)."""
     try:
         from magicmirror.translation import Translator
+        from magicmirror.translation.serving import weights_dir_for
     except ImportError:
         return None
     try:
-        translator = Translator.create(model.face_model, threads=settings.threads, neutral=model.b0)
+        weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
+        translator = Translator.create(model.face_model, weights, threads=settings.threads, neutral=model.b0)
     except MagicMirrorError as exc:  # no trained weights for this face model: regular only
         log.warning("no translator for face model %s (%s); serving regular meshes", model.face_model, exc)
         return None

@@ -23,6 +23,7 @@ import numpy as np
 
 from magicmirror.errors import InputError, MagicMirrorError
 from magicmirror.media.video import iter_frames, open_video
+from magicmirror.settings import get_settings
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
@@ -49,9 +50,10 @@ def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
     trained translator exists for the face model, else the regular face F(w)."""
     try:
         from magicmirror.translation.avatar import translate_weights
-        from magicmirror.translation.serving import Translator
+        from magicmirror.translation.serving import Translator, weights_dir_for
 
-        translator = Translator.create(model.face_model, threads=1)
+        weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
+        translator = Translator.create(model.face_model, weights, threads=1)
     except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
         log.warning("no caricature translator for %s (%s); the outputs use the regular face",
                     model.face_model, exc)
