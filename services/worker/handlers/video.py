@@ -52,8 +52,8 @@ def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
         from magicmirror.translation.avatar import translate_weights
         from magicmirror.translation.serving import Translator, weights_dir_for
 
-        weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
-        translator = Translator.create(model.face_model, weights, threads=1)
+        weights_dir = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's: in the cache
+        translator = Translator.create(model.face_model, weights_dir, threads=1)
     except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
         log.warning("no caricature translator for %s (%s); the outputs use the regular face",
                     model.face_model, exc)
