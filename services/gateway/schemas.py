@@ -68,9 +68,13 @@ Weight = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
+Row3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+
+
 class TakePose(BaseModel):
-    rotation: list[list[Finite]] = Field(description="3×3, model frame -> OpenCV camera (tracking's R)")
-    translation: list[Finite] | None = Field(None, description="cm, camera frame (not animated)")
+    rotation: list[Row3] = Field(min_length=3, max_length=3,
+                                 description="3×3, model frame -> OpenCV camera (tracking's R)")
+    translation: Row3 | None = Field(None, description="cm, camera frame (not animated)")
 
 
 class TakeFrame(BaseModel):

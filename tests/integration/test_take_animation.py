@@ -123,6 +123,8 @@ def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
                                                               "frames": [{"weights": [0.1]}]},
         "not a 3×3 rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],
                                                                  "pose": {"rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}}]},
+        "pose.rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],  # ragged: found by schemathesis
+                                                            "pose": {"rotation": [[], [0.0]]}}]},
     }
     for needle, body in cases.items():
         reply = post(stack, avatar.avatar_id, body)
