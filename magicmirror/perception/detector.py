@@ -13,7 +13,8 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from ai_edge_litert.interpreter import Interpreter
+
+from magicmirror.perception.litert import load_interpreter
 
 
 @dataclass(frozen=True)
@@ -87,11 +88,7 @@ class FaceDetector:
     """One BlazeFace model. detect(image) -> detections in image pixels, best first."""
 
     def __init__(self, model: str | Path | bytes, spec: DetectorSpec, num_threads: int = 1):
-        if isinstance(model, bytes):
-            self._interp = Interpreter(model_content=model, num_threads=num_threads)
-        else:
-            self._interp = Interpreter(model_path=str(model), num_threads=num_threads)
-        self._interp.allocate_tensors()
+        self._interp = load_interpreter(model, num_threads)
         self.spec = spec
         self._anchors = make_anchors(spec.grids)
         self._input = self._interp.get_input_details()[0]["index"]

@@ -20,10 +20,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from ai_edge_litert.interpreter import Interpreter
 
 from magicmirror.perception.face import Roi
 from magicmirror.perception.landmarker import crop_roi
+from magicmirror.perception.litert import load_interpreter
 from magicmirror.perception.topology import EYE_POINTS_L, EYE_POINTS_R, EYELID_COUNT
 
 CROP = 64
@@ -55,11 +55,7 @@ class EyeLandmarker:
     (one per thread, like FaceLandmarker)."""
 
     def __init__(self, model: str | Path | bytes, num_threads: int = 1):
-        if isinstance(model, bytes):
-            self._interp = Interpreter(model_content=model, num_threads=num_threads)
-        else:
-            self._interp = Interpreter(model_path=str(model), num_threads=num_threads)
-        self._interp.allocate_tensors()
+        self._interp = load_interpreter(model, num_threads)
         self._input = self._interp.get_input_details()[0]["index"]
         outs = sorted(self._interp.get_output_details(), key=lambda d: int(np.prod(d["shape"])))
         self._iris, self._contour = outs[0]["index"], outs[1]["index"]

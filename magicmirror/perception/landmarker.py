@@ -12,7 +12,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-from ai_edge_litert.interpreter import Interpreter
 
 from magicmirror.perception.detector import Detection, FaceDetector, weighted_nms
 from magicmirror.perception.face import (
@@ -23,6 +22,7 @@ from magicmirror.perception.face import (
     roi_from_keypoints,
     roi_from_landmarks,
 )
+from magicmirror.perception.litert import load_interpreter
 from magicmirror.perception.topology import MESH_MIRROR
 
 CROP = 192
@@ -70,11 +70,7 @@ class FaceLandmarker:
 
     def __init__(self, landmark_model: str | Path | bytes, detectors: list[FaceDetector],
                  num_threads: int = 1, presence_threshold: float = 0.5, eyes=None):
-        if isinstance(landmark_model, bytes):
-            self._interp = Interpreter(model_content=landmark_model, num_threads=num_threads)
-        else:
-            self._interp = Interpreter(model_path=str(landmark_model), num_threads=num_threads)
-        self._interp.allocate_tensors()
+        self._interp = load_interpreter(landmark_model, num_threads)
         self._input = self._interp.get_input_details()[0]["index"]
         outs = sorted(self._interp.get_output_details(), key=lambda d: int(np.prod(d["shape"])))
         self._presence, self._points = outs[0]["index"], outs[1]["index"]
