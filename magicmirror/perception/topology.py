@@ -16,27 +16,6 @@ FACE_OVAL: tuple[int, ...] = (10, 338, 297, 332, 284, 251, 389, 356, 454, 323, 3
                               378, 400, 377, 152, 148, 176, 149, 150, 136, 172, 58, 132, 93, 234, 127,
                               162, 21, 54, 103, 67, 109)
 
-# Mesh index of each of the iris model's 71 points (MediaPipe's iris_landmark landmarks-refinement
-# map, Apache-2.0): lower lid corner to corner (9), upper lid without corners (7), then the halos
-# around the eye and the brow. Index 0 of a side is its outer corner, in the mesh's "right" (the
-# subject's right, 33 -> 133) and "left" (263 -> 362) orders; the left eye's crop is mirrored.
-EYE_POINTS_R = (
-    33, 7, 163, 144, 145, 153, 154, 155, 133, 246, 161, 160, 159, 158, 157, 173,
-    130, 25, 110, 24, 23, 22, 26, 112, 243, 247, 30, 29, 27, 28, 56, 190,
-    226, 31, 228, 229, 230, 231, 232, 233, 244, 113, 225, 224, 223, 222, 221, 189,
-    35, 124, 46, 53, 52, 65, 143, 111, 117, 118, 119, 120, 121, 128, 245,
-    156, 70, 63, 105, 66, 107, 55, 193)
-EYE_POINTS_L = (
-    263, 249, 390, 373, 374, 380, 381, 382, 362, 466, 388, 387, 386, 385, 384, 398,
-    359, 255, 339, 254, 253, 252, 256, 341, 463, 467, 260, 259, 257, 258, 286, 414,
-    446, 261, 448, 449, 450, 451, 452, 453, 464, 342, 445, 444, 443, 442, 441, 413,
-    265, 353, 276, 283, 282, 295, 372, 340, 346, 347, 348, 349, 350, 357, 465,
-    383, 300, 293, 334, 296, 336, 285, 417)
-EYELID_COUNT = 16  # the first 16 points of a side: the lid margins, corners included
-EYELIDS_R, EYELIDS_L = EYE_POINTS_R[:EYELID_COUNT], EYE_POINTS_L[:EYELID_COUNT]
-# the next two rings around each eye (the skin between lid margin and socket rim)
-EYE_HALOS_R, EYE_HALOS_L = EYE_POINTS_R[EYELID_COUNT:48], EYE_POINTS_L[EYELID_COUNT:48]
-
 MESH_MIRROR = np.array([
     0, 1, 2, 248, 4, 5, 6, 249, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 250, 251, 252,
     253, 254, 255, 256, 257, 258, 259, 260, 261, 262, 263, 264, 265, 266, 267, 268, 269, 270,
@@ -65,3 +44,19 @@ MESH_MIRROR = np.array([
     235, 236, 237, 238, 239, 240, 241, 242, 243, 244, 245, 246, 247
 ], dtype=np.intp)
 MESH_MIRROR.setflags(write=False)
+
+# Mesh index of each of the iris model's 71 points (MediaPipe's iris_landmark landmarks-refinement
+# map, Apache-2.0): lower lid corner to corner (9), upper lid without corners (7), then the halos
+# around the eye and the brow. Index 0 of a side is its outer corner, in the mesh's "right" (the
+# subject's right, 33 -> 133) and "left" (263 -> 362) orders; the left eye's crop is mirrored.
+EYE_POINTS_R = (
+    33, 7, 163, 144, 145, 153, 154, 155, 133, 246, 161, 160, 159, 158, 157, 173,
+    130, 25, 110, 24, 23, 22, 26, 112, 243, 247, 30, 29, 27, 28, 56, 190,
+    226, 31, 228, 229, 230, 231, 232, 233, 244, 113, 225, 224, 223, 222, 221, 189,
+    35, 124, 46, 53, 52, 65, 143, 111, 117, 118, 119, 120, 121, 128, 245,
+    156, 70, 63, 105, 66, 107, 55, 193)
+EYE_POINTS_L = tuple(int(i) for i in MESH_MIRROR[list(EYE_POINTS_R)])  # the mirror image, same order
+EYELID_COUNT = 16  # the first 16 points of a side: the lid margins, corners included
+EYELIDS_R, EYELIDS_L = EYE_POINTS_R[:EYELID_COUNT], EYE_POINTS_L[:EYELID_COUNT]
+# the next two rings around each eye (the skin between lid margin and socket rim)
+EYE_HALOS_R, EYE_HALOS_L = EYE_POINTS_R[EYELID_COUNT:48], EYE_POINTS_L[EYELID_COUNT:48]
