@@ -255,8 +255,9 @@ def ict_timing(runs: int) -> dict:
         sizes_mb = {p.name: p.stat().st_size / 2**20 for p in sorted(weights.glob("*.onnx"))}
         kernels = {"encoder_g": _kernel_ms(weights / "encoder_g.onnx", {"vertices": seq[1:2]}),
                    "decoder": _kernel_ms(weights / "decoder.onnx", {"code": code})}
-    detail = {"vertices": model.n_vertices,
-              "pooling_sizes": list(build_hierarchy(model.neutral, model.triangles).sizes),
+    hierarchy = build_hierarchy(model.neutral, model.triangles)
+    detail = {"vertices": model.n_vertices, "pooling_sizes": list(hierarchy.sizes),
+              "proxy_level": hierarchy.proxy_level(cfg.proxy_max_vertices),
               "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "onnx_mb": sizes_mb,
               "kernel_ms_per_run": kernels, "frames_cycled": len(seq), "runs": runs,
               "load_average_1min": os.getloadavg()[0],

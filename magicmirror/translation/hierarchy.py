@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 
@@ -31,6 +32,21 @@ class Operator:
         """(..., n_in, c) -> (..., rows, c); a reference used by tests."""
         return np.einsum("...rwc,rw->...rc", x[..., self.index, :], self.weight)
 
+    def matrix(self, n_in: int) -> sp.csr_matrix:
+        """The (rows, n_in) sparse matrix of the operator (float64)."""
+        rows = np.repeat(np.arange(len(self.index)), self.index.shape[1])
+        return sp.csr_matrix((self.weight.reshape(-1).astype(np.float64), (rows, self.index.reshape(-1))),
+                             shape=(len(self.index), n_in))
+
+
+def from_matrix(m: sp.spmatrix) -> Operator:
+    """A sparse (rows, n_in) matrix -> the padded Operator (explicit zeros dropped)."""
+    m = sp.csr_matrix(m)
+    m.eliminate_zeros()
+    rows = [m.indices[m.indptr[r]:m.indptr[r + 1]].tolist() for r in range(m.shape[0])]
+    weights = [m.data[m.indptr[r]:m.indptr[r + 1]].tolist() for r in range(m.shape[0])]
+    return _pad(rows, weights, fill=[r[0] if r else 0 for r in rows])
+
 
 @dataclass(frozen=True)
 class Hierarchy:
@@ -41,6 +57,28 @@ class Hierarchy:
     laplacians: tuple[Operator, ...]
     down: tuple[Operator, ...]
     up: tuple[Operator, ...]
+
+    def proxy_level(self, max_vertices: int) -> int:
+        """The first level with at most max_vertices vertices (0 when the full mesh is that small)."""
+        return next((lvl for lvl, n in enumerate(self.sizes[:-1]) if n <= max_vertices), len(self.sizes) - 2)
+
+    def from_level(self, level: int) -> Hierarchy:
+        """The hierarchy whose level 0 is this one's `level`."""
+        return Hierarchy(self.sizes[level:], self.laplacians[level:], self.down[level:], self.up[level:])
+
+    def down_to(self, level: int) -> Operator:
+        """Level 0 -> `level` in one operator: the poolings composed (cluster averages of averages)."""
+        m = sp.identity(self.sizes[0], format="csr")
+        for lvl in range(level):
+            m = self.down[lvl].matrix(self.sizes[lvl]) @ m
+        return from_matrix(m)
+
+    def up_from(self, level: int) -> Operator:
+        """`level` -> level 0 in one operator: the up-samplings composed."""
+        m = sp.identity(self.sizes[level], format="csr")
+        for lvl in reversed(range(level)):
+            m = self.up[lvl].matrix(self.sizes[lvl + 1]) @ m
+        return from_matrix(m)
 
 
 def edges_from_triangles(triangles: np.ndarray) -> np.ndarray:

@@ -52,7 +52,7 @@ class Gather(nn.Module):
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         n, b, c = x.shape
         if torch.onnx.is_in_onnx_export() and hasattr(self, "dense"):
-            return (self.dense @ x.reshape(n, b * c)).reshape(self.rows, b, c)
+            return (self.dense.to(x.dtype) @ x.reshape(n, b * c)).reshape(self.rows, b, c)
         if torch.onnx.is_in_onnx_export():
             groups = getattr(self, "_groups", None) or _width_groups(
                 self.index.reshape(self.rows, self.width).numpy(), self.weight[:, :, 0, 0].numpy())
@@ -65,10 +65,12 @@ class Gather(nn.Module):
                 # (measured on the ICT mesh's Laplacian: 3.2 -> 1.4 ms at c = 8 with the grouping).
                 width, rows = weight.shape
                 g = torch.index_select(x, 0, index).reshape(width, rows, b, c)
-                parts.append((g * weight[:, :, None, None].expand(width, rows, 1, c).contiguous()).sum(0))
+                w = weight.to(x.dtype)[:, :, None, None].expand(width, rows, 1, c).contiguous()
+                parts.append((g * w).sum(0))
             out = parts[0] if len(parts) == 1 else torch.cat(parts, 0)
             return out if groups.order is None else torch.index_select(out, 0, groups.order)
-        return (self._matrix @ x.reshape(n, b * c)).reshape(self.rows, b, c)
+        matrix = self._matrix if x.dtype == torch.float32 else self._matrix.to(x.dtype)
+        return (matrix @ x.reshape(n, b * c)).reshape(self.rows, b, c)
 
 
 class _WidthGroups:
@@ -128,11 +130,24 @@ class MeshVAE(nn.Module):
     """Encoder: ChebConv → ELU → pool per level; dense → (μ, log σ²). Decoder mirrors it.
 
     hierarchy: the pooling levels; channels: one per pooling level (16, 32, 64); latent: 200 (X)
-    or 350 (Y); mean (n, 3) and scale (float) normalize the domain."""
+    or 350 (Y); mean (n, 3) and scale (float) normalize the domain.
+
+    proxy_level (ours): the level the network runs on. Above 0, the input's deviation from the
+    mean face is first pooled to that level (one composed operator), the convolutions and the
+    linear (PCA) paths act there, and the decoder's output deviation is up-sampled back to the
+    full mesh; the mean face keeps its full detail. The caricature style (nose, chin, jaw, ...)
+    is coarse, and the input's finer detail reaches the output through the residual
+    (linear_residual), so the ICT face (9,409 vertices) runs on its 589-vertex level at about
+    the builtin mesh's cost instead of 52 ms a frame on the full mesh."""
 
     def __init__(self, hierarchy: Hierarchy, mean: np.ndarray, scale: float, latent: int,
-                 channels: tuple[int, ...] = (16, 32, 64), k: int = 6):
+                 channels: tuple[int, ...] = (16, 32, 64), k: int = 6, proxy_level: int = 0):
         super().__init__()
+        self.proxy_level = proxy_level
+        if proxy_level > 0:
+            self.to_proxy = Gather(hierarchy.down_to(proxy_level), hierarchy.sizes[0])
+            self.from_proxy = Gather(hierarchy.up_from(proxy_level), hierarchy.sizes[proxy_level])
+            hierarchy = hierarchy.from_level(proxy_level)
         levels = len(hierarchy.down)
         chans = (list(channels) + [channels[-1]] * levels)[:levels]
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
@@ -163,15 +178,28 @@ class MeshVAE(nn.Module):
         # set's whitened principal components they make the VAE start as PCA, and the
         # convolutions learn the non-linear residual. Measured: the reconstruction error after a
         # few CPU epochs drops several-fold; the cost is two (3n × latent) products per shape.
-        n = hierarchy.sizes[0]
+        n = hierarchy.sizes[0]  # the proxy level's
         self.enc_skip = nn.Linear(3 * n, latent, bias=False)
         self.dec_skip = nn.Linear(latent, 3 * n, bias=False)
 
+    def _pooled(self, h: torch.Tensor) -> torch.Tensor:
+        """(n, b, c) on the full mesh -> (n_proxy, b, c); the identity without a proxy level."""
+        return self.to_proxy(h) if getattr(self, "proxy_level", 0) else h
+
+    def _unpooled(self, h: torch.Tensor) -> torch.Tensor:
+        """(n_proxy, b, c) -> (n, b, c) on the full mesh; the identity without a proxy level."""
+        return self.from_proxy(h) if getattr(self, "proxy_level", 0) else h
+
+    def _normalized(self, vertices: torch.Tensor) -> torch.Tensor:
+        """(b, n, 3) cm -> (n_proxy, b, 3) the pooled deviation from the mean face, in scale units."""
+        return self._pooled(((vertices - self.mean) / self.scale).transpose(0, 1))
+
     @torch.no_grad()
     def init_linear_paths(self, vertices: np.ndarray) -> None:
-        """Set the linear paths to the whitened PCA of vertices (m, n, 3) cm and zero the
-        convolution paths' last layers, so that the VAE starts as exactly that PCA."""
-        z = ((vertices - self.mean.numpy()) / float(self.scale)).reshape(len(vertices), -1)
+        """Set the linear paths to the whitened PCA of vertices (m, n, 3) cm (pooled to the proxy
+        level) and zero the convolution paths' last layers, so that the VAE starts as that PCA."""
+        z = self._normalized(torch.from_numpy(np.ascontiguousarray(vertices, np.float32)))
+        z = z.transpose(0, 1).reshape(len(vertices), -1).double().numpy()
         _, s, vt = np.linalg.svd(z, full_matrices=False)
         # Only components with real variance: whitening a rounding-noise direction would amplify
         # any off-span input (a real avatar's face) by ~1e6 in that code entry.
@@ -191,8 +219,7 @@ class MeshVAE(nn.Module):
 
     def encode(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(b, n, 3) cm -> μ, log σ² each (b, latent)."""
-        x = (vertices - self.mean) / self.scale
-        h = x.transpose(0, 1)
+        h = self._normalized(vertices)
         for conv, pool in zip(self.enc_convs, self.enc_pools, strict=True):
             h = pool(self.act(conv(h)))
         h = h.transpose(0, 1).reshape(vertices.shape[0], -1)
@@ -205,23 +232,25 @@ class MeshVAE(nn.Module):
         X set): their products with a face are sums of large terms that cancel to a small code, and
         float32 loses ~1.6e-3 code units there (measured against float64), which the decoder turns
         into ~5e-4 cm, more than the 1e-4 cm ONNX and PyTorch must agree to. In float64 both agree
-        to ~1e-5 cm, at ~0.05 ms a frame."""
-        x = (vertices.double() - self.mean.double()) / self.scale.double()
+        to ~1e-5 cm, at ~0.05 ms a frame. The pooling to the proxy level runs in float64 too."""
+        x = ((vertices.double() - self.mean.double()) / self.scale.double()).transpose(0, 1)
+        x = self._pooled(x).transpose(0, 1)
         return (x.reshape(x.shape[0], -1) @ self.enc_skip.weight.double().T).to(vertices.dtype)
 
     def linear_residual(self, vertices: torch.Tensor) -> torch.Tensor:
         """(b, n, 3) cm -> the part of each shape outside the linear (PCA) paths' span, cm: the
-        personal detail the domain's shape space cannot represent (zero on training shapes)."""
-        back = self.dec_skip(self.whitened(vertices))
-        return vertices - self.mean - self.scale * back.reshape(vertices.shape)
+        personal detail the domain's shape space cannot represent (zero on training shapes
+        without a proxy level; with one, also the detail finer than the proxy level)."""
+        back = self.dec_skip(self.whitened(vertices)).reshape(vertices.shape[0], -1, 3).transpose(0, 1)
+        return vertices - self.mean - self.scale * self._unpooled(back).transpose(0, 1)
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         """(b, latent) -> (b, n, 3) cm."""
         h = self.fc_dec(z).reshape(z.shape[0], *self.bottleneck).transpose(0, 1)
         for up, conv in zip(self.dec_ups, self.dec_convs, strict=True):
             h = self.act(conv(up(h)))
-        skip = self.dec_skip(z).reshape(z.shape[0], -1, 3)
-        return self.mean + self.scale * (self.out_conv(h).transpose(0, 1) + skip)
+        skip = self.dec_skip(z).reshape(z.shape[0], -1, 3).transpose(0, 1)
+        return self.mean + self.scale * self._unpooled(self.out_conv(h) + skip).transpose(0, 1)
 
     def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         mu, logvar = self.encode(vertices)
@@ -260,10 +289,14 @@ class MeshDiscriminator(nn.Module):
     """D_X / D_Y on decoded meshes: normalize, one ChebConv + pool, then an MLP to a logit."""
 
     def __init__(self, hierarchy: Hierarchy, mean: np.ndarray, scale: float, channels: int = 8,
-                 hidden: int = 256, k: int = 3):
+                 hidden: int = 256, k: int = 3, proxy_level: int = 0):
         super().__init__()
         self.register_buffer("mean", torch.as_tensor(mean, dtype=torch.float32))
         self.register_buffer("scale", torch.tensor(float(scale)))
+        self.proxy_level = proxy_level
+        if proxy_level > 0:  # as MeshVAE's: the discriminator sees the pooled shape
+            self.to_proxy = Gather(hierarchy.down_to(proxy_level), hierarchy.sizes[0])
+            hierarchy = hierarchy.from_level(proxy_level)
         self.conv = ChebConv(hierarchy.laplacians[0], 3, channels, k)
         self.pool = Gather(hierarchy.down[0], hierarchy.sizes[0])
         self.mlp = nn.Sequential(nn.Linear(hierarchy.sizes[1] * channels, hidden), nn.LeakyReLU(0.2),
@@ -271,6 +304,8 @@ class MeshDiscriminator(nn.Module):
 
     def forward(self, vertices: torch.Tensor) -> torch.Tensor:
         h = ((vertices - self.mean) / self.scale).transpose(0, 1)
+        if getattr(self, "proxy_level", 0):
+            h = self.to_proxy(h)
         h = self.pool(torch.nn.functional.leaky_relu(self.conv(h), 0.2))
         return self.mlp(h.transpose(0, 1).reshape(vertices.shape[0], -1)).squeeze(-1)
 

@@ -55,6 +55,7 @@ class TrainConfig:
     use_pair: bool = True
     ids_per_batch: int = 10
     pca_init: bool = True        # ours: start the VAEs as PCA (networks.MeshVAE.init_linear_paths)
+    proxy_max_vertices: int = 1000  # ours: the networks run on the first level this small (MeshVAE)
     seed: int = 0
     threads: int = 2
     progress: bool = True
@@ -107,7 +108,8 @@ def train_vae(model: FaceModel, vertices: np.ndarray, labels: np.ndarray, latent
     rng = np.random.default_rng(config.seed)
     mean = vertices.mean(0)
     hierarchy = build_hierarchy(model.neutral, model.triangles)
-    vae = MeshVAE(hierarchy, mean, _scale(vertices, mean), latent, config.channels, config.cheb_k)
+    vae = MeshVAE(hierarchy, mean, _scale(vertices, mean), latent, config.channels, config.cheb_k,
+                  proxy_level=hierarchy.proxy_level(config.proxy_max_vertices))
     if config.pca_init:
         vae.init_linear_paths(vertices[rng.permutation(len(vertices))[:4000]])
     lab = labels[labels >= 0]
@@ -174,8 +176,9 @@ def train_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regular: Do
     _freeze(vae_y)
     hierarchy = build_hierarchy(model.neutral, model.triangles)
     g, f = LatentMap(config.latent_x, config.latent_y), LatentMap(config.latent_y, config.latent_x)
-    disc_y = MeshDiscriminator(hierarchy, vae_y.mean.numpy(), float(vae_y.scale))
-    disc_x = MeshDiscriminator(hierarchy, vae_x.mean.numpy(), float(vae_x.scale))
+    proxy = hierarchy.proxy_level(config.proxy_max_vertices)
+    disc_y = MeshDiscriminator(hierarchy, vae_y.mean.numpy(), float(vae_y.scale), proxy_level=proxy)
+    disc_x = MeshDiscriminator(hierarchy, vae_x.mean.numpy(), float(vae_x.scale), proxy_level=proxy)
     lm = _lm_module(model)
     with torch.no_grad():
         theta_x = torch.cat([L.polygon_angles(lm(torch.from_numpy(regular.vertices[i:i + 1000])))
@@ -271,7 +274,9 @@ def train_shape_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regul
     scale = float(vae_y.scale)
     mx, my = vae_x.mean.numpy(), vae_y.mean.numpy()
     g, f = ShapeMap(mx, my, scale), ShapeMap(my, mx, scale)
-    disc_y, disc_x = MeshDiscriminator(hierarchy, my, scale), MeshDiscriminator(hierarchy, mx, scale)
+    proxy = hierarchy.proxy_level(config.proxy_max_vertices)
+    disc_y = MeshDiscriminator(hierarchy, my, scale, proxy_level=proxy)
+    disc_x = MeshDiscriminator(hierarchy, mx, scale, proxy_level=proxy)
     lm = _lm_module(model)
     vx, vy = torch.from_numpy(regular.vertices), torch.from_numpy(caricature.vertices)
     lx, ly = torch.from_numpy(regular.identity.astype(np.int64)), torch.from_numpy(caricature.identity.astype(np.int64))

@@ -44,3 +44,35 @@ def test_pooling_levels_shrink_and_preserve_constants(tiny_model):
     f = tiny_model.neutral[:, :1].astype(np.float64)
     back = h.up[0].apply(h.down[0].apply(f))
     assert np.abs(back - f).mean() < 0.5 * np.abs(f - f.mean()).mean()
+
+
+def _three_pooling_levels():
+    from magicmirror.translation.synthetic import synthetic_face_model
+
+    model = synthetic_face_model(subdivisions=3, n_identity=2, n_expression=2, seed=1)
+    h = build_hierarchy(model.neutral, model.triangles)
+    assert len(h.down) == 3
+    return h
+
+
+def test_composed_operators_equal_the_levels_applied_in_turn():
+    h = _three_pooling_levels()
+    f = np.random.default_rng(0).normal(size=(h.sizes[0], 3))
+    down, level = f, 2
+    for lvl in range(level):
+        down = h.down[lvl].apply(down)
+    np.testing.assert_allclose(h.down_to(level).apply(f), down, atol=1e-5)
+    up = down
+    for lvl in reversed(range(level)):
+        up = h.up[lvl].apply(up)
+    np.testing.assert_allclose(h.up_from(level).apply(down), up, atol=1e-5)
+    sub = h.from_level(level)
+    assert sub.sizes == h.sizes[level:] and sub.laplacians[0] is h.laplacians[level]
+
+
+def test_proxy_level_is_the_first_level_small_enough():
+    h = _three_pooling_levels()
+    assert h.proxy_level(h.sizes[0]) == 0
+    assert h.proxy_level(h.sizes[0] - 1) == 1
+    assert h.proxy_level(h.sizes[2]) == 2
+    assert h.proxy_level(1) == len(h.sizes) - 2  # never the last level: a pooling must remain

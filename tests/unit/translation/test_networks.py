@@ -97,3 +97,29 @@ def test_whitened_path_is_exact_for_ill_conditioned_weights(tiny_model):
         out = vae.whitened(torch.from_numpy(x)).numpy()
     in_float32 = (x - tiny_model.neutral).reshape(4, -1) @ weights.T
     assert np.abs(out - exact).max() < 2e-5 < 1e-4 < np.abs(in_float32 - exact)[:, 7].max()
+
+
+def test_a_proxy_level_vae_plus_its_residual_gives_back_the_input():
+    """On the proxy level the PCA-initialised VAE reconstructs the pooled shapes exactly; on the
+    full mesh its output is smooth, and output + linear residual is the input (what serving adds)."""
+    from magicmirror.translation.synthetic import synthetic_face_model
+
+    model = synthetic_face_model(subdivisions=2, n_identity=6, n_expression=2, seed=1)  # 162 -> 41 -> 11
+    rng = np.random.default_rng(0)
+    coeffs = rng.normal(size=(100, model.identity_modes.shape[0])).astype(np.float32)
+    shapes = model.neutral + np.tensordot(coeffs, model.identity_modes, 1)
+    mean = shapes.mean(0)
+    h = build_hierarchy(model.neutral, model.triangles)
+    vae = MeshVAE(h, mean, float(np.sqrt(((shapes - mean) ** 2).mean())), latent=16, channels=(4, 8),
+                  k=3, proxy_level=1)
+    assert vae.enc_skip.in_features == 3 * h.sizes[1]
+    vae.init_linear_paths(shapes)
+    vae.eval()
+    x = torch.from_numpy(shapes.astype(np.float32))
+    with torch.no_grad():
+        rec = vae(x)[0].numpy()
+        residual = vae.linear_residual(x).numpy()
+    pooled = h.down[0].apply(shapes - mean)
+    np.testing.assert_allclose(rec - mean, h.up[0].apply(pooled), atol=1e-3)
+    np.testing.assert_allclose(rec + residual, shapes, atol=1e-3)
+    assert np.abs(residual).max() > 1e-2  # the detail finer than the proxy level is real
