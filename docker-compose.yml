@@ -1,4 +1,5 @@
-# The same processes `make run` starts (services/launcher.py), one container each, plus Redis.
+# The same processes `make run` starts (services/launcher.py), one container each, plus Redis:
+# a persistent one for jobs and avatars, a memory-only one for the live session streams.
 # `docker compose up --scale worker=3 --scale tracking=2` scales the workers on the shared queue.
 x-service: &service
   image: magicmirror:latest
@@ -9,11 +10,13 @@ x-service: &service
     MM_DATA_DIR: /data
     MM_CACHE_DIR: /cache
     REDIS_URL: redis://redis:6379/0
+    LIVE_REDIS_URL: redis://redis-live:6379/0
     MM_API_KEYS: ${MM_API_KEYS:-dev-key:dev}
   volumes:
     - data:/data
   depends_on:
     - redis
+    - redis-live
 
 services:
   redis:
@@ -21,6 +24,10 @@ services:
     command: ["redis-server", "--appendonly", "yes", "--dir", "/data"]
     volumes:
       - redis:/data
+
+  redis-live:
+    image: redis:7.2
+    command: ["redis-server", "--appendonly", "no", "--save", ""]
 
   gateway:
     <<: *service

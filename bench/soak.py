@@ -8,8 +8,10 @@ processes on loopback -> bench/results/soak.json.
    >= 25 results/s (the issue's bar) is the capacity on this machine, now.
 2. soak: that N (or --sessions) for --minutes: results/s and dropped frames per session,
    p50/p95/p99 frame-to-result latency (client clock, send -> result), and the resident memory
-   of every process (gateway, Redis, tracking instances) at the start and end of the soak:
-   growth <= 10% is the bar. Memory is sampled after a warm-up so model loading does not count.
+   of every process (gateway, both Redis servers, tracking instances) plus the live bus's
+   used_memory, from --warmup-seconds into the soak to its last sample while the sessions still
+   stream: growth <= 10% is the bar. The warm-up (default 60 s, added to --minutes) lets the session streams
+   reach their MAXLEN and the allocators their working set, so a filled buffer is not a leak.
 It stops by itself; nothing leaves the machine.
 """
 
@@ -47,29 +49,39 @@ def rss_mb(pid: int) -> float:
 
 
 class MemorySampler(threading.Thread):
-    """RSS of each process every `interval_s` seconds while the soak runs."""
+    """RSS of each process, and the live-bus Redis's used_memory, every `interval_s` seconds while
+    the soak runs."""
 
-    def __init__(self, pids: dict[str, int], interval_s: float = 5.0) -> None:
+    def __init__(self, pids: dict[str, int], redis_client, warmup_s: float, interval_s: float = 5.0) -> None:
         super().__init__(daemon=True)
-        self.pids, self.interval_s = pids, interval_s
-        self.samples: dict[str, list[float]] = {name: [] for name in pids}
+        self.pids, self.redis, self.warmup_s, self.interval_s = pids, redis_client, warmup_s, interval_s
+        self.times: list[float] = []
+        self.samples: dict[str, list[float]] = {name: [] for name in [*pids, "redis_live_used_memory"]}
         self.stopped = threading.Event()
+        self.t0 = time.perf_counter()
 
     def sample(self) -> None:
+        self.times.append(time.perf_counter() - self.t0)
         for name, pid in self.pids.items():
             self.samples[name].append(rss_mb(pid))
+        self.samples["redis_live_used_memory"].append(self.redis.info("memory")["used_memory"] / 2**20)
 
     def run(self) -> None:
+        self.sample()
         while not self.stopped.wait(self.interval_s):
             self.sample()
 
     def report(self) -> dict:
+        """Growth from the first sample at or after the warm-up to the last one taken mid-run."""
+        base = next((i for i, t in enumerate(self.times) if t >= self.warmup_s), 0)
         out = {}
         for name, values in self.samples.items():
-            first, last = values[0], values[-1]
-            out[name] = {"start_mb": round(first, 1), "end_mb": round(last, 1),
-                         "peak_mb": round(max(values), 1), "growth": round(last / first - 1, 4)}
-        return out
+            first, last = values[base], values[-1]
+            out[name] = {"before_warmup_mb": round(values[0], 1), "start_mb": round(first, 1),
+                         "end_mb": round(last, 1), "peak_mb": round(max(values), 1),
+                         "growth": round(last / first - 1, 4)}
+        return {"baseline_at_s": round(self.times[base], 1), "end_at_s": round(self.times[-1], 1),
+                "processes": out}
 
 
 def cpu_seconds(pid: int) -> float:
@@ -110,12 +122,13 @@ def combined(reports: list[SessionReport], seconds: float) -> dict:
 
 
 class LiveRig:
-    """Redis + gateway + tracking instances in a temporary folder; ready avatars on demand."""
+    """Redis (the persistent job store and the memory-only live bus, as the launcher runs them) +
+    gateway + tracking instances in a temporary folder; ready avatars on demand."""
 
     def __init__(self, root: Path, tracking: int) -> None:
         from tests.integration.conftest import Stack
 
-        self.stack = Stack(root)
+        self.stack = Stack(root, live_redis=True)
         self.gateway = self.stack.start_gateway(MM_LOG_LEVEL="WARNING",
                                                 MM_LIVE_MAX_SESSIONS_PER_TENANT="64",
                                                 MM_LIMIT_REQUESTS_PER_MINUTE="0")
@@ -125,6 +138,7 @@ class LiveRig:
 
     def pids(self) -> dict[str, int]:
         return {"gateway": self.gateway.pid, "redis": self.stack.redis.process.pid,
+                "redis_live": self.stack.live_redis.process.pid,
                 **{f"tracking{i}": p.pid for i, p in enumerate(self.tracking)}}
 
     def urls(self, n: int) -> list[str]:
@@ -180,6 +194,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-sessions", type=int, default=8, help="ramp stops here")
     parser.add_argument("--tracking", type=int, default=os.cpu_count() or 2,
                         help="tracking instances (default: one per core)")
+    parser.add_argument("--warmup-seconds", type=float, default=60.0,
+                        help="soak time before the memory baseline, added to --minutes (default 60)")
     parser.add_argument("--no-ramp", action="store_true", help="skip the capacity search")
     args = parser.parse_args(argv)
     if not VIDEO.is_file():
@@ -200,14 +216,15 @@ def main(argv: list[str] | None = None) -> int:
                 result["ramp"] = {"step_s": args.ramp_seconds, "trials": trials,
                                   "largest_n_holding_25_fps": best}
             n = args.sessions or max(1, result.get("ramp", {}).get("largest_n_holding_25_fps", 1))
-            memory = MemorySampler(rig.pids())
-            memory.sample()
-            memory.start()
-            reports, seconds = rig.run(n, frames, args.minutes * 60)
+            memory = MemorySampler(rig.pids(), rig.stack.live_r, args.warmup_seconds)
+            memory.start()  # its samples stop before the sessions end: an idle end is not the soak
+            threading.Timer(args.warmup_seconds + args.minutes * 60 - 1.0, memory.stopped.set).start()
+            reports, seconds = rig.run(n, frames, args.warmup_seconds + args.minutes * 60)
             memory.stopped.set()
             memory.join()
-            memory.sample()
-            result["soak"] = {**combined(reports, seconds), "duration_s_requested": args.minutes * 60,
+            result["soak"] = {**combined(reports, seconds),
+                              "duration_s_requested": args.warmup_seconds + args.minutes * 60,
+                              "memory_window_s": args.minutes * 60,
                               "per_session": [session_summary(r) for r in reports],
                               "memory": memory.report(), "cpu": rig.last_cpu}
         finally:
@@ -216,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     result["load_average_1m_at_end"] = round(os.getloadavg()[0], 2)
     result["acceptance"] = {
         "every_session_ge_25_fps": soak["results_per_s_min_session"] >= HOLD_FPS,
-        "memory_growth_le_10pct": all(m["growth"] <= MAX_GROWTH for m in soak["memory"].values()),
+        "memory_growth_le_10pct": all(m["growth"] <= MAX_GROWTH for m in soak["memory"]["processes"].values()),
     }
     path = write_result("soak", result)
     print("soak:", {k: v for k, v in soak.items() if k != "per_session"}, flush=True)

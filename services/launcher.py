@@ -1,7 +1,8 @@
 """`python -m services.launcher` (`make run`): the whole system on one machine.
 
 Starts an embedded redis-server with persistence in MM_DATA_DIR/redis (unless REDIS_URL is
-given), then the gateway, MM_WORKERS workers and the live services (tracking, translation) as
+given) and, when neither REDIS_URL nor LIVE_REDIS_URL is given, a memory-only one for the live
+session streams; then the gateway, MM_WORKERS workers and the live services (tracking, translation) as
 child processes sharing one environment; prints the URL and the development API key; restarts a
 child that dies (with backoff); stops everything in reverse order on Ctrl-C or SIGTERM.
 """
@@ -122,13 +123,17 @@ def main() -> int:
     configure_logging("launcher", settings.log_level)
     workers = int(os.environ.get("MM_WORKERS", "1"))
     settings.data_dir.mkdir(parents=True, exist_ok=True)
-    redis_server = None
+    servers: list[EmbeddedRedis] = []
     env = dict(os.environ)
     if not settings.redis_url:
         port = int(os.environ.get("MM_REDIS_PORT", "0"))
-        redis_server = EmbeddedRedis(settings.redis_dir, port=port).start()
-        env["REDIS_URL"] = redis_server.url
-        log.info("embedded Redis at %s, persistence in %s", redis_server.url, settings.redis_dir)
+        servers.append(EmbeddedRedis(settings.redis_dir, port=port).start())
+        env["REDIS_URL"] = servers[0].url
+        log.info("embedded Redis at %s, persistence in %s", servers[0].url, settings.redis_dir)
+        if not settings.live_redis_url:
+            servers.append(EmbeddedRedis(settings.live_redis_dir, persistent=False).start())
+            env["LIVE_REDIS_URL"] = servers[-1].url
+            log.info("embedded live-bus Redis at %s (memory only)", servers[-1].url)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -144,18 +149,18 @@ def main() -> int:
                     else "API keys: as configured in MM_API_KEYS")
         print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
               f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)
-        redis_backoff = Backoff(base_s=0.5, cap_s=10.0)
+        backoffs = [Backoff(base_s=0.5, cap_s=10.0) for _ in servers]
         while not stop.wait(0.5):
             now = time.monotonic()
-            if redis_server is not None and not restart_redis_if_dead(redis_server, redis_backoff):
+            if not all([restart_redis_if_dead(s, b) for s, b in zip(servers, backoffs, strict=True)]):
                 continue
             for child in children:
                 child.check(now)
     finally:
         for child in reversed(children):
             child.stop()
-        if redis_server:
-            redis_server.stop()
+        for server in reversed(servers):
+            server.stop()
         log.info("stopped")
     return 0
 

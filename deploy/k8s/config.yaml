@@ -8,6 +8,9 @@ data:
   MM_DATA_DIR: /data
   MM_PORT: "8000"
   REDIS_URL: redis://redis:6379/0
+  # Optional: a memory-only Redis for the live session streams (camera frames need no
+  # persistence); unset, they share REDIS_URL.
+  # LIVE_REDIS_URL: redis://redis-live:6379/0
   MM_HEARTBEAT_FILE: /tmp/magicmirror-heartbeat
 ---
 apiVersion: v1

@@ -2,7 +2,8 @@
 
 Used when no REDIS_URL is given: `make run`, the integration tests and single-machine set-ups
 start a real server with append-only-file and snapshot persistence under `<data_dir>/redis`, so
-queued jobs and job state survive a restart of Redis or of the whole system.
+queued jobs and job state survive a restart of Redis or of the whole system; the launcher also
+starts a memory-only one for the live session streams (LIVE_REDIS_URL).
 """
 
 from __future__ import annotations
@@ -48,18 +49,21 @@ def free_port(host: str = "127.0.0.1") -> int:
 
 
 class EmbeddedRedis:
-    """A redis-server child process with AOF + RDB persistence in `data_dir`.
+    """A redis-server child process with AOF + RDB persistence in `data_dir`, or, with
+    persistent=False, memory-only (the live bus: camera frames are worth nothing after a second,
+    and at 4 MB/s per few sessions they would make the AOF rewrite itself every ~15 s).
 
     `start()` returns once the server answers PING; `stop()` asks it to save and shut down, then
     waits (SIGKILL after `stop_timeout_s`). Starting again on the same folder reloads the data.
     """
 
     def __init__(self, data_dir: Path, port: int = 0, host: str = "127.0.0.1",
-                 appendfsync: str = "everysec") -> None:
+                 appendfsync: str = "everysec", persistent: bool = True) -> None:
         self.data_dir = Path(data_dir)
         self.host = host
         self.port = port or free_port(host)
         self.appendfsync = appendfsync
+        self.persistent = persistent
         self.process: subprocess.Popen[bytes] | None = None
 
     @property
@@ -74,12 +78,12 @@ class EmbeddedRedis:
             f"dir {self.data_dir}",
             "protected-mode yes",
             "daemonize no",
-            "appendonly yes",
-            "appendfilename appendonly.aof",
-            f"appendfsync {self.appendfsync}",
-            "dbfilename dump.rdb",
-            "save 60 1",
-            "save 10 1000",
+            *(["appendonly yes",
+               "appendfilename appendonly.aof",
+               f"appendfsync {self.appendfsync}",
+               "dbfilename dump.rdb",
+               "save 60 1",
+               "save 10 1000"] if self.persistent else ["appendonly no", 'save ""']),
             "logfile redis.log",
             "loglevel notice",
             "",

@@ -1,5 +1,5 @@
-"""The process loop both live services share: connect to Redis, run a runtime.Instance for
-one Role until SIGTERM/SIGINT."""
+"""The process loop both live services share: connect to the live bus's Redis (LIVE_REDIS_URL,
+else REDIS_URL), run a runtime.Instance for one Role until SIGTERM/SIGINT."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from services.tracking.settings import LiveServiceSettings
 
 
 def serve(role: Role, settings: LiveServiceSettings) -> int:
-    url = settings.require_redis_url()
+    url = settings.require_live_redis_url()
     wait_for_redis(url)
     r = connect(url, decode_responses=False)  # payloads are protobuf bytes
     instance = Instance(r, role, settings.max_sessions, LeaseTiming(lease_s=settings.lease_s),

@@ -25,6 +25,11 @@ class CommonSettings(BaseSettings):
     data_dir: Path = Field(Path("var/data"), description="artifacts, uploads, embedded Redis files")
     redis_url: str | None = Field(None, validation_alias="REDIS_URL",
                                   description="external Redis; unset: the launcher embeds one")
+    live_redis_url: str | None = Field(
+        None, validation_alias="LIVE_REDIS_URL",
+        description="Redis for the live session streams (camera frames, results: ephemeral, so "
+                    "they stay out of the job store's persistence); unset: REDIS_URL, or with "
+                    "neither set the launcher embeds a memory-only one")
     log_level: str = "INFO"
     queue_name: str = "static"
     visibility_timeout_s: float = Field(30.0, description="a silent worker's job is reclaimed after this")
@@ -39,10 +44,18 @@ class CommonSettings(BaseSettings):
     def redis_dir(self) -> Path:
         return self.data_dir / "redis"
 
+    @property
+    def live_redis_dir(self) -> Path:
+        """The memory-only live-bus Redis's folder: its config and log, no data."""
+        return self.data_dir / "redis-live"
+
     def require_redis_url(self) -> str:
         if not self.redis_url:
             raise RuntimeError("REDIS_URL is not set (start the services with `python -m services.launcher`)")
         return self.redis_url
+
+    def require_live_redis_url(self) -> str:
+        return self.live_redis_url or self.require_redis_url()
 
 
 class Limits(BaseSettings):

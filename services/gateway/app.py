@@ -30,8 +30,9 @@ def build_services(settings: GatewaySettings) -> Services:
     client = connect(settings.require_redis_url())
     aclient = aioredis.from_url(settings.require_redis_url(), decode_responses=True,
                                 socket_connect_timeout=2.0)
+    live = connect(settings.live_redis_url) if settings.live_redis_url else client
     return Services(
-        settings=settings, redis=client, aredis=aclient,
+        settings=settings, redis=client, live_redis=live, aredis=aclient,
         queue=JobQueue(client, settings.queue_name, settings.visibility_timeout_s),
         avatars=AvatarStore(client), storage=LocalStorage(settings.storage_dir),
         keys=ApiKeys(settings.key_map()),
@@ -102,6 +103,8 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
         log.info("gateway ready on http://%s:%d (data in %s)", settings.host, settings.port, settings.data_dir)
         yield
         app.state.services.redis.close()
+        if app.state.services.live_redis is not app.state.services.redis:
+            app.state.services.live_redis.close()
         await app.state.services.aredis.aclose()
 
     app = FastAPI(title="Magic Mirror", version="0.1.0", lifespan=lifespan,

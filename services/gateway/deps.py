@@ -24,6 +24,7 @@ class Services:
 
     settings: GatewaySettings
     redis: redis.Redis
+    live_redis: redis.Redis  # the live bus's (the same client when LIVE_REDIS_URL is unset)
     aredis: aioredis.Redis  # for long waits (server-sent events) that must not hold a thread
     queue: JobQueue
     avatars: AvatarStore

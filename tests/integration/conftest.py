@@ -99,7 +99,8 @@ def http_ok(url: str) -> Callable[[], bool]:
 
 
 def base_env(**extra: str) -> dict[str, str]:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("MM_") and k != "REDIS_URL"}
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith("MM_") and k not in ("REDIS_URL", "LIVE_REDIS_URL")}
     env["PYTHONPATH"] = str(REPO)
     env["PYTHONUNBUFFERED"] = "1"
     env.update(extra)
@@ -118,12 +119,17 @@ def pytest_collection_modifyitems(items):
 
 
 class Stack:
-    """Redis plus any service processes, all sharing one data folder and one environment."""
+    """Redis plus any service processes, all sharing one data folder and one environment.
 
-    def __init__(self, root: Path) -> None:
+    live_redis: the live streams on a second, memory-only Redis (LIVE_REDIS_URL), as the launcher
+    runs them; `live_r` is its client (`r` itself without one)."""
+
+    def __init__(self, root: Path, live_redis: bool = False) -> None:
         self.root = root
         self.redis = EmbeddedRedis(root / "data" / "redis").start()
+        self.live_redis = EmbeddedRedis(root / "data" / "redis-live", persistent=False).start() if live_redis else None
         self.env = base_env(
+            **({"LIVE_REDIS_URL": self.live_redis.url} if self.live_redis else {}),
             REDIS_URL=self.redis.url,
             MM_DATA_DIR=str(root / "data"),
             MM_API_KEYS=",".join(f"{API_KEYS[k]}:{TENANTS[k]}" for k in API_KEYS),
@@ -135,6 +141,7 @@ class Stack:
         self.processes: list[ServiceProcess] = []
         self.port: int | None = None
         self.r = connect(self.redis.url)
+        self.live_r = connect(self.live_redis.url) if self.live_redis else self.r
         self.storage = LocalStorage(root / "data" / "store")
         self._count = 0
 
@@ -174,14 +181,17 @@ class Stack:
             proc.stop()
         self.r.close()
         self.redis.stop()
+        if self.live_redis:
+            self.live_r.close()
+            self.live_redis.stop()
 
 
 @pytest.fixture
 def stack_factory(tmp_path, request):
     stacks: list[Stack] = []
 
-    def make(gateway: bool = True, workers: int = 1, **env: str) -> Stack:
-        stack = Stack(tmp_path / f"stack{len(stacks)}")
+    def make(gateway: bool = True, workers: int = 1, live_redis: bool = False, **env: str) -> Stack:
+        stack = Stack(tmp_path / f"stack{len(stacks)}", live_redis=live_redis)
         stack.env.update(env)
         stacks.append(stack)
         if gateway:

@@ -44,7 +44,12 @@ def test_launcher_starts_everything_prints_url_and_key_and_stops_cleanly(tmp_pat
             lines.append(proc.stdout.readline())
         text = "".join(lines)
         assert f"http://127.0.0.1:{port}" in text and DEV_API_KEY in text
-        assert httpx.get(f"http://127.0.0.1:{port}/readyz").status_code == 200
+        ready = httpx.get(f"http://127.0.0.1:{port}/readyz")
+        assert ready.status_code == 200 and ready.json()["checks"]["live_redis"] == "ok"
+        # the live bus is a second, memory-only server: no AOF, no snapshots
+        live_dir = tmp_path / "data" / "redis-live"
+        assert "appendonly no" in (live_dir / "redis.conf").read_text()
+        assert not (live_dir / "appendonly.aof").exists()
         reply = httpx.get(f"http://127.0.0.1:{port}/v1/avatars", headers={"X-API-Key": DEV_API_KEY})
         assert reply.status_code == 200 and reply.json() == {"avatars": []}
         assert _port_open(redis_port)

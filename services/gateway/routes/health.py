@@ -1,4 +1,5 @@
-"""Liveness (/healthz: the process answers) and readiness (/readyz: Redis and storage usable)."""
+"""Liveness (/healthz: the process answers) and readiness (/readyz: Redis, the live bus's Redis
+when it is a separate one, and storage usable)."""
 
 from __future__ import annotations
 
@@ -20,11 +21,14 @@ def healthz() -> dict:
             responses={503: {"description": "not ready; the body says which part"}})
 def readyz(services: ServicesDep) -> JSONResponse:
     checks: dict[str, str] = {}
-    try:
-        services.redis.ping()
-        checks["redis"] = "ok"
-    except UNAVAILABLE as exc:
-        checks["redis"] = f"unavailable: {exc}"
+    for name, client in (("redis", services.redis), ("live_redis", services.live_redis)):
+        if name == "live_redis" and client is services.redis:
+            continue
+        try:
+            client.ping()
+            checks[name] = "ok"
+        except UNAVAILABLE as exc:
+            checks[name] = f"unavailable: {exc}"
     try:
         services.storage.put_bytes("health/readyz", b"ok")
         checks["storage"] = "ok"

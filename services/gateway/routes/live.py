@@ -103,7 +103,7 @@ async def live_session(websocket: WebSocket, avatar_id: str,
         session_id=uuid.uuid4().hex, avatar_id=avatar_id, tenant=tenant, blendshapes=str(path),
         vertex_encoding=pb.VERTEX_FLOAT16 if vertices == "f16" else pb.VERTEX_FLOAT32,
         translation=settings.translation, created_ms=int(time.time() * 1000))
-    r = aioredis.from_url(services.settings.require_redis_url(), socket_connect_timeout=2.0)
+    r = aioredis.from_url(services.settings.require_live_redis_url(), socket_connect_timeout=2.0)
     bridge = Bridge(r, info, settings.limits(), websocket.send_bytes, _receiver(websocket),
                     no_owner_s=settings.no_owner_s)
     try:

@@ -146,3 +146,26 @@ def test_the_schema_is_served_and_documented(live):
     spec = httpx.get(live.stack.url("/openapi.json")).json()
     assert "/v1/live/proto" in spec["paths"]
     assert "/v1/avatars/{avatar_id}/live" in spec["paths"]["/v1/live/proto"]["get"]["description"]
+
+
+def test_frames_stay_on_the_live_bus_and_out_of_the_job_store_aof(stack_factory, video_frames):
+    """With LIVE_REDIS_URL (as the launcher sets it) the session streams go to the memory-only
+    Redis: the persistent one sees no frame, and its append-only file does not grow with them."""
+    from tests.integration.live.conftest import LiveStack
+
+    live = LiveStack(stack_factory(workers=0, live_redis=True))
+    live.start_tracking()
+    aof = live.stack.root / "data" / "redis" / "appendonly.aof"
+    before = aof.stat().st_size
+    frames = video_frames[:60]
+    report = live.run(live.ws_url(live.avatar()), frames, fps=30)
+    assert len(report.results) >= 10, (report.errors, live.stack.logs())
+
+    def xadds(client) -> int:
+        return int(client.info("commandstats").get("cmdstat_xadd", {}).get("calls", 0))
+
+    assert xadds(live.stack.live_r) >= len(frames)
+    assert xadds(live.stack.r) == 0
+    sent = sum(len(jpeg) for jpeg, _, _ in frames)
+    assert aof.stat().st_size - before < 0.05 * sent, (aof.stat().st_size - before, sent)
+    assert not (live.stack.root / "data" / "redis-live" / "appendonly.aof").exists()

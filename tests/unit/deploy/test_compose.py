@@ -14,6 +14,7 @@ from services.launcher import LIVE_SERVICES
 
 REPO = Path(__file__).resolve().parents[3]
 COMPOSE = yaml.safe_load((REPO / "docker-compose.yml").read_text())
+REDIS = ("redis", "redis-live")
 
 
 def _env_names(settings_cls) -> set[str]:
@@ -26,7 +27,7 @@ def _env_names(settings_cls) -> set[str]:
 
 
 def test_compose_runs_every_service_the_launcher_runs():
-    commands = {name: svc.get("command") for name, svc in COMPOSE["services"].items() if name != "redis"}
+    commands = {name: svc.get("command") for name, svc in COMPOSE["services"].items() if name not in REDIS}
     modules = {cmd[-1] for cmd in commands.values()}
     assert modules == {"services.gateway", "services.worker", *LIVE_SERVICES}
     for cmd in commands.values():
@@ -38,11 +39,12 @@ def test_compose_variables_are_settings_the_services_read():
     known = (_env_names(GatewaySettings) | _env_names(WorkerSettings) | _env_names(CommonSettings)
              | _env_names(Settings) | {"MM_API_KEYS"})
     for name, svc in COMPOSE["services"].items():
-        if name == "redis":
+        if name in REDIS:
             continue
         for var in svc["environment"]:
             assert var in known, f"{name} sets {var}, which no settings class reads"
         assert svc["environment"]["REDIS_URL"].startswith("redis://redis:")
+        assert svc["environment"]["LIVE_REDIS_URL"].startswith("redis://redis-live:")
 
 
 def test_gateway_port_matches_settings_and_is_published():
@@ -53,6 +55,8 @@ def test_gateway_port_matches_settings_and_is_published():
     assert gateway["environment"]["MM_HOST"] == "0.0.0.0"
 
 
-def test_redis_persists():
+def test_redis_persists_and_the_live_bus_does_not():
     cmd = " ".join(COMPOSE["services"]["redis"]["command"])
     assert re.search(r"--appendonly\s+yes", cmd)
+    live = COMPOSE["services"]["redis-live"]["command"]
+    assert live[live.index("--appendonly") + 1] == "no" and live[live.index("--save") + 1] == ""
