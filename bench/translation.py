@@ -222,7 +222,7 @@ def ict_timing(runs: int) -> dict:
 
     from magicmirror.assets.packs import ict_pack_path, ict_source_path
     from magicmirror.facemodel import load_face_model
-    from magicmirror.translation.export import export_models
+    from magicmirror.translation.export import EncoderG, export_models
     from magicmirror.translation.hierarchy import build_hierarchy
     from magicmirror.translation.networks import LatentMap
     from magicmirror.translation.training import TrainConfig, train_vae
@@ -255,11 +255,16 @@ def ict_timing(runs: int) -> dict:
         sizes_mb = {p.name: p.stat().st_size / 2**20 for p in sorted(weights.glob("*.onnx"))}
         kernels = {"encoder_g": _kernel_ms(weights / "encoder_g.onnx", {"vertices": seq[1:2]}),
                    "decoder": _kernel_ms(weights / "decoder.onnx", {"code": code})}
+        with torch.no_grad():
+            code_t, residual_t = EncoderG(vae_x, g)(torch.from_numpy(seq))
+            ref = (vae_y.decode(code_t) + residual_t).numpy()
+        onnx_vs_torch = float(np.abs(Translator.create("ict", weights, threads=1).translate_batch(seq) - ref).max())
     hierarchy = build_hierarchy(model.neutral, model.triangles)
     detail = {"vertices": model.n_vertices, "pooling_sizes": list(hierarchy.sizes),
               "proxy_level": hierarchy.proxy_level(cfg.proxy_max_vertices),
               "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "onnx_mb": sizes_mb,
               "kernel_ms_per_run": kernels, "frames_cycled": len(seq), "runs": runs,
+              "onnx_vs_pytorch_max_abs_cm": onnx_vs_torch,
               "load_average_1min": os.getloadavg()[0],
               "note": "untrained weights (timing only): the graphs of `magicmirror train --face-model ict`"}
     return {"ict_untrained_ms_median_1thread": ms, "ict_untrained": detail}
