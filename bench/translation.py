@@ -11,7 +11,8 @@
 - ablations with short trainings on the trained VAEs (no L_ang, no L_pair, shape-space CycleGAN)
   and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
 - ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
-`--ict-timing` times instead the per-frame translation of the ICT pack's architecture (9,409
+`--face-model ict` scores instead a trained pack's weights from the cache (ours and both
+baselines, time) -> translation_quality_ict.json. `--ict-timing` times instead the per-frame translation of the ICT pack's architecture (9,409
 vertices, five poolings) with untrained networks: the cost depends on the graphs' sizes, not on the
 weights' values. It adds timing.ict_* to the existing JSON and skips, with the reason, without the pack.
 "Ours" is scored exactly as served: each person's neutral face anchors the codes (a session's b0;
@@ -270,6 +271,55 @@ def ict_timing(runs: int) -> dict:
     return {"ict_untrained_ms_median_1thread": ms, "ict_untrained": detail}
 
 
+def pack_quality(name: str, weights: Path | None, runs: int) -> int:
+    """Trained weights of another pack (e.g. `magicmirror train --face-model ict`, in the cache):
+    ours and both baselines on its held-out generated identities, and the trained graph's time
+    -> bench/results/translation_quality_<name>.json. The training data come from the cache the
+    training filled (the same DataConfig), so nothing is generated twice."""
+    from magicmirror.cli.train import cached_data, resolve_face_model
+    from magicmirror.settings import get_settings
+    from magicmirror.translation.serving import weights_dir_for
+
+    cache = get_settings().cache_dir
+    weights = weights or weights_dir_for(name, cache)
+    if not (weights / "meta.json").is_file():
+        print(f"skipped: no trained {name} weights in {weights} (run `magicmirror train --face-model {name}`)")
+        return 0
+    model = resolve_face_model(name)
+    meta = json.loads((weights / "meta.json").read_text())
+    test = cached_data(model, DataConfig(**meta["data"]), cache).regular_test
+    ident = _identity_net(weights)
+    translator = Translator.create(name, weights)
+    x = test.vertices
+    rows = [score("ours (VAE-CycleGAN)", x, translate_people(translator, test), model, test, ident)]
+    gain = max(1.5, rows[0]["exaggeration"])
+    rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
+    idx, w = lmk.landmark_gather(model.triangles, model.landmark_triangles, model.landmark_barycentric,
+                                 np.asarray(lmk.EXPRESSION_LANDMARKS))
+    base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
+    rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
+    seq = x[: test.identity.tolist().count(0)]
+    one = Translator.create(name, weights, threads=1, neutral=seq[0])
+    frame = iter(np.resize(np.arange(len(seq)), 10 * runs))
+    timing = {"translate_ms_median_1thread": median_ms(lambda: one.translate(seq[next(frame)]), runs=runs),
+              "load_average_1min": os.getloadavg()[0]}
+    ok = rows[0]
+    result = {"description": f"{name} pack ({model.n_vertices} vertices), trained weights from {weights}; "
+                             f"held-out generated identities ({test.identity.max() + 1} people × "
+                             f"{len(test) // (test.identity.max() + 1)} expressions)",
+              "train_seconds": {k: v for k, v in json.loads((weights / "train_log.json").read_text()).items()
+                                if k.startswith("seconds")} if (weights / "train_log.json").is_file() else None,
+              "methods": rows, "timing": timing,
+              "acceptance": {"identity_within_ge_0.95": ok["identity_within_mean"] >= 0.95,
+                             "identity_across_le_0.7": ok["identity_across_mean"] <= 0.7,
+                             "angle_correlation_ge_0.9": ok["angle_correlation"] >= 0.9,
+                             "exaggeration_ge_1.5": ok["exaggeration"] >= 1.5,
+                             "translate_le_10ms": timing["translate_ms_median_1thread"] <= 10.0}}
+    print(result["acceptance"], timing)
+    print(write_result(f"translation_quality_{name}", result))
+    return 0
+
+
 def _with_ict_timing(runs: int) -> int:
     """Add timing.ict_* to the existing translation_quality.json, leaving every other figure as is."""
     path = RESULTS_DIR / "translation_quality.json"
@@ -291,9 +341,14 @@ def main(argv: list[str] | None = None) -> int:
                     default=[], help="also score a real tracked sequence (builtin avatar + tracking's weights.json)")
     ap.add_argument("--ict-timing", action="store_true",
                     help="only time the ICT architecture (untrained) and add timing.ict_* to the existing JSON")
+    ap.add_argument("--face-model", default="builtin",
+                    help="another pack's trained weights (default: the cache's): quality and time only")
     args = ap.parse_args(argv)
     if args.ict_timing:
         return _with_ict_timing(runs=50 if args.quick else 200)
+    if args.face_model != "builtin":
+        weights = args.weights if args.weights != PACKAGED / "builtin" else None
+        return pack_quality(args.face_model, weights, runs=50 if args.quick else 200)
     model = load_builtin()
     data = generate(model, DataConfig())
     test = data.regular_test

@@ -63,6 +63,28 @@ def angle_loss(theta_out: torch.Tensor, theta_in: torch.Tensor) -> torch.Tensor:
     return (theta_out - theta_in).pow(2).sum(1).mean()
 
 
+def within_identity(x: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """(b, d) rows minus the mean row of their identity label (b,): what varies within a person."""
+    _, inverse = torch.unique(labels, return_inverse=True)
+    sums = torch.zeros(int(inverse.max()) + 1, x.shape[1], dtype=x.dtype).index_add(0, inverse, x)
+    counts = torch.bincount(inverse).to(x.dtype)[:, None]
+    return x - (sums / counts)[inverse]
+
+
+def angle_change_loss(theta_out: torch.Tensor, theta_in: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
+    """Ours: Eq. 19 on the changes of Θ within each identity of the batch, so an expression
+    changes the caricature's eye and mouth angles as it changes the input's (Eq. 19 alone matches
+    the angles themselves, which the identity's exaggeration also moves)."""
+    return angle_loss(within_identity(theta_out, labels), within_identity(theta_in, labels))
+
+
+def off_subspace_loss(codes: torch.Tensor, labels: torch.Tensor, basis: torch.Tensor) -> torch.Tensor:
+    """Ours: the part of the within-identity change of codes (b, d) outside the subspace spanned
+    by basis (d, r) orthonormal: Ȳ's expression subspace, which serving keeps (anchoring)."""
+    d = within_identity(codes, labels)
+    return (d - (d @ basis) @ basis.T).pow(2).sum(1).mean()
+
+
 def cycle_loss(back: torch.Tensor, start: torch.Tensor) -> torch.Tensor:
     """Eq. 18: ‖F(G(x̄)) − x̄‖₁ as a mean over code entries (CycleGAN's L1, so the paper's μ_cyc
     balances it against the adversarial term whatever the latent size)."""

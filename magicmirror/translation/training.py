@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.translation import losses as L
+from magicmirror.translation.anchoring import expression_basis
 from magicmirror.translation.data import DomainSet, TranslationData
 from magicmirror.translation.hierarchy import build_hierarchy
 from magicmirror.translation.landmarks import EXPRESSION_LANDMARKS, landmark_gather
@@ -50,6 +51,12 @@ class TrainConfig:
     mu_ang: float = 5.0
     mu_pair: float = 1.0
     tau: float = 0.5
+    # ours: Eq. 19 on the within-identity changes of Θ (losses.angle_change_loss), and G's
+    # within-identity code changes kept inside Ȳ's expression subspace, which serving's anchoring
+    # keeps (losses.off_subspace_loss). Measured on held-out builtin identities: the
+    # expression-change correlation 0.869 -> 0.915 at (5, 1), 0.938 at (20, 5), identity 0.998.
+    mu_dang: float = 20.0
+    mu_esub: float = 5.0
     use_exp: bool = True
     use_ang: bool = True
     use_pair: bool = True
@@ -188,6 +195,7 @@ def train_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regular: Do
     zx = torch.from_numpy(encode_all(vae_x, regular.vertices))
     zy = torch.from_numpy(encode_all(vae_y, caricature.vertices))
     lx, ly = torch.from_numpy(regular.identity.astype(np.int64)), torch.from_numpy(caricature.identity.astype(np.int64))
+    basis = torch.from_numpy(expression_basis(zy.numpy(), caricature.identity))  # as export_models' serving.npz
     opt_g = torch.optim.Adam(list(g.parameters()) + list(f.parameters()), lr=config.lr, betas=(0.5, 0.999))
     opt_d = torch.optim.Adam(list(disc_x.parameters()) + list(disc_y.parameters()), lr=config.lr,
                              betas=(0.5, 0.999))
@@ -198,7 +206,7 @@ def train_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regular: Do
         sums: dict[str, float] = {}
         for ix, iy in _bar(list(zip(bx, by, strict=False)), f"cyclegan epoch {epoch + 1}/{config.gan_epochs}", config):
             terms = _gan_step(vae_x, vae_y, g, f, disc_x, disc_y, lm, opt_g, opt_d, config,
-                              zx[ix], zy[iy], lx[ix], ly[iy], theta_x[ix], theta_y[iy])
+                              zx[ix], zy[iy], lx[ix], ly[iy], theta_x[ix], theta_y[iy], basis)
             for k, v in terms.items():
                 sums[k] = sums.get(k, 0.0) + v
         log.append({"epoch": epoch + 1, **{k: v / max(1, len(bx)) for k, v in sums.items()}})
@@ -208,7 +216,7 @@ def train_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regular: Do
 
 
 def _gan_step(vae_x, vae_y, g, f, disc_x, disc_y, lm, opt_g, opt_d, config: TrainConfig,
-              zx, zy, lx, ly, theta_x, theta_y) -> dict[str, float]:
+              zx, zy, lx, ly, theta_x, theta_y, basis) -> dict[str, float]:
     gx, fy = g(zx), f(zy)
     mesh_y, mesh_x = vae_y.decode(gx), vae_x.decode(fy)
     terms = {
@@ -216,13 +224,18 @@ def _gan_step(vae_x, vae_y, g, f, disc_x, disc_y, lm, opt_g, opt_d, config: Trai
         "cyc": L.cycle_loss(f(gx), zx) + L.cycle_loss(g(fy), zy),
     }
     if config.use_ang:
-        terms["ang"] = (L.angle_loss(L.polygon_angles(lm(mesh_y)), theta_x)
-                        + L.angle_loss(L.polygon_angles(lm(mesh_x)), theta_y))
+        th_y, th_x = L.polygon_angles(lm(mesh_y)), L.polygon_angles(lm(mesh_x))
+        terms["ang"] = L.angle_loss(th_y, theta_x) + L.angle_loss(th_x, theta_y)
+        if config.mu_dang:
+            terms["dang"] = L.angle_change_loss(th_y, theta_x, lx) + L.angle_change_loss(th_x, theta_y, ly)
+    if config.mu_esub:
+        terms["esub"] = L.off_subspace_loss(gx, lx, basis)
     if config.use_pair:
         terms["pair"] = (L.contrastive_cosine(gx, lx, config.tau)
                          + L.contrastive_cosine(fy, ly, config.tau))
     total = (terms["adv"] + config.mu_cyc * terms["cyc"] + config.mu_ang * terms.get("ang", 0)
-             + config.mu_pair * terms.get("pair", 0))
+             + config.mu_pair * terms.get("pair", 0) + config.mu_dang * terms.get("dang", 0)
+             + config.mu_esub * terms.get("esub", 0))
     opt_g.zero_grad()
     total.backward()
     opt_g.step()
@@ -233,7 +246,7 @@ def _gan_step(vae_x, vae_y, g, f, disc_x, disc_y, lm, opt_g, opt_d, config: Trai
     opt_d.zero_grad()
     d.backward()
     opt_d.step()
-    return {**{k: float(v) for k, v in terms.items()}, "disc": float(d)}
+    return {**{k: float(v.detach()) for k, v in terms.items()}, "disc": float(d.detach())}
 
 
 def train_all(model: FaceModel, data: TranslationData, config: TrainConfig,

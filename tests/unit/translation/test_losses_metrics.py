@@ -49,3 +49,27 @@ def test_metrics_on_constructed_features():
     mean = np.zeros((6, 3))
     v = rng.normal(size=(3, 6, 3))
     assert exaggeration_ratio(v, 1.7 * v, mean) == pytest.approx(1.7)
+
+
+def test_within_identity_changes_ignore_what_a_person_keeps():
+    rng = np.random.default_rng(0)
+    labels = torch.tensor([0, 0, 0, 1, 1, 2, 2, 2])
+    theta_in = torch.from_numpy(rng.normal(size=(8, 6)))
+    offset = torch.from_numpy(rng.normal(size=(3, 6)))[labels]  # a per-person shift: identity
+    d = L.within_identity(theta_in, labels)
+    for k in range(3):
+        assert torch.allclose(d[labels == k].sum(0), torch.zeros(6, dtype=d.dtype), atol=1e-12)
+    assert float(L.angle_change_loss(theta_in + offset, theta_in, labels)) < 1e-20
+    assert float(L.angle_change_loss(1.5 * theta_in, theta_in, labels)) > 0.1
+
+
+def test_off_subspace_loss_is_zero_only_for_changes_inside_the_basis():
+    rng = np.random.default_rng(1)
+    q, _ = np.linalg.qr(rng.normal(size=(10, 10)))
+    basis = torch.from_numpy(q[:, :3])
+    labels = torch.tensor([0, 0, 1, 1, 1])
+    person = torch.from_numpy(rng.normal(size=(2, 10)))[labels]  # anything, per person
+    inside = person + torch.from_numpy(rng.normal(size=(5, 3))) @ basis.T
+    outside = person + torch.from_numpy(rng.normal(size=(5, 2)) @ q[:, 5:7].T)
+    assert float(L.off_subspace_loss(inside, labels, basis)) < 1e-20
+    assert float(L.off_subspace_loss(outside, labels, basis)) > 0.1
