@@ -73,6 +73,20 @@ def score(name: str, inputs: np.ndarray, outputs: np.ndarray, model, test, ident
     return r
 
 
+def ours_and_baselines(translator: Translator, model, test, ident) -> tuple[list[dict], LandmarkLaplacianBaseline]:
+    """Scores of ours (anchored, as served) and of both 6.3 baselines at our exaggeration (at
+    least 1.5×); and the 3D-landmark baseline, for timing."""
+    x = test.vertices
+    rows = [score("ours (VAE-CycleGAN)", x, translate_people(translator, test), model, test, ident)]
+    gain = max(1.5, rows[0]["exaggeration"])
+    rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
+    idx, w = lmk.landmark_gather(model.triangles, model.landmark_triangles, model.landmark_barycentric,
+                                 np.asarray(lmk.EXPRESSION_LANDMARKS))
+    base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
+    rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
+    return rows, base3d
+
+
 def _flipped_fraction(a: np.ndarray, b: np.ndarray, tri: np.ndarray) -> float:
     return float(flipped(a, b, tri).mean())
 
@@ -289,15 +303,8 @@ def pack_quality(name: str, weights: Path | None, runs: int) -> int:
     meta = json.loads((weights / "meta.json").read_text())
     test = cached_data(model, DataConfig(**meta["data"]), cache).regular_test
     ident = _identity_net(weights)
-    translator = Translator.create(name, weights)
     x = test.vertices
-    rows = [score("ours (VAE-CycleGAN)", x, translate_people(translator, test), model, test, ident)]
-    gain = max(1.5, rows[0]["exaggeration"])
-    rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
-    idx, w = lmk.landmark_gather(model.triangles, model.landmark_triangles, model.landmark_barycentric,
-                                 np.asarray(lmk.EXPRESSION_LANDMARKS))
-    base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
-    rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
+    rows, _ = ours_and_baselines(Translator.create(name, weights), model, test, ident)
     seq = x[: test.identity.tolist().count(0)]
     one = Translator.create(name, weights, threads=1, neutral=seq[0])
     frame = iter(np.resize(np.arange(len(seq)), 10 * runs))
@@ -355,14 +362,8 @@ def main(argv: list[str] | None = None) -> int:
     ident = _identity_net(args.weights)
     translator = Translator.create("builtin", args.weights)
     x = test.vertices
-    ours = translate_people(translator, test)
-    rows = [score("ours (VAE-CycleGAN)", x, ours, model, test, ident)]
+    rows, base3d = ours_and_baselines(translator, model, test, ident)
     gain = max(1.5, rows[0]["exaggeration"])
-    rows.append(score("per-frame EDFM", x, edfm(x, model.neutral, gain), model, test, ident))
-    idx, w = lmk.landmark_gather(model.triangles, model.landmark_triangles, model.landmark_barycentric,
-                                 np.asarray(lmk.EXPRESSION_LANDMARKS))
-    base3d = LandmarkLaplacianBaseline(model.neutral, model.triangles, idx, w, gain)
-    rows.append(score("3D-landmark EDFM + Laplacian", x, np.stack([base3d(v) for v in x]), model, test, ident))
     per_frame = score("ours, per-frame codes (paper)", x, translate_people(translator, test, anchored=False),
                       model, test, ident)
     strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translate_people(translator, test, s),
