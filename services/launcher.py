@@ -152,6 +152,7 @@ def main() -> int:
         backoffs = [Backoff(base_s=0.5, cap_s=10.0) for _ in servers]
         while not stop.wait(0.5):
             now = time.monotonic()
+            # a list, not a generator: every server is checked (and restarted) on each tick
             if not all([restart_redis_if_dead(s, b) for s, b in zip(servers, backoffs, strict=True)]):
                 continue
             for child in children:

@@ -21,9 +21,10 @@ def healthz() -> dict:
             responses={503: {"description": "not ready; the body says which part"}})
 def readyz(services: ServicesDep) -> JSONResponse:
     checks: dict[str, str] = {}
-    for name, client in (("redis", services.redis), ("live_redis", services.live_redis)):
-        if name == "live_redis" and client is services.redis:
-            continue
+    clients = {"redis": services.redis}
+    if services.live_redis is not services.redis:
+        clients["live_redis"] = services.live_redis
+    for name, client in clients.items():
         try:
             client.ping()
             checks[name] = "ok"
