@@ -27,7 +27,13 @@ import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
 from magicmirror.infra.proto_gen import live_pb2 as pb  # noqa: E402
-from magicmirror.live.loadgen import SessionReport, encode_video, frame_message, stream  # noqa: E402
+from magicmirror.live.loadgen import (  # noqa: E402
+    SessionReport,
+    encode_video,
+    frame_message,
+    stream,
+    with_ticket,
+)
 from magicmirror.live.wire import decode_vertices  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
@@ -116,7 +122,7 @@ async def sessions(urls: list[str], frames, fps: float) -> list[SessionReport]:
     return await asyncio.gather(*(stream(u, frames, fps) for u in urls))
 
 
-def split_session(stack, url_template: str, clip) -> dict:
+def split_session(stack, make_url, clip) -> dict:
     """One session through a second gateway whose sessions use the translation service."""
     from magicmirror.infra.redis_server import free_port
     from tests.integration.conftest import http_ok
@@ -127,9 +133,8 @@ def split_session(stack, url_template: str, clip) -> dict:
     gateway = stack.start("services.gateway", MM_PORT=str(port), MM_LIVE_TRANSLATION="service",
                           MM_LOG_LEVEL="WARNING")
     gateway.wait_until(http_ok(f"http://127.0.0.1:{port}/readyz"), what="answering /readyz")
-    url = url_template.replace("{port}", str(port))
-    asyncio.run(sessions([url], clip[:30], 30))  # warm the translation instance
-    report = summary(asyncio.run(sessions([url], clip, 30))[0])
+    asyncio.run(sessions([make_url(port)], clip[:30], 30))  # warm the translation instance
+    report = summary(asyncio.run(sessions([make_url(port)], clip, 30))[0])  # a ticket is spent once
     gateway.stop()
     translation.stop()
     return report
@@ -150,16 +155,15 @@ def run_sessions(frames) -> dict:
             tracking = [stack.start("services.tracking", MM_LOG_LEVEL="INFO")]
             tracking[0].wait_log("started")
 
-            def url() -> str:
+            def url(port: int = stack.port) -> str:
                 avatar = make_builtin_avatar(stack.r, stack.storage, TENANTS["a"], AvatarState.ready)
-                return (f"ws://127.0.0.1:{stack.port}/v1/avatars/{avatar.avatar_id}/live"
-                        f"?key={API_KEYS['a']}")
+                return with_ticket(f"ws://127.0.0.1:{port}/v1/avatars/{avatar.avatar_id}/live",
+                                   API_KEYS["a"])
 
             asyncio.run(sessions([url()], clip[:30], 30))  # warm the processes
             out["one_session_30fps"] = summary(asyncio.run(sessions([url()], clip, 30))[0])
             print("1 session:", out["one_session_30fps"], flush=True)
-            out["one_session_30fps_split"] = split_session(stack, url().replace(
-                f":{stack.port}/", ":{port}/"), clip)
+            out["one_session_30fps_split"] = split_session(stack, url, clip)
             print("1 session, translation as a separate service:", out["one_session_30fps_split"],
                   flush=True)
             tracking.append(stack.start("services.tracking", MM_LOG_LEVEL="INFO"))

@@ -33,7 +33,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
-from magicmirror.live.loadgen import SessionReport, encode_video, stream  # noqa: E402
+from magicmirror.live.loadgen import SessionReport, encode_video, stream, with_ticket  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 FPS = 30.0
@@ -149,7 +149,8 @@ class LiveRig:
         out = []
         for _ in range(n):
             avatar = make_builtin_avatar(self.stack.r, self.stack.storage, TENANTS["a"], AvatarState.ready)
-            out.append(f"ws://127.0.0.1:{self.stack.port}/v1/avatars/{avatar.avatar_id}/live?key={API_KEYS['a']}")
+            out.append(with_ticket(f"ws://127.0.0.1:{self.stack.port}/v1/avatars/{avatar.avatar_id}/live",
+                                   API_KEYS["a"]))
         return out
 
     def run(self, n: int, frames, seconds: float) -> tuple[list[SessionReport], float]:

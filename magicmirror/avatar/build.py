@@ -33,6 +33,9 @@ from magicmirror.reconstruction.static_modeling import StaticParams, StaticResul
 
 Progress = Callable[[str, float], None]
 TEXTURE_PNG = "texture.png"
+# Photos longer than this on a side are decoded scaled down: the largest texture is 4096 texels
+# across the whole head, which a 4096-pixel photo already over-samples.
+MAX_PHOTO_SIDE = 4096
 
 
 @dataclass(frozen=True)
@@ -155,7 +158,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
     photos = [Path(p) for p in photos]
     names = [_photo_name(p) for p in photos]
     check_photo_count(names)
-    images = [read_image(p, get_settings().max_image_pixels) for p in photos]
+    images = [read_image(p, get_settings().max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
     warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
     model = load_face_model(options.face_model or default_face_model_name())
 

@@ -15,25 +15,19 @@ from typing import Any
 import redis
 from pydantic import BaseModel, Field
 
-from magicmirror.infra.jobs import KEY_PREFIX, new_id
+from magicmirror.infra.jobs import new_id
+from magicmirror.infra.keys import (  # noqa: F401 - the key names are re-exported
+    InvalidId,
+    avatar_jobs_key,
+    avatar_key,
+    tenant_avatars_key,
+)
 
 
 class AvatarState(StrEnum):
     building = "building"
     ready = "ready"
     failed = "failed"
-
-
-def avatar_key(avatar_id: str) -> str:
-    return f"{KEY_PREFIX}:avatar:{avatar_id}"
-
-
-def avatar_jobs_key(avatar_id: str) -> str:
-    return f"{KEY_PREFIX}:avatar:{avatar_id}:jobs"
-
-
-def tenant_avatars_key(tenant: str) -> str:
-    return f"{KEY_PREFIX}:tenant:{tenant}:avatars"
 
 
 class Avatar(BaseModel):
@@ -78,8 +72,12 @@ class AvatarStore:
         return avatar
 
     def get(self, avatar_id: str, tenant: str | None = None) -> Avatar | None:
-        """The avatar, or None if absent or (when `tenant` is given) owned by another tenant."""
-        fields = self.r.hgetall(avatar_key(avatar_id))
+        """The avatar, or None if absent, not of the id format, or (when `tenant` is given) owned
+        by another tenant."""
+        try:
+            fields = self.r.hgetall(avatar_key(avatar_id))
+        except InvalidId:
+            return None
         if not fields:
             return None
         avatar = Avatar.from_redis(fields)

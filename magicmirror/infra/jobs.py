@@ -16,7 +16,8 @@ from typing import Any
 import redis
 from pydantic import BaseModel, Field
 
-KEY_PREFIX = "mm"
+from magicmirror.infra.keys import KEY_PREFIX, InvalidId, events_key, job_key  # noqa: F401 - re-exported
+
 EVENTS_MAXLEN = 1000  # per job; progress is reported a few dozen times per job
 
 
@@ -33,14 +34,6 @@ class JobState(StrEnum):
 
 def new_id() -> str:
     return uuid.uuid4().hex
-
-
-def job_key(job_id: str) -> str:
-    return f"{KEY_PREFIX}:job:{job_id}"
-
-
-def events_key(job_id: str) -> str:
-    return f"{KEY_PREFIX}:job:{job_id}:events"
 
 
 class Job(BaseModel):
@@ -97,7 +90,11 @@ class JobStore:
         self.r = client
 
     def get(self, job_id: str) -> Job | None:
-        fields = self.r.hgetall(job_key(job_id))
+        """The job, or None when there is none (or `job_id` is not of the id format)."""
+        try:
+            fields = self.r.hgetall(job_key(job_id))
+        except InvalidId:
+            return None
         return Job.from_redis(fields) if fields else None
 
     def save(self, job: Job, pipe: redis.client.Pipeline | None = None) -> None:

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 
 import redis
 
-from magicmirror.infra.jobs import KEY_PREFIX, Job, JobState, JobStore, job_key
+from magicmirror.infra.jobs import Job, JobState, JobStore, job_key
+from magicmirror.infra.keys import queue_key
 
 log = logging.getLogger(__name__)
 GROUP = "workers"
@@ -48,7 +49,7 @@ class JobQueue:
         self.r = client
         self.retention_s = retention_s  # finished jobs and their events expire after this
         self.name = name
-        self.stream = f"{KEY_PREFIX}:queue:{name}"
+        self.stream = queue_key(name)
         self.dead_letter = f"{self.stream}:dead"
         self.visibility_timeout_ms = int(visibility_timeout_s * 1000)
         self.jobs = JobStore(client)

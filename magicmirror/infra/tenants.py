@@ -13,7 +13,7 @@ import time
 
 import redis
 
-from magicmirror.infra.jobs import KEY_PREFIX
+from magicmirror.infra.keys import rate_key
 
 DEV_API_KEY = "mm-dev-key"
 DEV_TENANT = "dev"
@@ -77,7 +77,7 @@ class RateLimiter:
         if self.limit <= 0:
             return True, 0
         window = int(time.time() // self.window_s)
-        name = f"{KEY_PREFIX}:rate:{hashlib.sha256(key_id.encode()).hexdigest()[:16]}:{window}"
+        name = rate_key(hashlib.sha256(key_id.encode()).hexdigest()[:16], window)
         pipe = self.r.pipeline()
         pipe.incr(name)
         pipe.expire(name, self.window_s + 1)

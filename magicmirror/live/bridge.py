@@ -134,7 +134,7 @@ class Bridge:
         key = bus.session_key(self.info.session_id)
         pipe = self.r.pipeline()
         pipe.hset(key, mapping=self.info.to_redis())
-        pipe.expire(key, bus.SESSION_TTL_S)
+        pipe.expire(key, bus.SESSION_HEARTBEAT_TTL_S)
         pipe.sadd(bus.SESSIONS, self.info.session_id)
         await pipe.execute()
 
@@ -143,8 +143,7 @@ class Bridge:
         pipe = self.r.pipeline()
         pipe.srem(bus.SESSIONS, sid)
         pipe.srem(bus.tenant_sessions_key(self.info.tenant), sid)
-        pipe.delete(bus.session_key(sid), bus.lease_key(sid), bus.lease_key(sid, "translation"),
-                    *(bus.stream_key(sid, n) for n in ("in", "tracked", "out")))
+        pipe.delete(*bus.session_keys(sid))
         await pipe.execute()
 
     async def _try_send(self, data: bytes) -> bool:
@@ -206,6 +205,7 @@ class Bridge:
                 for entry in entries:
                     pipe.xadd(stream, {bus.FIELD: entry.SerializeToString()},
                               maxlen=bus.STREAM_MAXLEN, approximate=True)
+                pipe.expire(stream, bus.STREAM_TTL_S)
                 await pipe.execute()
             except UNAVAILABLE:
                 pass  # Redis is down: these are dropped; the watch task sees the outage
@@ -252,7 +252,7 @@ class Bridge:
             await asyncio.sleep(self.watch_s)
             try:
                 pipe = self.r.pipeline(transaction=False)
-                pipe.exists(bus.session_key(sid))
+                pipe.expire(bus.session_key(sid), bus.SESSION_HEARTBEAT_TTL_S)  # the heartbeat
                 for role in roles:
                     pipe.exists(bus.lease_key(sid, role))
                 exists, *held = await pipe.execute()

@@ -24,28 +24,34 @@ from dataclasses import dataclass
 
 import redis
 
-PREFIX = "mm:live"
-SESSIONS = f"{PREFIX}:sessions"
+from magicmirror.infra import keys
+
+PREFIX = keys.LIVE_PREFIX
+SESSIONS = keys.LIVE_SESSIONS
 STREAM_MAXLEN = 32     # entries kept per stream; ~1 s at 30 fps
 SESSION_TTL_S = 3600   # a session's keys vanish an hour after the last write, even if orphaned
+# A gateway keeps its sessions' hashes alive with this TTL, refreshed every watch (0.25 s): a
+# session whose gateway died is gone within it, and its services let go at their next renewal.
+SESSION_HEARTBEAT_TTL_S = 4
+STREAM_TTL_S = 60      # every stream write renews it; a stream no one writes to is dropped
 FIELD = b"m"
 
 
 def session_key(sid: str) -> str:
-    return f"{PREFIX}:session:{sid}"
+    return keys.live_session_key(sid)
 
 
 def tenant_sessions_key(tenant: str) -> str:
-    return f"{PREFIX}:tenant:{tenant}:sessions"
+    return keys.live_tenant_sessions_key(tenant)
 
 
 def lease_key(sid: str, role: str = "tracking") -> str:
-    return f"{PREFIX}:{'lease' if role == 'tracking' else 'tlease'}:{sid}"
+    return keys.live_lease_key(sid, role)
 
 
 def stream_key(sid: str, name: str) -> str:
     """name: 'in', 'tracked' or 'out'."""
-    return f"{PREFIX}:{sid}:{name}"
+    return keys.live_stream_key(sid, name)
 
 
 @dataclass(frozen=True)
@@ -93,9 +99,13 @@ def delete_session(r: redis.Redis, sid: str) -> None:
     """Remove every key of a session; its owners notice on their next lease renewal and stop."""
     pipe = r.pipeline()
     pipe.srem(SESSIONS, sid)
-    pipe.delete(session_key(sid), lease_key(sid), lease_key(sid, "translation"),
-                *(stream_key(sid, n) for n in ("in", "tracked", "out")))
+    pipe.delete(*session_keys(sid))
     pipe.execute()
+
+
+def session_keys(sid: str) -> list[str]:
+    """Every key of one session (hash, leases, streams)."""
+    return keys.live_session_keys(sid)
 
 
 def load_session(r: redis.Redis, sid: str) -> SessionInfo | None:
@@ -113,6 +123,35 @@ def load_checkpoint(r: redis.Redis, sid: str) -> dict[str, float]:
 
 def xadd_capped(r: redis.Redis | redis.client.Pipeline, stream: str, payload: bytes) -> object:
     return r.xadd(stream, {FIELD: payload}, maxlen=STREAM_MAXLEN, approximate=True)
+
+
+# KEYS[1] the session hash, KEYS[2..] streams; ARGV: maxlen, ttl s, n fields, n field/value
+# pairs, then one payload per stream. Nothing is written once the session hash is gone (the
+# gateway deleted the session): a late write would recreate its keys with no expiry, and the
+# recreated hash would keep a dead session's lease renewed and its slot taken.
+_PUBLISH = """
+if redis.call('EXISTS', KEYS[1]) == 0 then return 0 end
+local n = tonumber(ARGV[3])
+for i = 2, #KEYS do
+  redis.call('XADD', KEYS[i], 'MAXLEN', '~', ARGV[1], '*', 'm', ARGV[3 + 2 * n + i - 1])
+  redis.call('EXPIRE', KEYS[i], ARGV[2])
+end
+if n > 0 then
+  redis.call('HSET', KEYS[1], unpack(ARGV, 4, 3 + 2 * n))
+end
+return 1
+"""
+
+
+def publish(r: redis.Redis, sid: str, outputs: list[tuple[str, bytes]],
+            fields: dict[str, str] | None = None) -> bool:
+    """Append each (stream name, payload) and set `fields` on the session hash, atomically and
+    only while the session exists; every stream written gets the session TTL. False: it is gone."""
+    pairs = [str(x) for kv in (fields or {}).items() for x in kv]
+    streams = [stream_key(sid, name) for name, _ in outputs]
+    reply = r.eval(_PUBLISH, 1 + len(streams), session_key(sid), *streams, STREAM_MAXLEN,
+                   STREAM_TTL_S, len(pairs) // 2, *pairs, *(payload for _, payload in outputs))
+    return bool(reply)
 
 
 def read_waiting(r: redis.Redis, stream: str, last_id: bytes | str, block_ms: int,

@@ -3,6 +3,7 @@
 Used by the integration tests and bench/live.py (asyncio, many sessions in one process):
 
     frames = encode_video(path, n=300)                       # [(jpeg bytes, w, h)]
+    url = with_ticket(f"ws://{host}/v1/avatars/{avatar_id}/live", api_key)  # no key in the URL
     report = asyncio.run(stream(url, frames, fps=30))        # SessionReport
     report.results_per_s, report.latency_ms(95), report.dropped
 
@@ -17,11 +18,21 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
+import httpx
 import numpy as np
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
 from magicmirror.infra.proto_gen import live_pb2 as pb
+
+
+def with_ticket(ws_url: str, api_key: str, timeout_s: float = 10.0) -> str:
+    """`ws_url` (ws://host/v1/avatars/<id>/live[?...]) with a fresh one-time ticket for
+    `api_key` from POST /v1/live/tickets, so the key itself never travels in a URL."""
+    base = ws_url.split("/v1/", 1)[0].replace("ws://", "http://", 1).replace("wss://", "https://", 1)
+    reply = httpx.post(f"{base}/v1/live/tickets", headers={"X-API-Key": api_key}, timeout=timeout_s)
+    reply.raise_for_status()
+    return f"{ws_url}{'&' if '?' in ws_url else '?'}ticket={reply.json()['ticket']}"
 
 
 def encode_video(path: str | Path, n: int = 300, quality: int = 80,

@@ -130,7 +130,10 @@ class Instance:
             if now - self._first_seen[sid] < delay or len(self.workers) >= self.max_sessions:
                 continue
             info = bus.load_session(self.r, sid)
-            if info is None or info.ended or not self.role.wants(info):
+            if info is None:  # its hash expired (the gateway that held it died): forget it
+                self.r.srem(bus.SESSIONS, sid)
+                continue
+            if info.ended or not self.role.wants(info):
                 continue
             if self.leases.claim(sid):
                 self._start(info)
@@ -187,23 +190,18 @@ class Instance:
     def _publish(self, sid: str, outputs: list, pipeline) -> None:
         if not outputs:
             return
-        pipe = self.r.pipeline(transaction=False)
-        for name, payload in outputs:
-            bus.xadd_capped(pipe, bus.stream_key(sid, name), payload)
         checkpoint = getattr(pipeline, "checkpoint", None) if pipeline is not None else None
-        if checkpoint is not None:
-            pipe.hset(bus.session_key(sid), mapping=checkpoint())
         try:
-            pipe.execute()
+            if not bus.publish(self.r, sid, outputs, checkpoint() if checkpoint is not None else None):
+                worker = self.workers.get(sid)
+                if worker is not None:  # the gateway deleted the session: stop at once
+                    worker.stop.set()
         except UNAVAILABLE:
             pass  # the result is lost with the connection; the next frame's will get through
 
     def _end(self, sid: str, code: int, reason: str) -> None:
         log.warning("%s: ending session %s: %s", self.id, sid, reason)
         try:
-            pipe = self.r.pipeline(transaction=False)
-            bus.xadd_capped(pipe, bus.stream_key(sid, "out"), error_message(code, reason, fatal=True))
-            pipe.hset(bus.session_key(sid), mapping={"ended": reason})
-            pipe.execute()
+            bus.publish(self.r, sid, [("out", error_message(code, reason, fatal=True))], {"ended": reason})
         except UNAVAILABLE:
             pass

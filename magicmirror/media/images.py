@@ -22,8 +22,13 @@ DEFAULT_MAX_PIXELS = 40_000_000
 _PIL_ERRORS = (OSError, SyntaxError, ValueError, Image.DecompressionBombError, EOFError)
 
 
-def decode_image(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS, name: str = "image") -> np.ndarray:
-    """Encoded image bytes -> (h, w, 3) uint8 RGB; InputError naming `name` and the problem."""
+def decode_image(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS, name: str = "image",
+                 max_side: int | None = None) -> np.ndarray:
+    """Encoded image bytes -> (h, w, 3) uint8 RGB; InputError naming `name` and the problem.
+
+    With `max_side`, an image longer than that on a side comes out scaled to fit it, and a JPEG
+    is decoded at 1/2, 1/4 or 1/8 scale to begin with (Pillow's draft), so a 40-Mpx photo costs
+    a few Mpx of memory instead of 120 MB."""
     if not data:
         raise InputError(f"{name}: the file is empty (zero bytes)")
     try:
@@ -47,6 +52,10 @@ def decode_image(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS, name: str = 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+            if max_side is not None and max(w, h) > max_side:
+                img.draft(None, (max_side, max_side))  # JPEG only; a no-op for other formats
+                img.load()
+                img.thumbnail((max_side, max_side))
             img.load()
             img = ImageOps.exif_transpose(img)
     except _PIL_ERRORS as exc:
@@ -54,8 +63,10 @@ def decode_image(data: bytes, max_pixels: int = DEFAULT_MAX_PIXELS, name: str = 
     return to_rgb8(img)
 
 
-def read_image(path: str | Path, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.ndarray:
-    """Image file -> (h, w, 3) uint8 RGB; InputError for a missing, unreadable or unusable file."""
+def read_image(path: str | Path, max_pixels: int = DEFAULT_MAX_PIXELS,
+               max_side: int | None = None) -> np.ndarray:
+    """Image file -> (h, w, 3) uint8 RGB (fit in max_side, see decode_image); InputError for a
+    missing, unreadable or unusable file."""
     path = Path(path)
     try:
         data = path.read_bytes()
@@ -65,7 +76,7 @@ def read_image(path: str | Path, max_pixels: int = DEFAULT_MAX_PIXELS) -> np.nda
         raise InputError(f"{path}: is a directory, not an image") from None
     except OSError as exc:
         raise InputError(f"{path}: cannot be read ({exc.strerror})") from None
-    return decode_image(data, max_pixels=max_pixels, name=str(path))
+    return decode_image(data, max_pixels=max_pixels, name=str(path), max_side=max_side)
 
 
 def is_image(data: bytes) -> bool:

@@ -11,6 +11,10 @@ import numpy as np
 
 from magicmirror.errors import InputError
 
+MAX_FPS = 60.0         # frames per second a video may declare; more is refused, not resampled
+MAX_SECONDS = 60.0     # video length, counted in decoded frames (containers' claims are not trusted)
+ASSUMED_FPS = 30.0     # for a stream that declares no rate (raw MJPEG): its length is frames / 30
+
 
 @dataclass(frozen=True)
 class VideoInfo:
@@ -49,8 +53,51 @@ def open_video(path: str | Path) -> VideoInfo:
         cap.release()
 
 
-def iter_frames(path: str | Path) -> Iterator[tuple[int, float, np.ndarray]]:
-    """Yield (index, time_s, (h, w, 3) uint8 RGB) until the first frame that does not decode.
+def frame_cap(fps: float, max_seconds: float = MAX_SECONDS, max_fps: float = MAX_FPS) -> int:
+    """Most frames a video of `fps` may have: min(fps, max_fps) x max_seconds (fps 0: assumed)."""
+    rate = fps if fps > 0 else ASSUMED_FPS
+    return int(min(rate, max_fps) * max_seconds + 0.5)
+
+
+def check_rate(info: VideoInfo, name: str, max_fps: float = MAX_FPS) -> None:
+    """InputError for a declared frame rate over max_fps (a 2000-fps file is 1 s of 2000 frames)."""
+    if info.fps > max_fps:
+        raise InputError(f"{name}: {info.fps:g} frames per second is over the limit of "
+                         f"{max_fps:g}; re-encode it at {max_fps:g} fps or less")
+
+
+def count_frames(path: str | Path, max_frames: int) -> int:
+    """Frames that decode (grabbed, not converted), counting stops at max_frames + 1, so a
+    stream that lies about its length costs at most that many grabs."""
+    cap = _capture(Path(path))
+    try:
+        count = 0
+        while count <= max_frames and cap.grab():
+            count += 1
+        return count
+    finally:
+        cap.release()
+
+
+def probe_video(path: str | Path, max_seconds: float = MAX_SECONDS, max_fps: float = MAX_FPS,
+                name: str | None = None) -> VideoInfo:
+    """open_video, then the rate checked and the frames counted while decoding: InputError for
+    over max_fps or over max_seconds (frames / fps). The returned frame_count is the counted one."""
+    info = open_video(path)
+    name = name or str(path)
+    check_rate(info, name, max_fps)
+    cap = frame_cap(info.fps, max_seconds, max_fps)
+    frames = count_frames(path, cap)
+    if frames > cap:
+        raise InputError(f"{name}: longer than {max_seconds:g} s (over {cap} frames at "
+                         f"{info.fps if info.fps > 0 else ASSUMED_FPS:g} fps); trim it")
+    return VideoInfo(fps=info.fps, frame_count=frames, width=info.width, height=info.height)
+
+
+def iter_frames(path: str | Path, max_frames: int | None = None
+                ) -> Iterator[tuple[int, float, np.ndarray]]:
+    """Yield (index, time_s, (h, w, 3) uint8 RGB) until the first frame that does not decode;
+    InputError when a frame past `max_frames` decodes (the length is counted, not believed).
 
     time_s is index / fps (0-based), or the container's timestamp where fps is unknown.
     """
@@ -63,6 +110,8 @@ def iter_frames(path: str | Path) -> Iterator[tuple[int, float, np.ndarray]]:
             ok, frame = cap.read()
             if not ok or frame is None:
                 return
+            if max_frames is not None and index >= max_frames:
+                raise InputError(f"{path.name}: more than {max_frames} frames; trim it")
             t = index / info.fps if info.fps > 0 else cap.get(cv2.CAP_PROP_POS_MSEC) / 1e3
             yield index, float(t), cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
             index += 1

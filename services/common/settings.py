@@ -71,6 +71,8 @@ class Limits(BaseSettings):
     max_video_seconds: float = 60.0
     max_video_pixels: int = 1920 * 1088
     requests_per_minute: int = 600
+    auth_failures_per_minute: int = Field(20, description="failed key checks per client address "
+                                          "before 429 (0: unlimited)")
 
 
 class GatewaySettings(CommonSettings):

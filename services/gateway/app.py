@@ -20,6 +20,7 @@ from services.gateway.deps import Services
 from services.gateway.errors import install_error_handlers
 from services.gateway.routes import animation, avatars, health, jobs, metrics, photos, videos
 from services.gateway.schemas import MAX_TAKE_BYTES
+from services.gateway.security import AuthFirst, AuthThrottle, SecurityHeaders
 from services.gateway.uploads import BodyLimit
 
 log = logging.getLogger("services.gateway")
@@ -80,6 +81,7 @@ ready yet, 413 too large or too many, 422 unusable input, 429 rate limit (see `R
 | video length | {lim.max_video_seconds:g} s |
 | pixels per video frame | {lim.max_video_pixels:,} |
 | requests per minute per key | {lim.requests_per_minute or "unlimited"} |
+| failed API-key checks per minute per client address | {lim.auth_failures_per_minute or "unlimited"} |
 
 Jobs report `state` (queued, running, done, failed), `stage` and `progress`; follow them with
 `GET /v1/jobs/{{id}}/events` (server-sent events, resumable with `Last-Event-ID`)."""
@@ -114,6 +116,9 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
     install_error_handlers(app)
     app.middleware("http")(app.state.metrics.middleware)
     app.add_middleware(BodyLimit, limit_for=body_limit_for(settings))
+    app.state.auth_throttle = AuthThrottle(settings.limits.auth_failures_per_minute, 60.0)
+    app.add_middleware(AuthFirst)  # outside BodyLimit: a refused request's body is never read
+    app.add_middleware(SecurityHeaders)  # outermost: on every answer, refusals included
     for module in (health, metrics, avatars, animation, videos, photos, jobs):
         app.include_router(module.router)
     include_live_routes(app)

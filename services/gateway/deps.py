@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import threading
+from dataclasses import dataclass, field
 from typing import Annotated
 
 import redis
@@ -16,6 +17,7 @@ from magicmirror.infra.storage import LocalStorage
 from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.errors import RateLimited, Unauthorized
+from services.gateway.security import client_address, key_refusal
 
 
 @dataclass
@@ -31,6 +33,9 @@ class Services:
     storage: LocalStorage
     keys: ApiKeys
     rate: RateLimiter
+    # The memory budget of image checks: at most this many photos decode at once, whatever the
+    # number of concurrent requests (each decode is at most VALIDATION_SIDE² pixels for a JPEG).
+    decode_slots: threading.BoundedSemaphore = field(default_factory=lambda: threading.BoundedSemaphore(2))
 
 
 def get_services(request: Request) -> Services:
@@ -41,14 +46,16 @@ api_key_header = APIKeyHeader(name="X-API-Key", auto_error=False,
                               description="Your API key; each key belongs to one tenant.")
 
 
-def get_tenant(services: Annotated[Services, Depends(get_services)],
+def get_tenant(request: Request, services: Annotated[Services, Depends(get_services)],
                api_key: Annotated[str | None, Depends(api_key_header)]) -> str:
-    """The caller's tenant (401 without a valid key; 429 over the per-key request rate)."""
-    if not api_key:
-        raise Unauthorized("missing API key: send it in the X-API-Key header")
+    """The caller's tenant (401 without a valid key; 429 after too many failed keys from the
+    client's address, or over the per-key request rate)."""
+    refusal = key_refusal(services.keys, request.app.state.auth_throttle,
+                          client_address(request.scope), api_key)
+    if refusal is not None:
+        status, detail, headers = refusal
+        raise (Unauthorized(detail) if status == 401 else RateLimited(detail, headers=headers))
     tenant = services.keys.tenant_for(api_key)
-    if tenant is None:
-        raise Unauthorized("unknown API key: check the X-API-Key header")
     allowed, reset_s = services.rate.hit(api_key)
     if not allowed:
         raise RateLimited(

@@ -98,3 +98,10 @@ class TakeIn(BaseModel):
     strength: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
         1.0, description="caricature exaggeration, as the live slider's: regular + strength × "
                          "(caricature − regular) for the rig's shape and targets; 1 is caricature.glb")
+
+
+class LiveTicket(BaseModel):
+    """Opens one live WebSocket: `/v1/avatars/{id}/live?ticket=<ticket>`, once, within expires_in_s."""
+
+    ticket: str = Field(description="32 hex characters; spent by the first WebSocket that uses it")
+    expires_in_s: int

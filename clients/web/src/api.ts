@@ -145,10 +145,13 @@ export class Api {
     return `${this.base}/v1/avatars/${encodeURIComponent(avatarId)}/assets/${encodeURIComponent(name)}`;
   }
 
-  liveUrl(avatarId: string, location: { protocol: string; host: string }) {
+  /** The live WebSocket URL with a one-time ticket (POST /v1/live/tickets, key in its header):
+   * browsers cannot set WebSocket headers, and a key in a URL ends up in server and proxy logs. */
+  async liveUrl(avatarId: string, location: { protocol: string; host: string }): Promise<string> {
+    const { ticket } = await this.json<{ ticket: string }>("/v1/live/tickets", { method: "POST" });
     const scheme = location.protocol === "https:" ? "wss:" : "ws:";
     const host = this.base ? new URL(this.base).host : location.host;
-    return `${scheme}//${host}/v1/avatars/${encodeURIComponent(avatarId)}/live?key=${encodeURIComponent(this.key)}`;
+    return `${scheme}//${host}/v1/avatars/${encodeURIComponent(avatarId)}/live?ticket=${encodeURIComponent(ticket)}`;
   }
 
   /** Polls a job until done or failed, reporting each change; rejects with the job's error. */

@@ -226,8 +226,14 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   } catch (e) {
     return say(`Could not load the avatar: ${explain(e)}`, true);
   }
+  let url: string;
+  try {
+    url = await api.liveUrl(id, location);
+  } catch (e) {
+    return say(`Could not start the live session: ${explain(e)}`, true);
+  }
   liveAvatar = id;
-  live = new LiveSession(api.liveUrl(id, location), webcam, {
+  live = new LiveSession(url, webcam, {
     onStart: (n) => { names = n; say("Live."); live?.control(Number(strength.value), caricature.checked); },
     onResult: (r, verts) => {
       if (!r.lost) viewer?.update(verts, r.rotation);

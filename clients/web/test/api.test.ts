@@ -29,9 +29,15 @@ describe("Api", () => {
     expect(err).toBeInstanceOf(ApiError);
     expect(err.message).toMatch(/unreachable/);
   });
-  it("builds the live URL with the key for browsers that cannot set WS headers", () => {
-    const api = new Api("se cret");
-    expect(api.liveUrl("av1", { protocol: "http:", host: "localhost:8000" }))
-      .toBe("ws://localhost:8000/v1/avatars/av1/live?key=se%20cret");
+  it("builds the live URL with a one-time ticket, never the key", async () => {
+    let seen = { url: "", method: "", key: "" };
+    const api = new Api("se cret", "", (async (u: RequestInfo | URL, init?: RequestInit) => {
+      seen = { url: String(u), method: init?.method ?? "", key: new Headers(init?.headers).get("X-API-Key") ?? "" };
+      return new Response(JSON.stringify({ ticket: "0123abcd", expires_in_s: 30 }));
+    }) as typeof fetch);
+    const url = await api.liveUrl("av1", { protocol: "http:", host: "localhost:8000" });
+    expect(url).toBe("ws://localhost:8000/v1/avatars/av1/live?ticket=0123abcd");
+    expect(url).not.toContain("cret");
+    expect(seen).toEqual({ url: "/v1/live/tickets", method: "POST", key: "se cret" });
   });
 });

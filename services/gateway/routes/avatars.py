@@ -21,6 +21,9 @@ from services.gateway.uploads import read_upload, safe_suffix
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 
 TEXTURE_SIZES = (256, 512, 1024, 2048, 4096)
+# The gateway only checks that a photo decodes and is big enough: it decodes at most this long a
+# side (a 40-Mpx JPEG at 1/8 scale), the worker decodes what the build uses.
+VALIDATION_SIDE = 1024
 
 
 def avatar_prefix(avatar_id: str) -> str:
@@ -70,7 +73,8 @@ def _validated_reference(services: ServicesDep, style: str, reference: UploadFil
     limits = services.settings.limits
     name = f"reference ({reference.filename or 'unnamed'})"
     data = read_upload(reference, limits.max_photo_bytes, name)
-    decode_image(data, max_pixels=limits.max_photo_pixels, name=name)
+    with services.decode_slots:
+        decode_image(data, max_pixels=limits.max_photo_pixels, name=name, max_side=VALIDATION_SIDE)
     return f"reference{safe_suffix(reference.filename, '.img')}", data
 
 
@@ -86,7 +90,9 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
     for i, upload in enumerate(photos):
         name = f"photo {i + 1} ({upload.filename or 'unnamed'})"
         data = read_upload(upload, limits.max_photo_bytes, name)
-        image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name)
+        with services.decode_slots:
+            image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name,
+                                 max_side=VALIDATION_SIDE)
         if min(image.shape[:2]) < 64:
             raise Unprocessable(f"{name}: {image.shape[1]}x{image.shape[0]} pixels is too small; "
                                 "send photos at least 64 pixels on each side")

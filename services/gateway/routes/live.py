@@ -1,7 +1,9 @@
 """WS /v1/avatars/{avatar_id}/live: a live session (protobuf messages of proto/magicmirror/v1/live.proto).
 
-The API key comes in the X-API-Key header or, since browsers cannot set WebSocket headers, the
-`key` query parameter. Refusals (no/unknown key, unknown or another tenant's avatar, an avatar
+The API key comes in the X-API-Key header or, since browsers cannot set WebSocket headers, as a
+one-time ticket (`?ticket=`, from POST /v1/live/tickets with the key in its header; valid for
+TICKET_TTL_S and spent on first use), so that no key is ever in a URL, where uvicorn and proxies
+log it. Refusals (no/unknown key, unknown or another tenant's avatar, an avatar
 still building or failed, too many sessions) are sent as one fatal Error message, then the socket
 closes with a 4xxx code mirroring HTTP (4401, 4404, 4409, 4429). The per-session work is magicmirror.live.bridge.
 """
@@ -19,11 +21,15 @@ from fastapi.responses import PlainTextResponse
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from magicmirror.infra import keys
 from magicmirror.infra.avatars import AvatarState
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import bus
 from magicmirror.live.bridge import Bridge
 from magicmirror.live.wire import Limits, error_message
+from services.gateway.deps import ServicesDep, TenantDep
+from services.gateway.schemas import LiveTicket
+from services.gateway.security import client_address, key_refusal
 
 router = APIRouter(tags=["live"])
 
@@ -39,7 +45,9 @@ class LiveGatewaySettings(BaseSettings):
     translation: str = Field("inline", description="inline: tracking translates; service: the "
                              "translation service does (see docs/architecture-live.md)")
     no_owner_s: float = Field(3.0, description="end a session no service has held for this long")
-    max_sessions_per_tenant: int = Field(8, description="open live sessions one tenant may hold")
+    # Half of one tracking instance's 8: a tenant at its cap leaves room for another tenant.
+    max_sessions_per_tenant: int = Field(4, description="open live sessions one tenant may hold; "
+                                         "keep it below the tracking services' total capacity")
 
     def limits(self) -> Limits:
         return Limits(self.max_message_bytes, self.max_width, self.max_height)
@@ -61,7 +69,8 @@ PROTO_FILE = Path(__file__).resolve().parents[3] / "proto/magicmirror/v1/live.pr
 @router.get("/v1/live/proto", response_class=PlainTextResponse,
             summary="The live WebSocket's message schema (protobuf)",
             description=(
-                "WebSocket `/v1/avatars/{avatar_id}/live?key=API_KEY[&vertices=f16|f32]` (OpenAPI "
+                "WebSocket `/v1/avatars/{avatar_id}/live?ticket=TICKET[&vertices=f16|f32]` (the "
+                "ticket from `POST /v1/live/tickets`, or the key in an `X-API-Key` header; OpenAPI "
                 "cannot describe WebSockets, so it is documented here). Each binary message the "
                 "client sends is a `ClientMessage` (a `LiveFrame`: JPEG/WebP bytes, width, height, "
                 "seq, capture time; or a `LiveControl`: mode, strength); each message it receives is "
@@ -74,18 +83,59 @@ def live_proto() -> str:
     return PROTO_FILE.read_text()
 
 
+TICKET_TTL_S = 30
+
+
+@router.post("/v1/live/tickets", response_model=LiveTicket, responses={401: {}, 429: {}},
+             summary="A one-time ticket that opens one live WebSocket (browsers cannot send headers)")
+def create_live_ticket(services: ServicesDep, tenant: TenantDep) -> LiveTicket:
+    ticket = uuid.uuid4().hex
+    services.redis.set(keys.live_ticket_key(ticket), tenant, ex=TICKET_TTL_S)
+    return LiveTicket(ticket=ticket, expires_in_s=TICKET_TTL_S)
+
+
+async def _spend_ticket(services, ticket: str) -> str | None:
+    """The ticket's tenant, deleting it (one use); None for an unknown, spent or expired one."""
+    if not keys.is_id(ticket):
+        return None
+    pipe = services.aredis.pipeline(transaction=True)  # GET + DEL in one MULTI: one use only
+    pipe.get(keys.live_ticket_key(ticket))
+    pipe.delete(keys.live_ticket_key(ticket))
+    tenant, _ = await pipe.execute()
+    return tenant
+
+
+async def _session_tenant(websocket: WebSocket, ticket: str | None) -> tuple[str | None, str]:
+    """(tenant, why not) from the X-API-Key header or the ticket; failures are throttled per
+    client address like the HTTP routes' (see services.gateway.security)."""
+    state = websocket.app.state
+    api_key = websocket.headers.get("x-api-key")
+    address = client_address(websocket.scope)
+    if api_key or not ticket:
+        refusal = key_refusal(state.services.keys, state.auth_throttle, address, api_key)
+        if refusal is not None:
+            return None, refusal[1].replace("X-API-Key header", "X-API-Key header or ?ticket=")
+        return state.services.keys.tenant_for(api_key), ""
+    wait = state.auth_throttle.retry_after(address)
+    if wait:
+        return None, f"too many failed attempts from {address}; retry in {wait} s"
+    tenant = await _spend_ticket(state.services, ticket)
+    if tenant is None:
+        state.auth_throttle.failed(address)
+        return None, "unknown, used or expired ticket: get a new one from POST /v1/live/tickets"
+    return tenant, ""
+
+
 @router.websocket("/v1/avatars/{avatar_id}/live")
 async def live_session(websocket: WebSocket, avatar_id: str,
-                       key: str | None = Query(None, description="API key (browsers)"),
+                       ticket: str | None = Query(None, description="one-time ticket (browsers)"),
                        vertices: str = Query("f16", pattern="^(f16|f32)$",
                                              description="vertex encoding of results")) -> None:
     services = websocket.app.state.services
     settings = live_settings()
     await websocket.accept()
-    api_key = websocket.headers.get("x-api-key") or key
-    tenant = services.keys.tenant_for(api_key) if api_key else None
+    tenant, why = await _session_tenant(websocket, ticket)
     if tenant is None:
-        why = "unknown API key" if api_key else "missing API key: send X-API-Key or ?key="
         return await _refuse(websocket, pb.Error.BAD_MESSAGE, 4401, why)
     avatar = services.avatars.get(avatar_id, tenant)
     if avatar is None:

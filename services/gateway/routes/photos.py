@@ -25,6 +25,8 @@ async def check(services: ServicesDep, tenant: TenantDep,
     def run() -> dict:
         name = f"photo ({photo.filename or 'unnamed'})"
         data = read_upload(photo, limits.max_photo_bytes, name)
-        return check_photo(decode_image(data, max_pixels=limits.max_photo_pixels, name=name))
+        with services.decode_slots:  # the landmarker finds a face as well at 1280 as at 6000
+            image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name, max_side=1280)
+        return check_photo(image)
 
     return PhotoCheck(**await run_in_threadpool(run))

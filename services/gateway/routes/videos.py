@@ -11,7 +11,7 @@ from fastapi.concurrency import run_in_threadpool
 from magicmirror.errors import InputError
 from magicmirror.infra.avatars import AvatarState
 from magicmirror.infra.jobs import Job
-from magicmirror.media.video import open_video
+from magicmirror.media.video import open_video, probe_video
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
 from services.gateway.routes.avatars import owned_avatar, upload_prefix
@@ -54,10 +54,10 @@ def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: U
         if info.width * info.height > limits.max_video_pixels:
             raise TooLarge(f"{label}: {info.width}x{info.height} is over {limits.max_video_pixels} pixels "
                            "per frame; scale it down (1080p at most)")
-        seconds = info.frame_count / info.fps if info.fps > 0 else 0.0
-        if seconds > limits.max_video_seconds:
-            raise TooLarge(f"{label}: {seconds:.1f} s is longer than the {limits.max_video_seconds:.0f} s "
-                           "limit; trim it")
+        try:  # the length counted while decoding: a raw stream or a forged header declares anything
+            info = probe_video(staging / name, limits.max_video_seconds, name=label)
+        except InputError as exc:
+            raise TooLarge(str(exc)) from None
         prefix = upload_prefix(job.job_id)
         services.storage.publish_folder(staging, prefix)
         job.args = {"video": f"{prefix}/{name}", "avatar_id": avatar_id,

@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from magicmirror.errors import InputError, MagicMirrorError
-from magicmirror.media.video import iter_frames, open_video
+from magicmirror.media.video import check_rate, frame_cap, iter_frames, open_video
 from magicmirror.settings import get_settings
 from services.worker.context import Handler, JobContext
 
@@ -80,13 +80,14 @@ def track_video(path: Path, model, progress) -> Track:
     from magicmirror.tracking import Tracker
 
     info = open_video(path)
+    check_rate(info, path.name)  # the gateway checked too; a job can reach the queue otherwise
     fps = info.fps if info.fps > 0 else 30.0
     face_tracker, tracker = VideoFaceTracker(create_landmarker(threads=1), max_faces=1), Tracker(model)
     state = tracker.new_state()
     camera = default_camera(info.width, info.height)
     out = Track(names=tuple(model.names), fps=fps)
     weights, R, t = np.zeros(len(model.names)), np.eye(3), np.zeros(3)
-    for index, time_s, rgb in iter_frames(path):
+    for index, time_s, rgb in iter_frames(path, max_frames=frame_cap(info.fps)):
         result, state = steps.track_frame(tracker, state, steps.find_landmarks(face_tracker, rgb), camera)
         if not result.lost:
             weights, R, t = result.weights, result.R, result.t

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 
+import httpx
 import pytest
 
 from magicmirror.infra.avatars import AvatarState
@@ -36,9 +37,16 @@ class LiveStack:
         return make_builtin_avatar(self.stack.r, self.stack.storage, TENANTS[tenant], state).avatar_id
 
     def ws_url(self, avatar_id: str, tenant: str | None = "a", **query: str) -> str:
-        q = {**({"key": API_KEYS[tenant]} if tenant else {}), **query}
+        """The session's URL with a fresh one-time ticket of `tenant` (none: no credentials)."""
+        q = {**({"ticket": self.ticket(tenant)} if tenant else {}), **query}
         qs = "&".join(f"{k}={v}" for k, v in q.items())
         return f"ws://127.0.0.1:{self.stack.port}/v1/avatars/{avatar_id}/live" + (f"?{qs}" if qs else "")
+
+    def ticket(self, tenant: str = "a") -> str:
+        reply = httpx.post(f"http://127.0.0.1:{self.stack.port}/v1/live/tickets",
+                           headers={"X-API-Key": API_KEYS[tenant]}, timeout=10)
+        reply.raise_for_status()
+        return reply.json()["ticket"]
 
     def run(self, url: str, frames, fps: float = 30.0, **kw):
         return asyncio.run(stream(url, frames, fps, **kw))

@@ -182,7 +182,7 @@ def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp
     before = _leftovers(client)
     long_video = _tiny_video(tmp_path / "long.mp4", seconds=3.0)
     reply = client.post(url, files={"video": ("long.mp4", long_video, "video/mp4")}, headers=auth())
-    assert reply.status_code == 413 and "3.0 s is longer than the 2 s limit" in reply.json()["detail"]
+    assert reply.status_code == 413 and "longer than 2 s" in reply.json()["detail"]
     reply = client.post(url, files={"video": ("junk.mp4", b"\0" * 5000, "video/mp4")}, headers=auth())
     detail = reply.json()["detail"]
     assert reply.status_code == 422 and detail.startswith("video (junk.mp4): ") and "/" not in detail, detail
