@@ -23,7 +23,6 @@ import httpx
 
 from magicmirror.infra.connection import Backoff
 from magicmirror.infra.redis_server import EmbeddedRedis
-from magicmirror.infra.tenants import DEV_API_KEY
 from services.common.logging import configure_logging
 from services.common.settings import GatewaySettings
 
@@ -120,20 +119,23 @@ def main() -> int:
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    configure_logging("launcher", settings.log_level)
+    os.umask(0o077)  # every file this system writes (and its children's: Redis, services) is private
+    keys = settings.key_map()  # makes the data folder's development key on the first run
+    configure_logging("launcher", settings.log_level, secrets=tuple(keys))
     workers = int(os.environ.get("MM_WORKERS", "1"))
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    settings.data_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+    os.chmod(settings.data_dir, 0o700)
     servers: list[EmbeddedRedis] = []
     env = dict(os.environ)
     if not settings.redis_url:
         port = int(os.environ.get("MM_REDIS_PORT", "0"))
         servers.append(EmbeddedRedis(settings.redis_dir, port=port).start())
         env["REDIS_URL"] = servers[0].url
-        log.info("embedded Redis at %s, persistence in %s", servers[0].url, settings.redis_dir)
+        log.info("embedded Redis on port %d, persistence in %s", servers[0].port, settings.redis_dir)
         if not settings.live_redis_url:
             servers.append(EmbeddedRedis(settings.live_redis_dir, persistent=False).start())
             env["LIVE_REDIS_URL"] = servers[-1].url
-            log.info("embedded live-bus Redis at %s (memory only)", servers[-1].url)
+            log.info("embedded live-bus Redis on port %d (memory only)", servers[-1].port)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
@@ -145,7 +147,8 @@ def main() -> int:
         if not wait_ready(url, children):
             log.error("the gateway did not become ready; see its log above")
             return 1
-        key_line = (f"development API key: {DEV_API_KEY}  (header X-API-Key)" if not settings.api_keys
+        key_line = (f"development API key: {next(iter(keys))}  (header X-API-Key; made for "
+                    f"{settings.data_dir}, kept in {settings.dev_key_path})" if not settings.api_keys
                     else "API keys: as configured in MM_API_KEYS")
         print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
               f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)

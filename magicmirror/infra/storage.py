@@ -21,6 +21,8 @@ import uuid
 from pathlib import Path
 from typing import BinaryIO, Protocol
 
+from magicmirror.infra.private_files import make_private
+
 _KEY = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*(/[A-Za-z0-9][A-Za-z0-9._-]*)*$")
 STAGING = ".staging"
 
@@ -52,12 +54,15 @@ class Storage(Protocol):
 
 class LocalStorage:
     """Artifacts as files under `root`; staging folders under `root/.staging` (same filesystem,
-    so the final rename is atomic)."""
+    so the final rename is atomic). Everything in it is private to its owner: the root and its
+    folders 0700, every file published 0600, whatever the process's umask."""
 
     def __init__(self, root: Path) -> None:
         self.root = Path(root).resolve()
-        self.root.mkdir(parents=True, exist_ok=True)
-        (self.root / STAGING).mkdir(exist_ok=True)
+        self.root.mkdir(parents=True, exist_ok=True, mode=0o700)
+        (self.root / STAGING).mkdir(exist_ok=True, mode=0o700)
+        make_private(self.root)
+        make_private(self.root / STAGING)
 
     def _path(self, key: str) -> Path:
         return self.root / check_key(key)
@@ -65,8 +70,8 @@ class LocalStorage:
     def put_bytes(self, key: str, data: bytes) -> None:
         path = self._path(key)
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=self.root / STAGING, prefix="put-")
+            path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+            fd, tmp = tempfile.mkstemp(dir=self.root / STAGING, prefix="put-")  # 0600
             try:
                 with os.fdopen(fd, "wb") as f:
                     f.write(data)
@@ -124,7 +129,7 @@ class LocalStorage:
                 shutil.rmtree(path, ignore_errors=True)
         path = self.root / STAGING / f"{check_key(owner)}.{attempt}"
         try:
-            path.mkdir(parents=True)
+            path.mkdir(parents=True, mode=0o700)
         except OSError as exc:
             raise StorageError(f"cannot create a staging folder: {exc.strerror or exc}") from exc
         return path
@@ -145,11 +150,12 @@ class LocalStorage:
         target = self._path(prefix.rstrip("/"))
         folder = Path(folder)
         try:
-            for path in folder.rglob("*"):
+            for path in [folder, *folder.rglob("*")]:
+                make_private(path)
                 if path.is_file():
                     with open(path, "rb") as f:
                         os.fsync(f.fileno())
-            target.parent.mkdir(parents=True, exist_ok=True)
+            target.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
             if target.exists():
                 # rename() cannot replace a non-empty folder: swap the old one out, then drop it.
                 old = self.root / STAGING / f"old-{uuid.uuid4().hex}"

@@ -1,22 +1,24 @@
 """API keys mapped to tenants, and a per-key request rate limit kept in Redis.
 
 Keys come from a setting of the form "key1:tenantA,key2:tenantB". In development, when none
-are configured, one well-known development key is accepted (printed by `make run`); outside
-development that default is refused, so a production deployment must configure its own keys.
+are configured, the gateway uses a random key made for its data folder on the first run (see
+services.common.settings; printed by `make run`); there is no built-in key, and outside
+development keys must be configured (the old well-known development key is refused there).
 """
 
 from __future__ import annotations
 
 import hashlib
 import hmac
+import re
 import time
 
 import redis
 
 from magicmirror.infra.keys import rate_key
 
-DEV_API_KEY = "mm-dev-key"
 DEV_TENANT = "dev"
+WELL_KNOWN_KEYS = ("mm-dev-key",)  # shipped as a default by earlier versions: never accepted
 
 
 class KeyConfigError(ValueError):
@@ -24,7 +26,8 @@ class KeyConfigError(ValueError):
 
 
 def parse_api_keys(spec: str | None, env: str = "development") -> dict[str, str]:
-    """{api key: tenant} from "key:tenant,..."; the development key when empty in development."""
+    """{api key: tenant} from "key:tenant,..." ({} when empty in development: the caller adds
+    the data folder's development key)."""
     keys: dict[str, str] = {}
     for item in (spec or "").split(","):
         item = item.strip()
@@ -34,17 +37,17 @@ def parse_api_keys(spec: str | None, env: str = "development") -> dict[str, str]
         key, tenant = key.strip(), tenant.strip()
         if not sep or not key or not tenant:
             raise KeyConfigError(f"MM_API_KEYS entry {item!r} is not of the form key:tenant")
+        if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", tenant):
+            raise KeyConfigError(f"MM_API_KEYS tenant {tenant[:70]!r}: use 1-64 of A-Z a-z 0-9 _ . -")
+        if key in WELL_KNOWN_KEYS:
+            raise KeyConfigError(f"the well-known key {key!r} is refused; choose a random one")
         keys[key] = tenant
     if env != "development":
         if not keys:
             raise KeyConfigError(f"MM_API_KEYS must be set when MM_ENV={env} (only development has a default key)")
-        if DEV_API_KEY in keys:
-            raise KeyConfigError(f"the development key {DEV_API_KEY!r} is refused when MM_ENV={env}")
         short = [t for k, t in keys.items() if len(k) < 16]
         if short:
             raise KeyConfigError(f"API keys for {short} are shorter than 16 characters")
-    elif not keys:
-        keys[DEV_API_KEY] = DEV_TENANT
     return keys
 
 

@@ -2,7 +2,7 @@
 
 Nothing is read at import time: each service calls its cached getter (`gateway_settings()`,
 `worker_settings()`) when it starts, and tests build the classes directly. Unsafe defaults (the
-development API key) are refused unless MM_ENV=development.
+development key, made per data folder) are refused unless MM_ENV=development.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from pathlib import Path
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from magicmirror.infra.tenants import parse_api_keys
+from magicmirror.infra.private_files import private_secret
+from magicmirror.infra.tenants import DEV_TENANT, parse_api_keys
 
 
 class CommonSettings(BaseSettings):
@@ -88,8 +89,18 @@ class GatewaySettings(CommonSettings):
         parse_api_keys(self.api_keys, self.env)  # raises for an unsafe or malformed set
         return self
 
+    @property
+    def dev_key_path(self) -> Path:
+        return self.data_dir / "dev-api-key"
+
     def key_map(self) -> dict[str, str]:
-        return parse_api_keys(self.api_keys, self.env)
+        """{key: tenant}: MM_API_KEYS, or in development without it the data folder's own random
+        key (made, 0600, on the first run; tenant "dev")."""
+        keys = parse_api_keys(self.api_keys, self.env)
+        if not keys:
+            self.data_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
+            keys = {private_secret(self.dev_key_path): DEV_TENANT}
+        return keys
 
 
 class WorkerSettings(CommonSettings):
@@ -97,6 +108,8 @@ class WorkerSettings(CommonSettings):
     poll_block_ms: int = 1000
     heartbeat_s: float | None = Field(None, description="default: a third of the visibility timeout")
     heartbeat_file: Path | None = Field(None, description="touched every loop (liveness probe)")
+    keep_uploads: bool = Field(False, description="keep a job's uploaded photos or video after it "
+                               "succeeds (default: deleted then; MM_KEEP_UPLOADS=1 keeps them)")
 
 
 @lru_cache

@@ -133,6 +133,8 @@ class Worker:
         if beat.lost or not self._finish(lambda: self.queue.complete(claim, result)):
             log.warning("job %s finished here but another worker owns it now", job.job_id)
             return
+        if not self.settings.keep_uploads:  # the faces are personal data: kept no longer than needed
+            self.storage.delete_prefix(f"uploads/{job.job_id}")
         log.info("job %s done in %.2f s", job.job_id, time.monotonic() - started)
 
     def _record_failure(self, ctx: JobContext, handler: Handler, exc: Exception) -> None:

@@ -11,9 +11,10 @@ import sys
 import time
 
 import httpx
+import pytest
+import redis
 
 from magicmirror.infra.redis_server import free_port
-from magicmirror.infra.tenants import DEV_API_KEY
 from tests.integration.conftest import API_KEYS, REPO, base_env
 
 
@@ -22,11 +23,11 @@ def _port_open(port: int) -> bool:
         return sock.connect_ex(("127.0.0.1", port)) == 0
 
 
-def _redis_pid(port: int) -> int | None:
+def _redis_pid(port: int, password: str) -> int | None:
     import redis
 
     try:
-        return int(redis.Redis(port=port, socket_connect_timeout=0.5).info()["process_id"])
+        return int(redis.Redis(port=port, password=password, socket_connect_timeout=0.5).info()["process_id"])
     except (redis.ConnectionError, redis.BusyLoadingError):
         return None
 
@@ -43,24 +44,31 @@ def test_launcher_starts_everything_prints_url_and_key_and_stops_cleanly(tmp_pat
             assert time.monotonic() < deadline and proc.poll() is None, "".join(lines)
             lines.append(proc.stdout.readline())
         text = "".join(lines)
-        assert f"http://127.0.0.1:{port}" in text and DEV_API_KEY in text
+        dev_key = (tmp_path / "data" / "dev-api-key").read_text().strip()  # random, per data folder
+        assert f"http://127.0.0.1:{port}" in text and dev_key in text and len(dev_key) >= 32
+        assert "mm-dev-key" not in text
+        for private in (tmp_path / "data", tmp_path / "data" / "dev-api-key", tmp_path / "data" / "redis"):
+            assert private.stat().st_mode & 0o077 == 0, private
+        password = (tmp_path / "data" / "redis" / "redis.password").read_text().strip()
+        with pytest.raises(redis.AuthenticationError):  # no password: refused
+            redis.Redis(port=redis_port, socket_connect_timeout=1).ping()
         ready = httpx.get(f"http://127.0.0.1:{port}/readyz")
         assert ready.status_code == 200 and ready.json()["checks"]["live_redis"] == "ok"
         # the live bus is a second, memory-only server: no AOF, no snapshots
         live_dir = tmp_path / "data" / "redis-live"
         assert "appendonly no" in (live_dir / "redis.conf").read_text()
         assert not (live_dir / "appendonly.aof").exists()
-        reply = httpx.get(f"http://127.0.0.1:{port}/v1/avatars", headers={"X-API-Key": DEV_API_KEY})
+        reply = httpx.get(f"http://127.0.0.1:{port}/v1/avatars", headers={"X-API-Key": dev_key})
         assert reply.status_code == 200 and reply.json() == {"avatars": []}
         assert _port_open(redis_port)
         assert (tmp_path / "data" / "redis" / "appendonly.aof").exists()
         # A crashed embedded Redis is restarted, and the gateway is ready again.
-        pid = _redis_pid(redis_port)
+        pid = _redis_pid(redis_port, password)
         os.kill(pid, signal.SIGKILL)
         deadline = time.monotonic() + 20
         while True:
             try:
-                if _redis_pid(redis_port) not in (None, pid) and \
+                if _redis_pid(redis_port, password) not in (None, pid) and \
                         httpx.get(f"http://127.0.0.1:{port}/readyz").status_code == 200:
                     break
             except httpx.HTTPError:

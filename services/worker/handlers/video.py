@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 
 from magicmirror.errors import InputError, MagicMirrorError
-from magicmirror.media.video import check_rate, frame_cap, iter_frames, open_video
+from magicmirror.media.video import frame_cap, iter_frames, probe_video
 from magicmirror.settings import get_settings
 from services.worker.context import Handler, JobContext
 
@@ -79,8 +79,9 @@ def track_video(path: Path, model, progress) -> Track:
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking import Tracker
 
-    info = open_video(path)
-    check_rate(info, path.name)  # the gateway checked too; a job can reach the queue otherwise
+    # Rate and length counted before any tracking: the gateway checked too, but a job can reach
+    # the queue by another way, and a 120 s stream declared as 0 s must not cost 6 minutes here.
+    info = probe_video(path, name=path.name)
     fps = info.fps if info.fps > 0 else 30.0
     face_tracker, tracker = VideoFaceTracker(create_landmarker(threads=1), max_faces=1), Tracker(model)
     state = tracker.new_state()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from magicmirror.infra.tenants import (
-    DEV_API_KEY,
+    WELL_KNOWN_KEYS,
     ApiKeys,
     KeyConfigError,
     RateLimiter,
@@ -15,16 +15,17 @@ from magicmirror.infra.tenants import (
 
 def test_keys_map_to_tenants_and_the_dev_key_is_only_a_development_default():
     assert parse_api_keys("k1:alpha, k2:beta") == {"k1": "alpha", "k2": "beta"}
-    assert parse_api_keys(None) == {DEV_API_KEY: "dev"}
+    assert parse_api_keys(None) == {}  # no built-in key: the gateway makes one per data folder
     with pytest.raises(KeyConfigError, match="must be set"):
         parse_api_keys(None, env="production")
-    with pytest.raises(KeyConfigError, match="refused"):
-        parse_api_keys(f"{DEV_API_KEY}:x", env="production")
+    for env in ("production", "development"):
+        with pytest.raises(KeyConfigError, match="refused"):
+            parse_api_keys(f"{WELL_KNOWN_KEYS[0]}:x", env=env)
     with pytest.raises(KeyConfigError, match="shorter than 16"):
         parse_api_keys("short:x", env="production")
     assert parse_api_keys("a-long-enough-key-123:x", env="production") == {"a-long-enough-key-123": "x"}
-    for bad in ("nokey", ":tenant", "key:"):
-        with pytest.raises(KeyConfigError, match="key:tenant"):
+    for bad in ("nokey", ":tenant", "key:", "key:a:jobs", "key:a/b"):
+        with pytest.raises(KeyConfigError, match="key:tenant|tenant"):
             parse_api_keys(bad)
 
 

@@ -20,6 +20,9 @@ def make_client(redis_server, tmp_path):
     clients = []
 
     def make(**limits) -> TestClient:
+        # Every request here comes from one address ("testclient"), and the isolation tests send
+        # hundreds of bad keys on purpose: throttling is tested on its own (test_security.py).
+        limits.setdefault("auth_failures_per_minute", 0)
         settings = GatewaySettings(
             redis_url=redis_server.url, data_dir=tmp_path / "data", env="development",
             api_keys=f"{KEYS['a']}:tenant-a,{KEYS['b']}:tenant-b",
