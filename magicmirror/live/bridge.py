@@ -58,6 +58,10 @@ class Bridge:
         self.index = 0
         self.end_reason: str | None = None
         self._done = asyncio.Event()
+        # Set before the tasks are cancelled: a task whose cancellation a Redis call swallowed
+        # must not write again (the watch re-registering a deleted session kept its hash alive
+        # and its service slot taken for good, 1 round in 20 of the TCP-reset test).
+        self._closing = False
         self._failure: BaseException | None = None
         self._pending_frame: pb.BusInput | None = None
         self._pending_controls: list[pb.BusInput] = []
@@ -98,6 +102,7 @@ class Bridge:
                 await asyncio.wait_for(self._try_send(error_message(
                     pb.Error.INTERNAL, f"internal error: {self._failure}", fatal=True)), self.cleanup_s)
         finally:
+            self._closing = True
             for task in tasks:
                 task.cancel()
             # A task stuck in a cancelled Redis call must not keep the tenant's slot taken.
@@ -191,9 +196,11 @@ class Bridge:
         """XADD what _inbound left: controls in order, then the newest frame. The index is spent
         even if Redis refuses the entry (it is down): the owner counts the gap as dropped."""
         stream = bus.stream_key(self.info.session_id, "in")
-        while True:
+        while not self._closing:
             await self._wake_writer.wait()
             self._wake_writer.clear()
+            if self._closing:
+                return
             entries = self._pending_controls
             self._pending_controls = []
             if self._pending_frame is not None:
@@ -248,7 +255,7 @@ class Bridge:
         sid = self.info.session_id
         roles = ["tracking"] + (["translation"] if self.info.translation == "service" else [])
         last_owned = {role: time.monotonic() for role in roles}
-        while True:
+        while not self._closing:
             await asyncio.sleep(self.watch_s)
             try:
                 pipe = self.r.pipeline(transaction=False)
@@ -258,6 +265,8 @@ class Bridge:
                 exists, *held = await pipe.execute()
             except UNAVAILABLE:
                 continue  # the services ride it out too; the leases tell once Redis is back
+            if self._closing:
+                return
             if not exists:
                 await self._register()  # Redis came back empty: offer the session again
             now = time.monotonic()

@@ -37,18 +37,34 @@ def operations(schema) -> list:
     return sorted(ops, key=lambda op: (op.label.startswith("DELETE"), op.label))  # deletes last
 
 
+# Id-shaped strings that once reached Redis as part of a key (`<id>:jobs` is the avatar's job set,
+# `<id>:events` a job's stream: WRONGTYPE, a 500), or a path: every one must answer 404.
+HOSTILE_SUFFIXES = st.sampled_from([":jobs", ":events", ":x", "/jobs", "%00", "\x00", "/../x", ":" * 3])
+HOSTILE = st.one_of(st.tuples(st.just("real+"), HOSTILE_SUFFIXES),
+                    st.tuples(st.just("long"), st.sampled_from(["a", "0", ":", "%"])))
+
+
+def hostile_id(real_id: str, how: tuple[str, str]) -> str:
+    kind, part = how
+    return real_id + part if kind == "real+" else (real_id + part * 1000)[:1000]
+
+
 def fuzz(op, real: dict[str, str]) -> set[int]:
     """Run hypothesis over one operation's cases; the status codes seen."""
     seen: set[int] = set()
 
     @settings(max_examples=EXAMPLES_PER_OPERATION, deadline=None, database=None,
               suppress_health_check=list(HealthCheck))
-    @given(case=op.as_strategy(), use_real=st.booleans())
-    def run(case, use_real):
+    @given(case=op.as_strategy(), ids=st.sampled_from(["generated", "real", "hostile"]), how=HOSTILE)
+    def run(case, ids, how):
+        names = set(real) & set(case.path_parameters or {})
         # A real queued job's event stream stays open (that is its purpose): not fuzzed.
-        if use_real and not op.label.endswith("/events"):
-            for name in set(real) & set(case.path_parameters or {}):
+        if ids == "real" and not op.label.endswith("/events"):
+            for name in names:
                 case.path_parameters[name] = real[name]
+        elif ids == "hostile":
+            for name in names:
+                case.path_parameters[name] = hostile_id(real[name], how)
         response = case.call_and_validate(headers=auth("a"), checks=[not_a_server_error])
         seen.add(response.status_code)
 
@@ -64,4 +80,5 @@ def test_no_operation_answers_a_server_error(api_schema, bounded_memory):
             "DELETE /v1/avatars/{avatar_id}", "POST /v1/avatars/{avatar_id}/videos"} <= labels
     statuses = {op.label: fuzz(op, real) for op in ops}
     assert all(statuses.values()), statuses
+    assert not any(code >= 500 for codes in statuses.values() for code in codes), statuses
     print({label: sorted(codes) for label, codes in statuses.items()})

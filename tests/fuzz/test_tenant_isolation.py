@@ -53,6 +53,7 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
         ("POST", "/v1/avatars/{avatar_id}/animation"):
             {"path": f"/v1/avatars/{a}/animation", "json": take, "id": True},
         ("POST", "/v1/photos/check"): {"path": "/v1/photos/check", "files": photos[:1]},
+        ("POST", "/v1/live/tickets"): {"path": "/v1/live/tickets"},
         ("GET", "/v1/jobs/{job_id}"): {"path": f"/v1/jobs/{j}", "id": True},
         ("GET", "/v1/jobs/{job_id}/events"): {"path": f"/v1/jobs/{j}/events", "id": True},
         ("GET", "/v1/jobs/{job_id}/assets/{name}"):
@@ -109,6 +110,8 @@ def test_live_websocket_other_tenant_4404_no_or_bad_key_4401(owned):
         code, message = _ws_refusal(client, url, headers)
         assert code == 4401 and "API key" in message, (what, code, message)
     assert _ws_refusal(client, url + "?key=not-a-key-of-anyone-00000", {})[0] == 4401
+    ticket_b = client.post("/v1/live/tickets", headers=auth("b")).json()["ticket"]
+    assert _ws_refusal(client, f"{url}?ticket={ticket_b}", {})[0] == 4404  # b's ticket, a's avatar
     code, message = _ws_refusal(client, url, auth("b"))
     assert code == 4404 and message == _ws_refusal(client, "/v1/avatars/" + "0" * 32 + "/live",
                                                    auth("b"))[1].replace("0" * 32, ids["avatar_id"])
