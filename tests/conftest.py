@@ -24,3 +24,20 @@ def astronaut():
     from skimage import data
 
     return data.astronaut()
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """No secret in any log: grep every log this run wrote for every key and password it used."""
+    from tests.log_secrets import secrets_in_logs
+
+    factory = getattr(session.config, "_tmp_path_factory", None)
+    if factory is None:
+        return
+    try:
+        base = factory.getbasetemp()
+    except (OSError, ValueError):
+        return
+    hits = secrets_in_logs(Path(base))
+    if hits:
+        print("\nsecrets found in logs (file, secret prefix):", *hits, sep="\n  ")
+        session.exitstatus = 1
