@@ -34,11 +34,13 @@ return 0
 
 @dataclass(frozen=True)
 class LeaseTiming:
-    # 1.0 s leases were lost by a live owner on the machine at load 12 (its main thread starved
-    # while three sessions loaded models), so: 1.5 s, renewed every 0.4 s.
-    lease_s: float = 1.5   # how long a lease lives without renewal
-    renew_s: float = 0.4   # how often the owner renews
-    scan_s: float = 0.2    # how often an instance looks for unowned sessions
+    # 1.0 s leases renewed every 0.4 s were lost by a live owner at load 12 (its main thread
+    # starved while three sessions loaded models); at 1.5 s the takeover gap was 2.1-2.3 s at
+    # load 12 (issue 19 asks p95 <= 2 s). Renewing every 0.2 s leaves a 1.0 s lease 0.8 s of
+    # stall before it is lost, twice the old margin's share.
+    lease_s: float = 1.0   # how long a lease lives without renewal
+    renew_s: float = 0.2   # how often the owner renews
+    scan_s: float = 0.1    # how often an instance looks for unowned sessions
     # An instance owning k sessions waits k * stagger_s before claiming an unowned one, so
     # the least loaded instance usually wins and sessions spread over instances.
     stagger_s: float = 0.15

@@ -109,6 +109,15 @@ def warm_up_tracking() -> None:
     tracker.track(tracker.new_state(), np.c_[uv, np.zeros(len(uv))].astype(np.float32), None, camera)
 
 
+def warm_up_translation(settings: LiveServiceSettings) -> None:
+    """Load the builtin face model's translator once (its ONNX sessions are cached per process),
+    so the first session this instance takes over does not wait for them: bench.failover's
+    first kills, each onto a fresh instance, took 2.0-2.5 s against 1.4 s once warm."""
+    from magicmirror.live.testing_avatar import builtin_blendshapes
+
+    make_translator(builtin_blendshapes(), settings)
+
+
 def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSettings,
                   landmarkers: LandmarkerPool) -> TrackingPipeline:
     from magicmirror.perception import VideoFaceTracker
@@ -127,6 +136,8 @@ def main() -> int:
     configure_logging("tracking", settings.log_level)
     landmarkers = LandmarkerPool(settings.threads)
     warm_up_tracking()
+    if settings.translate_inline:
+        warm_up_translation(settings)
     role = Role("tracking", "in", wants=lambda info: True,
                 make_pipeline=lambda info, client: make_pipeline(info, client, settings, landmarkers))
     return serve(role, settings)

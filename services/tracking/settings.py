@@ -14,7 +14,7 @@ class LiveServiceSettings(CommonSettings):
     max_sessions: int = Field(8, description="sessions one instance owns at most")
     threads: int = Field(1, description="inference threads per model (LiteRT, ONNX Runtime)")
     heartbeat_file: Path | None = Field(None, description="touched every loop (liveness probe)")
-    lease_s: float = Field(1.5, description="a dead instance's sessions move after about this")
+    lease_s: float = Field(1.0, description="a dead instance's sessions move after about this")
     max_frame_age_ms: float = Field(250.0, description="older frames are dropped, not processed")
     translate_inline: bool = Field(True, description="tracking also translates (sessions whose "
                                    "translation is 'inline'); see docs/architecture-live.md")

@@ -37,6 +37,20 @@ def test_canary_job_publishes_its_files_and_finishes_done(worker):
     assert worker.storage.staging_entries() == []
 
 
+@pytest.mark.parametrize("keep", [False, True])
+def test_uploads_are_deleted_after_a_successful_job_unless_kept(worker, keep):
+    worker.settings.keep_uploads = keep
+    done = worker.queue.enqueue(Job(kind="canary", tenant="t", args={"steps": 1, "step_s": 0}))
+    failed = worker.queue.enqueue(Job(kind="canary", tenant="t", args={"steps": 1000}))
+    for job in (done, failed):
+        worker.storage.put_bytes(f"uploads/{job.job_id}/photo_00.png", b"a face")
+    _run_one(worker)
+    _run_one(worker)
+    assert worker.queue.jobs.get(done.job_id).state is JobState.done
+    assert worker.storage.exists(f"uploads/{done.job_id}/photo_00.png") is keep
+    assert worker.storage.exists(f"uploads/{failed.job_id}/photo_00.png")  # kept for a retry or DELETE
+
+
 def test_bad_arguments_fail_at_once_with_the_reason(worker):
     job = worker.queue.enqueue(Job(kind="canary", tenant="t", args={"steps": 1000}))
     _run_one(worker)
