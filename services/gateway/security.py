@@ -15,13 +15,16 @@ import time
 from dataclasses import dataclass, field
 
 # Own origin only. blob: is needed for images and the webcam recording the page makes itself
-# (three.js' GLTFLoader decodes a GLB's textures through object URLs).
-CSP = ("default-src 'self'; img-src 'self' blob:; media-src 'self' blob:; connect-src 'self'; "
+# (three.js' GLTFLoader decodes a GLB's textures through object URLs). 'unsafe-eval' (still no
+# other origin) because the page's protobufjs builds its encoders with Function() from the
+# parsed .proto; a page built with static protobuf code can drop it.
+CSP = ("default-src 'self'; script-src 'self' 'unsafe-eval'; img-src 'self' blob:; "
+       "media-src 'self' blob:; connect-src 'self'; "
        "worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
        "frame-ancestors 'none'")
 # FastAPI's /docs and /redoc pages bootstrap with an inline script and style: allowed there
 # (still nothing from another origin), nowhere else.
-DOCS_CSP = CSP.replace("default-src 'self'", "default-src 'self'; script-src 'self' 'unsafe-inline'; "
+DOCS_CSP = CSP.replace("script-src 'self' 'unsafe-eval'", "script-src 'self' 'unsafe-inline'; "
                        "style-src 'self' 'unsafe-inline'")
 DOCS_PATHS = ("/docs", "/redoc")
 HEADERS = [(b"x-content-type-options", b"nosniff"), (b"x-frame-options", b"DENY"),
