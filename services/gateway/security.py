@@ -15,11 +15,12 @@ import time
 from dataclasses import dataclass, field
 
 # Own origin only. blob: is needed for images and the webcam recording the page makes itself
-# (three.js' GLTFLoader decodes a GLB's textures through object URLs). 'unsafe-eval' (still no
+# (three.js' GLTFLoader fetches a GLB's textures from object URLs: without blob: in connect-src
+# the live caricature showed untextured). 'unsafe-eval' (still no
 # other origin) because the page's protobufjs builds its encoders with Function() from the
 # parsed .proto; a page built with static protobuf code can drop it.
 CSP = ("default-src 'self'; script-src 'self' 'unsafe-eval'; img-src 'self' blob:; "
-       "media-src 'self' blob:; connect-src 'self'; "
+       "media-src 'self' blob:; connect-src 'self' blob:; "
        "worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
        "frame-ancestors 'none'")
 # FastAPI's /docs and /redoc pages bootstrap with an inline script and style: allowed there

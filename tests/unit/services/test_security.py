@@ -86,6 +86,7 @@ def test_every_answer_has_the_security_headers(client):
         assert h["x-content-type-options"] == "nosniff" and h["referrer-policy"] == "no-referrer"
         csp = h["content-security-policy"]
         assert "frame-ancestors 'none'" in csp and "default-src 'self'" in csp and "http" not in csp
+        assert "connect-src 'self' blob:" in csp  # GLTFLoader fetches GLB textures from blob: URLs
         assert "server" not in h
 
 
