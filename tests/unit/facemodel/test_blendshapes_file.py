@@ -25,7 +25,7 @@ def test_round_trip_and_evaluate(tmp_path):
     save_blendshapes(m, tmp_path / "b.npz")
     back = load_blendshapes(tmp_path / "b.npz")
     assert back.names == m.names and back.face_model == "toy"
-    np.testing.assert_array_equal(back.deltas, m.deltas)
+    np.testing.assert_array_equal(back.deltas, m.deltas)  # bit-exact: a saved and loaded copy
     w = np.array([0.5, 0.25])
     np.testing.assert_allclose(back.evaluate(w), m.b0 + 0.5 * m.deltas[0] + 0.25 * m.deltas[1], atol=1e-6)
     np.testing.assert_allclose(back.landmarks(back.b0)[0], m.b0[0], atol=1e-6)

@@ -36,7 +36,7 @@ def test_round_trip(model, tmp_path):
     again = load_pack(tmp_path / "p.npz")
     for field in ("neutral", "identity_modes", "expression_modes", "triangles", "uv", "triangle_uv",
                   "landmark_triangles", "landmark_barycentric"):
-        np.testing.assert_array_equal(getattr(again, field), getattr(model, field))
+        np.testing.assert_array_equal(getattr(again, field), getattr(model, field))  # bit-exact: a saved copy
     assert again.expression_names == model.expression_names == NAMES
     assert again.meta == model.meta
     assert load_face_model("builtin") is model

@@ -40,7 +40,7 @@ def test_load_by_path_and_bad_names(tmp_path):
     builtin = library.load_face_model("builtin")
     save_pack(builtin, tmp_path / "copy.npz")
     copy = library.load_face_model(str(tmp_path / "copy.npz"))
-    np.testing.assert_array_equal(copy.neutral, builtin.neutral)
+    np.testing.assert_array_equal(copy.neutral, builtin.neutral)  # bit-exact: a saved and loaded copy
     with pytest.raises(InputError, match="expected 'builtin', 'ict'"):
         library.load_face_model("nonesuch")
     (tmp_path / "junk.npz").write_bytes(b"not a pack")

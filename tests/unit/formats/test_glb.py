@@ -65,7 +65,7 @@ def test_split_uv_seams_duplicates_only_seam_vertices():
     vertex_of, out_uv, out_tris = split_uv_seams(triangles, uv, triangle_uv)
     assert len(vertex_of) == 5
     np.testing.assert_array_equal(vertex_of[out_tris], triangles)
-    np.testing.assert_array_equal(out_uv[out_tris], uv[triangle_uv])
+    np.testing.assert_array_equal(out_uv[out_tris], uv[triangle_uv])  # bit-exact: uvs are copied, not computed
 
 
 def test_glb_header_is_consistent(mesh):

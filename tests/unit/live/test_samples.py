@@ -37,7 +37,7 @@ def test_server_samples():
     result = pb.ServerMessage.FromString(load("server_result.bin")).result
     assert result.seq == 42 and result.dropped == 3 and len(result.rotation) == 9
     v = decode_vertices(result.vertices, result.vertex_encoding)
-    assert np.array_equal(v, np.arange(12, dtype=np.float32).reshape(4, 3))
+    assert np.array_equal(v, np.arange(12, dtype=np.float32).reshape(4, 3))  # bit-exact: small integers in float32
     assert result.timings.total_ms == pytest.approx(9)
     end = pb.ServerMessage.FromString(load("server_end.bin")).end
     assert (end.reason, end.frames_received, end.results_sent, end.dropped) == ("client closed", 100, 97, 3)

@@ -92,7 +92,7 @@ def test_vertex_encodings_sizes_and_errors():
     f32 = encode_vertices(v, pb.VERTEX_FLOAT32)
     f16 = encode_vertices(v, pb.VERTEX_FLOAT16)
     assert len(f32) == 468 * 12 and len(f16) == 468 * 6
-    assert np.array_equal(decode_vertices(f32, pb.VERTEX_FLOAT32), v)
+    assert np.array_equal(decode_vertices(f32, pb.VERTEX_FLOAT32), v)  # bit-exact: float32 bytes copied as they are
     # half precision: 11-bit mantissa, so |error| <= |x| * 2^-11 (about 0.01 cm at 20 cm)
     err = np.abs(decode_vertices(f16, pb.VERTEX_FLOAT16) - v)
     assert np.all(err <= np.abs(v) * 2.0**-11 + 1e-7)

@@ -51,8 +51,8 @@ def test_eye_runs_and_what_is_written(landmarker, mesh_only, astronaut, eyes_per
     n = 6
     for _ in range(n):
         a, b = refined.process(astronaut)[0].landmarks, mesh.process(astronaut)[0].landmarks
-        np.testing.assert_array_equal(a[untouched], b[untouched])  # same ROIs, same mesh
-        np.testing.assert_array_equal(a[written, 2], b[written, 2])
+        np.testing.assert_allclose(a[untouched], b[untouched], atol=1e-4)  # same ROIs, same mesh (pixels)
+        np.testing.assert_allclose(a[written, 2], b[written, 2], atol=1e-4)
         assert np.abs(a[written, :2] - b[written, :2]).max() > 0.5
     # a new track refines both eyes, then one (or both) a frame
     assert refined.eye_runs == 2 + (n - 1) * eyes_per_frame

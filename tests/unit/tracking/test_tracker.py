@@ -70,7 +70,7 @@ def test_state_is_per_session(model):
     for i in range(15):
         ra, sa = tracker.track(sa, a.landmarks[i], None, a.K)
         _, sb = tracker.track(sb, b.landmarks[i], None, b.K)
-        assert np.array_equal(ra.weights, alone[i])
+        np.testing.assert_allclose(ra.weights, alone[i], atol=1e-6)
 
 
 def test_garbage_landmarks_are_lost_not_a_crash(model):

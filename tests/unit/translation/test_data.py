@@ -16,7 +16,7 @@ SMALL = DataConfig(regular_identities=4, regular_expressions=6, caricature_base=
 
 def test_generate_is_seeded_and_sized(tiny_model):
     a, b = generate(tiny_model, SMALL), generate(tiny_model, SMALL)
-    np.testing.assert_array_equal(a.caricature.vertices, b.caricature.vertices)
+    np.testing.assert_array_equal(a.caricature.vertices, b.caricature.vertices)  # bit-exact: same seed, same process
     assert a.regular.vertices.shape == (24, tiny_model.n_vertices, 3)
     assert len(a.caricature) == 20 and len(a.caricature_expr) == 20 and len(a.regular_test) == 6
     assert set(a.regular.identity) == set(range(4))
@@ -91,5 +91,6 @@ def test_fold_free_caricature_backs_off_only_as_needed(tiny_model):
     assert np.abs(safe - mean).max() > 1.5 * np.abs(shape - mean).max()  # still a caricature
     mild = Style(1.5, np.zeros(len(names)), np.ones(3), 0.2)
     assert not flipped(shape, exaggerate(mean, shape, regions, lap, mild), tri).any()
+    # bit-exact: with nothing folded the first trial, exaggerate's own output, is returned
     np.testing.assert_array_equal(fold_free_caricature(mean, shape, regions, lap, mild, tri),
                                   exaggerate(mean, shape, regions, lap, mild))

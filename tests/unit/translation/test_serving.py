@@ -34,7 +34,7 @@ def test_session_state_and_strength(tiny_trained):
     a, b = Translator.create("synthetic", weights), Translator.create("synthetic", weights)
     out_a = [a.translate(v) for v in seq]
     out_b = [b.translate(v) for v in seq[:2]]
-    np.testing.assert_array_equal(out_a[1], out_b[1])  # independent sessions
+    np.testing.assert_allclose(out_a[1], out_b[1], atol=1e-5)  # independent sessions, to 1e-5 cm
     plain = a.translate_batch(seq)
     np.testing.assert_allclose(out_a[0], plain[0], atol=1e-5)  # first frame is not smoothed
     a.reset()
@@ -62,11 +62,13 @@ def test_anchoring_to_the_session_neutral(tiny_trained):
     np.testing.assert_allclose(d - (d @ basis) @ basis.T, 0.0, atol=1e-4)  # only expression moves
     np.testing.assert_allclose(d @ basis, (free_codes - free_codes[0]) @ basis, atol=1e-4)  # all of it
     assert np.abs(anchored[1:] - free[1:]).max() > 1e-3  # the identity drift is gone
+    # One frame and the same frame inside a batch take different SIMD/threading paths in ONNX Runtime
+    # (measured: last-bit differences on an AMD EPYC host), so the property is equality to 1e-5 cm.
     same = Translator.create("synthetic", weights, neutral=person[0])
-    np.testing.assert_array_equal(same.translate_batch(person), anchored)
-    np.testing.assert_array_equal(same.translate(person[1]), anchored[1])  # live path, first frame
+    np.testing.assert_allclose(same.translate_batch(person), anchored, atol=1e-5)
+    np.testing.assert_allclose(same.translate(person[1]), anchored[1], atol=1e-5)  # live path, first frame
     t.set_neutral(None)
-    np.testing.assert_array_equal(t.translate_batch(person), free)
+    np.testing.assert_allclose(t.translate_batch(person), free, atol=1e-5)
 
 
 def test_serving_does_not_import_torch():

@@ -12,6 +12,7 @@ def test_closed_form_minimises_eq22():
     mu = 0.7
     smoother = LatentSmoother(mu)
     out = [smoother(c) for c in codes]
+    # bit-exact: the first two codes are passed through untouched (nothing to predict from)
     np.testing.assert_array_equal(out[0], codes[0])
     np.testing.assert_array_equal(out[1], codes[1])
     for k in range(2, 5):
@@ -27,13 +28,13 @@ def test_reset_and_paper_weight_is_gentle():
         last = s(np.array(c))
     assert 4.99 < last[0] < 5.0  # pulled slightly towards the prediction 2
     s.reset()
-    np.testing.assert_array_equal(s(np.array([3.0])), [3.0])
+    np.testing.assert_array_equal(s(np.array([3.0])), [3.0])  # bit-exact: a reset passes the next code through
 
 
 def test_strength_endpoints_and_range():
     rng = np.random.default_rng(1)
     x, y = rng.normal(size=(4, 10, 3)).astype(np.float32)[:2]
-    np.testing.assert_array_equal(apply_strength(x, y, 0.0), x)
+    np.testing.assert_array_equal(apply_strength(x, y, 0.0), x)  # bit-exact: x + 0·(y − x) is x
     np.testing.assert_allclose(apply_strength(x, y, 1.0), y, atol=1e-6)
     np.testing.assert_allclose(apply_strength(x, y, 2.0) - x, 2 * (y - x), atol=1e-5)
     with pytest.raises(InputError):
@@ -69,7 +70,7 @@ def test_strength_above_one_stops_before_a_fold(tiny_model):
     safe = apply_strength(x, y, 2.0, tri)
     assert not flipped(x, safe, tri).any()
     np.testing.assert_allclose(safe, x + (1 + FOLD_MARGIN * (limit - 1)) * (y - x), atol=1e-5)
-    for s in (0.0, 0.5, 1.0):  # up to the trained mapping nothing changes
+    for s in (0.0, 0.5, 1.0):  # up to the trained mapping nothing changes (the same arithmetic: bit-exact)
         np.testing.assert_array_equal(apply_strength(x, y, s, tri), apply_strength(x, y, s))
 
 
