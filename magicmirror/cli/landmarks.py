@@ -61,14 +61,14 @@ def _image_frames(path: Path, landmarker, canonical, overlay: Path | None) -> tu
 
 
 def _video_frames(path: Path, landmarker, canonical, overlay: Path | None,
-                  max_faces: int) -> tuple[int, int, list]:
+                  max_faces: int, search_every: int) -> tuple[int, int, list]:
     from magicmirror.media import draw_faces, iter_frames, open_video
     from magicmirror.perception import VideoFaceTracker
     from magicmirror.perception.pose import default_camera_matrix
 
     info = open_video(path)
     K = default_camera_matrix(info.width, info.height)
-    tracker = VideoFaceTracker(landmarker, max_faces=max_faces)
+    tracker = VideoFaceTracker(landmarker, max_faces=max_faces, search_every=search_every)
     writer = None
     if overlay is not None:
         fourcc = cv2.VideoWriter_fourcc(*"mp4v")
@@ -100,15 +100,17 @@ def run(args) -> int:
         raise InputError(f"--json {out}: folder {out.parent} does not exist")
     if args.max_faces < 1:
         raise InputError(f"--max-faces {args.max_faces}: must be at least 1")
+    if args.search_every < 1:
+        raise InputError(f"--search-every {args.search_every}: must be at least 1")
     kind = media_kind(source)
     _check_overlay(overlay, kind)
-    landmarker = create_landmarker(threads=args.threads)
+    landmarker = create_landmarker(threads=args.threads, eyes=args.refine_eyes)
     model = load_builtin()
     canonical = model.landmark_vertices(model.neutral).astype(np.float64)
     if kind == "image":
         w, h, frames = _image_frames(source, landmarker, canonical, overlay)
     else:
-        w, h, frames = _video_frames(source, landmarker, canonical, overlay, args.max_faces)
+        w, h, frames = _video_frames(source, landmarker, canonical, overlay, args.max_faces, args.search_every)
     try:
         out.write_text(json.dumps({"width": w, "height": h, "frames": frames}, separators=(",", ":")))
     except OSError as exc:
@@ -128,5 +130,11 @@ def register(subparsers) -> None:
                    "image, .mp4 for a video")
     p.add_argument("--max-faces", type=int, default=4,
                    help="faces to follow in a video (default 4; every face is reported for an image)")
+    p.add_argument("--search-every", type=int, default=15, metavar="K",
+                   help="in a video, look for new faces every K frames while at least one is tracked "
+                        "(default 15; every frame while none is)")
+    p.add_argument("--refine-eyes", action="store_true",
+                   help="re-draw the eyelids of a video's faces with the iris model (about 1.2 ms a face "
+                        "a frame; MediaPipe's refine_landmarks)")
     p.add_argument("--threads", type=int, default=1, help="inference threads per model (default 1)")
     p.set_defaults(func=run)

@@ -1,8 +1,10 @@
 """Video mode: follow faces from frame to frame with one landmark inference per face per frame.
 
 Each tracked face's next ROI comes from its current landmarks (rotation from points 33 -> 263, extent
-of all points × 1.5); the detectors run only when fewer than max_faces faces are tracked, which for
-a steady single face means on the first frame and after the landmark model's presence drops.
+of all points × 1.5). The detectors run on every frame while no face is tracked, and every
+`search_every` frames while fewer than max_faces are: a search costs both detectors on the whole
+frame (about 8× a tracked face's landmarks), and a face entering the frame is found within
+search_every frames.
 
 Eyes (when the landmarker has an EyeLandmarker): the iris model re-draws the lid margins but the
 corners (perception.eyes). eyes_per_frame=2 refines both eyes on every frame; 1 (the default, so that
@@ -36,18 +38,23 @@ class _Track:
 class VideoFaceTracker:
     """process(frame) -> the frame's faces, largest first. Holds state: one tracker per stream.
 
-    max_faces: how many faces to follow; detection runs on every frame that has fewer tracked
-    (so keep it 1 for a webcam). No smoothing is applied: on a still face the frame-to-frame
-    motion is about 0.3% of the inter-ocular distance already, and the tracking stage smooths
-    its own parameters over time.
+    max_faces: how many faces to follow; search_every: frames between searches for new faces while
+    at least one is tracked (module docstring). No smoothing is applied: on a still face the
+    frame-to-frame motion is about 0.3% of the inter-ocular distance already, and the tracking stage
+    smooths its own parameters over time.
     """
 
-    def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1, eyes_per_frame: int = 1):
+    def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1, eyes_per_frame: int = 1,
+                 search_every: int = 15):
         if eyes_per_frame not in (1, 2):
             raise ValueError(f"eyes_per_frame must be 1 or 2, got {eyes_per_frame}")
+        if search_every < 1:
+            raise ValueError(f"search_every must be at least 1, got {search_every}")
         self.landmarker = landmarker
         self.max_faces = max_faces
         self.eyes_per_frame = eyes_per_frame
+        self.search_every = search_every
+        self._since_search = 0
         self._tracks: list[_Track] = []
         self.detections_run = 0
         self.landmark_runs = 0
@@ -56,6 +63,7 @@ class VideoFaceTracker:
     def reset(self) -> None:
         """Forget all tracks (a new stream, a cut)."""
         self._tracks = []
+        self._since_search = 0
 
     def process(self, frame: np.ndarray) -> list[Face]:
         """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none."""
@@ -67,7 +75,9 @@ class VideoFaceTracker:
             if face is not None:
                 faces.append(face)
                 kept.append(self._refine_eyes(frame, face, track.score, track))
-        if len(kept) < self.max_faces:
+        self._since_search += 1
+        if len(kept) < self.max_faces and (not kept or self._since_search >= self.search_every):
+            self._since_search = 0
             self.detections_run += 1
             for det in self.landmarker.find_faces(frame):
                 if len(kept) >= self.max_faces:

@@ -87,3 +87,22 @@ def test_tracks_two_faces_largest_first(landmarker, astronaut):
         assert len(faces) == 2
         assert faces[0].landmarks[1, 0] < 512 < faces[1].landmarks[1, 0]
     assert tracker.detections_run == 1
+
+
+def test_a_second_face_is_searched_for_every_k_frames(landmarker, astronaut):
+    """max_faces=2 with one face in view: a search on the first frame, then every search_every
+    frames (not on every frame), and a face that enters is found at the next search."""
+    import cv2
+
+    canvas = np.full((512, 900, 3), 120, np.uint8)
+    canvas[:, :512] = astronaut
+    tracker = VideoFaceTracker(landmarker, max_faces=2, search_every=5)
+    counts = []
+    for i in range(12):
+        if i == 7:  # a second face enters
+            canvas[100:400, 580:880] = cv2.resize(astronaut, (300, 300), interpolation=cv2.INTER_AREA)
+        counts.append(len(tracker.process(canvas)))
+    assert tracker.detections_run == 3  # frames 0, 5 and 10
+    assert counts == [1] * 10 + [2] * 2  # found at the search on frame 10
+    with pytest.raises(ValueError):
+        VideoFaceTracker(landmarker, search_every=0)
