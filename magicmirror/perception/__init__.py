@@ -3,15 +3,17 @@
 Exports Face, Roi (face.py); FaceDetector, Detection (detector.py); FaceLandmarker (landmarker.py);
 VideoFaceTracker (tracker.py); head_pose, default_camera_matrix (pose.py);
 ibug68_points, IBUG68_FROM_MESH (ibug68.py);
-create_landmarker (factory.py, the one place that finds the model files).
+PersonSegmenter (segmentation.py);
+create_landmarker, create_segmenter (factory.py, the one place that finds the model files).
 """
 
 from magicmirror.perception.detector import Detection, FaceDetector
 from magicmirror.perception.face import Face, Roi
-from magicmirror.perception.factory import create_landmarker
+from magicmirror.perception.factory import create_landmarker, create_segmenter
 from magicmirror.perception.ibug68 import IBUG68_FROM_MESH, ibug68_points
 from magicmirror.perception.landmarker import FaceLandmarker
 from magicmirror.perception.pose import default_camera_matrix, head_pose
+from magicmirror.perception.segmentation import PersonSegmenter
 from magicmirror.perception.tracker import VideoFaceTracker
 
 __all__ = [
@@ -20,9 +22,11 @@ __all__ = [
     "Face",
     "FaceDetector",
     "FaceLandmarker",
+    "PersonSegmenter",
     "Roi",
     "VideoFaceTracker",
     "create_landmarker",
+    "create_segmenter",
     "default_camera_matrix",
     "head_pose",
     "ibug68_points",
