@@ -4,6 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+DEV_STAMP := $(VENV)/.installed-dev
+TRAIN_STAMP := $(VENV)/.installed-train
 MODELS_STAMP := $(VENV)/.models
 WEB := clients/web
 WEB_STAMP := $(WEB)/node_modules/.installed
@@ -14,10 +16,19 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
 setup: $(STAMP)
 
+# What serving needs (`make run`): no torch, no test stack. Training adds torch, testing adds both.
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e .
+	touch $@
+
+$(DEV_STAMP): $(STAMP)
 	$(PY) -m pip install --quiet -e '.[dev]'
+	touch $@
+
+$(TRAIN_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[train]'
 	touch $@
 
 models: $(MODELS_STAMP)
@@ -27,7 +38,7 @@ $(MODELS_STAMP): $(STAMP) magicmirror/assets/fetch.py
 	$(PY) -m magicmirror.cli.main pack build-ict --if-present
 	touch $@
 
-proto: setup
+proto: $(DEV_STAMP)
 	$(PY) -m magicmirror.infra.protogen
 
 web:
@@ -67,20 +78,20 @@ $(FIREFOX_DRIVER)/node_modules/.installed: $(FIREFOX_DRIVER)/package.json
 	cd $(FIREFOX_DRIVER) && npm ci --no-audit --no-fund --loglevel=error
 	touch $@
 
-test: models web browser validator lint
+test: $(DEV_STAMP) models web browser validator lint
 	@if [ -f $(WEB)/package.json ]; then cd $(WEB) && npm test --silent; fi
 	$(PY) -m pytest
 
-test-fast: models
+test-fast: $(DEV_STAMP) models
 	$(PY) -m pytest -m "not slow and not integration and not e2e"
 
-bench: models
+bench: $(DEV_STAMP) models
 	$(PY) -m bench.run_all
 
-train: models
+train: $(TRAIN_STAMP) models
 	$(PY) -m magicmirror.cli.main train --face-model builtin
 
-lint: setup
+lint: $(DEV_STAMP)
 	$(VENV)/bin/ruff check magicmirror services tests bench clients/python
 
 clean:

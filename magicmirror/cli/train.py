@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib.util
 import json
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -132,6 +133,9 @@ def retrain_cyclegan(checkpoint: Path, model: FaceModel, args: argparse.Namespac
 
 
 def run(args: argparse.Namespace) -> int:
+    if importlib.util.find_spec("torch") is None:
+        raise InputError("training needs PyTorch, which `make run` does not install: "
+                         "run `make train`, or `pip install -e '.[train]'`")
     from magicmirror.translation.data import DataConfig, DomainSet, TranslationData
     from magicmirror.translation.export import export_models
     from magicmirror.translation.serving import PACKAGED
