@@ -24,6 +24,7 @@ from magicmirror.avatar.folder import (
     write_json,
 )
 from magicmirror.errors import InputError
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.formats.glb import FaceMesh, write_glb
@@ -124,8 +125,8 @@ def summary_json(result: StaticResult, model: FaceModel, names: list[str], timin
                       "focal_length_px": round(float(cam.K[0, 0]), 3), "camera": cam.to_dict()})
     return {
         "schema_version": AVATAR_SCHEMA_VERSION, "face_model": model.name, "n_vertices": model.n_vertices,
-        "n_triangles": int(len(model.triangles)), "n_blendshapes": len(result.names),
-        "blendshape_names": list(result.names), "n_views": len(names),
+        "n_triangles": int(len(model.triangles)), "n_blendshapes": len(APPLE_NAMES),
+        "blendshape_names": list(APPLE_NAMES), "n_views": len(names),
         "focal_factor": round(result.focal_factor, 5),
         "focal_length_px": round(float(result.cameras[0].K[0, 0]), 3),
         "refined": result.refined, "n_correspondences": result.n_correspondences,

@@ -1,7 +1,8 @@
 """A face mesh with ARKit-named morph targets (and optionally a texture) as binary glTF.
 
 Input in the model frame, centimetres (docs/conventions.md); the file is in metres (glTF's unit),
-+Y up like glTF. Morph target names go in mesh.extras.targetNames, which three.js and Blender read.
++Y up like glTF. Morph target names go in mesh.extras.targetNames, which three.js and Blender read. A rig whose
+targets are ARKit blendshapes is written with Apple's exact 52 (facemodel.arkit.ArkitMap).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap, to_apple
 from magicmirror.formats.gltf_builder import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, UINT32, GltfBuilder
 
 CM_TO_M = 0.01
@@ -57,8 +59,17 @@ def _normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.where(norm > 0, vn / np.maximum(norm, 1e-20), np.array([0.0, 0.0, 1.0]))
 
 
+def exported_targets(names: tuple[str, ...], deltas: np.ndarray) -> tuple[tuple[str, ...], np.ndarray]:
+    """The morph targets as the file names them: ARKit blendshapes as Apple's 52 ((52, n, 3) deltas),
+    any other targets (a sequence's components) as they are."""
+    if not names or any(to_apple(n) not in APPLE_NAMES for n in names):
+        return names, deltas
+    return APPLE_NAMES, ArkitMap.of(names).deltas_to_apple(deltas)
+
+
 def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> int:
     """Add the mesh (with its morph targets, material and texture) and a node; returns the node index."""
+    names, deltas = exported_targets(tuple(mesh.names), np.asarray(mesh.deltas))
     v = np.asarray(mesh.vertices, np.float64) * CM_TO_M
     attributes = {"POSITION": builder.add_accessor(v, target=ARRAY_BUFFER, min_max=True),
                   "NORMAL": builder.add_accessor(_normals(v, np.asarray(mesh.triangles)), target=ARRAY_BUFFER)}
@@ -77,7 +88,7 @@ def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> i
             material["pbrMetallicRoughness"]["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
     indices = builder.add_accessor(np.asarray(mesh.triangles).ravel(), UINT32, ELEMENT_ARRAY_BUFFER)
     targets = [{"POSITION": builder.add_accessor(np.asarray(d, np.float64) * CM_TO_M, target=ARRAY_BUFFER,
-                                                 min_max=True)} for d in mesh.deltas]
+                                                 min_max=True)} for d in deltas]
     primitive = {"attributes": attributes, "indices": indices, "mode": 4,
                  "material": builder.add("materials", material)}
     gltf_mesh = {"name": name, "primitives": [primitive]}
@@ -85,7 +96,7 @@ def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> i
     if targets:
         primitive["targets"] = targets
         gltf_mesh["weights"] = [0.0] * len(targets)
-        extras["targetNames"] = list(mesh.names)
+        extras["targetNames"] = list(names)
     if mesh.source_vertex is not None:
         extras["sourceVertex"] = np.asarray(mesh.source_vertex, np.int64).tolist()
     if extras:

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from magicmirror.errors import InputError
+from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import steps
@@ -77,6 +78,7 @@ class TrackingPipeline:
         self.translate, self.encoding, self.split = translate, encoding, split
         self.max_age_ms, self.max_pixels = max_age_ms, max_pixels
         self.state = tracker.new_state()
+        self.arkit = ArkitMap.of(model.names)  # results carry Apple's 52 names, whatever the rig's
         cp = checkpoint or {}
         self.controls = Controls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0))
         self.drops = DropCounter(int(cp.get("last_index", 0)), int(cp.get("dropped", 0)))
@@ -86,7 +88,7 @@ class TrackingPipeline:
     def start_message(self, session_id: str, avatar_id: str) -> Output:
         """The SessionStart a client gets once this pipeline is ready (again after a takeover)."""
         start = pb.SessionStart(session_id=session_id, avatar_id=avatar_id,
-                                blendshape_names=list(self.model.names),
+                                blendshape_names=list(APPLE_NAMES),
                                 n_vertices=int(self.model.b0.shape[0]), vertex_encoding=self.encoding)
         return "out", pb.ServerMessage(start=start).SerializeToString()
 
@@ -134,7 +136,7 @@ class TrackingPipeline:
         result = pb.LiveResult(seq=frame.seq, capture_ts_ms=frame.capture_ts_ms, mode=mode,
                                strength=self.controls.strength, dropped=self.drops.dropped)
         encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
-        steps.fill_result(result, frame_result, vertices, encoding)
+        steps.fill_result(result, frame_result, vertices, encoding, self.arkit)
         tm = result.timings
         tm.decode_ms, tm.landmarks_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         tm.track_ms, tm.translate_ms = (t3 - t1) * 1e3, (t4 - t3) * 1e3

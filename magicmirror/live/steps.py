@@ -13,6 +13,7 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from magicmirror.errors import InputError
+from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import encode_vertices
@@ -64,13 +65,14 @@ def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:
 
 
 def fill_result(result: pb.LiveResult, frame_result, vertices: np.ndarray | None,
-                encoding: int) -> None:
-    """Write pose, weights and encoded vertices of a tracked frame into `result` (encode step)."""
+                encoding: int, arkit: ArkitMap) -> None:
+    """Write pose, weights (as Apple's 52, through `arkit`: the rig's names -> APPLE_NAMES) and
+    encoded vertices of a tracked frame into `result` (encode step)."""
     if frame_result.lost or vertices is None:
         result.lost = True
         return
     result.rotation.extend(np.asarray(frame_result.R, dtype=np.float32).ravel().tolist())
     result.translation.extend(np.asarray(frame_result.t, dtype=np.float32).ravel().tolist())
-    result.weights.extend(np.asarray(frame_result.weights, dtype=np.float32).tolist())
+    result.weights.extend(arkit.weights_to_apple(frame_result.weights).astype(np.float32).tolist())
     result.vertices = encode_vertices(vertices, encoding)
     result.vertex_encoding = encoding
