@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from magicmirror.formats.glb import FaceMesh, add_face_mesh, split_uv_seams
+from magicmirror.facemodel.arkit import ArkitMap
+from magicmirror.formats.glb import CM_TO_M, FaceMesh, add_face_mesh, split_uv_seams
 from magicmirror.formats.gltf_builder import GltfBuilder, parse_glb, read_accessor
 
 # OpenCV camera (y down, z forward) -> glTF view (y up, z towards the viewer).
@@ -113,13 +114,16 @@ def blend_rig_glbs(regular: bytes, caricature: bytes, strength: float) -> bytes:
 
 
 def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: Sequence[str],
-                    rotations: np.ndarray | None = None, name: str = "take") -> bytes:
+                    rotations: np.ndarray | None = None, name: str = "take",
+                    translations: np.ndarray | None = None) -> bytes:
     """A rig .glb (formats.glb: one mesh node, morph targets named in extras.targetNames) plus one
     LINEAR animation of its morph weights and, given rotations, of the node's rotation.
 
     times (F,) s strictly increasing; weights (F, len(names)) for `names` (targets left out stay 0;
-    a name the rig lacks is a ValueError); rotations (F, 3, 3) head rotations model -> OpenCV camera
-    (tracking's R; a frontal face is diag(1, -1, -1)), played as the node's rotation in glTF's frame."""
+    a name the rig lacks is a ValueError; Apple names play on a rig with the older _L/_R targets);
+    rotations (F, 3, 3) head rotations model -> OpenCV camera (tracking's R; a frontal face is
+    diag(1, -1, -1)), played as the node's rotation in glTF's frame; translations (F, 3) cm camera
+    frame, played as the node's translation relative to their median (m, glTF's frame)."""
     times = np.asarray(times, np.float32)
     weights = np.asarray(weights, np.float32)
     if times.ndim != 1 or len(times) < 1 or weights.shape != (len(times), len(names)):
@@ -136,6 +140,12 @@ def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: S
     if not targets:
         raise ValueError("the GLB's mesh has no named morph targets")
     column = {n: i for i, n in enumerate(targets)}
+    if any(n not in column for n in names):  # ARKit in one spelling, the rig in the other
+        try:
+            apple = ArkitMap.of(tuple(names)).weights_to_apple(weights)
+            weights, names = ArkitMap.of(tuple(targets)).weights_from_apple(apple).astype(np.float32), targets
+        except ValueError:
+            pass  # not ARKit names: reported below
     unknown = [n for n in names if n not in column]
     if unknown:
         raise ValueError(f"not morph targets of this rig: {', '.join(unknown[:5])}")
@@ -154,6 +164,13 @@ def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: S
         quat[1:] *= flips[:, None]
         samplers.append({"input": keys, "output": builder.add_accessor(quat), "interpolation": "LINEAR"})
         channels.append({"sampler": 1, "target": {"node": node, "path": "rotation"}})
+    if translations is not None:
+        translations = np.asarray(translations, np.float64)
+        if translations.shape != (len(times), 3):
+            raise ValueError(f"translations {translations.shape}: expected ({len(times)}, 3)")
+        moved = (translations - np.median(translations, axis=0)) @ CV_TO_GLTF.T * CM_TO_M
+        samplers.append({"input": keys, "output": builder.add_accessor(moved), "interpolation": "LINEAR"})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": node, "path": "translation"}})
     builder.add("animations", {"name": name, "samplers": samplers, "channels": channels})
     return builder.to_glb()
 

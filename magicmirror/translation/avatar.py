@@ -5,7 +5,6 @@ Orchestration over the serving Translator (ONNX Runtime only); reads and writes 
 
 from __future__ import annotations
 
-import json
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -41,35 +40,19 @@ def translate_weights(translator: Translator, rig: BlendshapeModel, weights: np.
 
 
 def read_weights_json(path: Path, names: tuple[str, ...]) -> tuple[np.ndarray, float]:
-    """Per-frame weights from tracking's weights.json -> ((F, k) in the rig's name order, fps).
+    """Per-frame weights of a take file (formats.take: tracking's weights.json or .csv) -> ((F, k)
+    in the rig's name order, fps); the rig's _L/_R halves of an Apple shape both get its value,
+    names that are not ARKit shapes 0; lost frames hold the last tracked weights."""
+    from magicmirror.facemodel.arkit import to_apple
+    from magicmirror.formats.take import read_take
 
-    Accepts {"fps", "names", "frames": [{"weights": [...] | {name: w}}]} or a bare frame list;
-    shapes the file lacks are 0."""
-    try:
-        doc = json.loads(Path(path).read_text())
-    except (OSError, ValueError) as exc:
-        raise InputError(f"--weights {path}: cannot be read as JSON ({exc})") from None
-    frames = doc.get("frames", []) if isinstance(doc, dict) else doc
-    file_names = doc.get("names") if isinstance(doc, dict) else None
-    fps = float(doc.get("fps", 30.0)) if isinstance(doc, dict) else 30.0
-    index = {n: i for i, n in enumerate(names)}
-    out = np.zeros((len(frames), len(names)), np.float32)
-    for f, frame in enumerate(frames):
-        w = frame.get("weights", frame) if isinstance(frame, dict) else frame
-        if isinstance(w, dict):
-            pairs = w.items()
-        elif file_names is not None and len(w) == len(file_names):
-            pairs = zip(file_names, w, strict=True)
-        elif len(w) == len(names):
-            pairs = zip(names, w, strict=True)
-        else:
-            raise InputError(f"--weights {path}: frame {f} has {len(w)} weights and no matching names")
-        for name, value in pairs:
-            if name in index:
-                out[f, index[name]] = float(value)
-    if not len(out):
-        raise InputError(f"--weights {path}: no frames")
-    return out, fps
+    take = read_take(path)
+    column = {n: i for i, n in enumerate(take.names)}
+    out = np.zeros((take.n_frames, len(names)), np.float32)
+    for j, name in enumerate(names):
+        if to_apple(name) in column:
+            out[:, j] = take.weights[:, column[to_apple(name)]]
+    return out, take.fps
 
 
 def read_obj_uv(path: Path) -> tuple[np.ndarray, np.ndarray] | None:

@@ -74,7 +74,7 @@ Row3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 class TakePose(BaseModel):
     rotation: list[Row3] = Field(min_length=3, max_length=3,
                                  description="3×3, model frame -> OpenCV camera (tracking's R)")
-    translation: Row3 | None = Field(None, description="cm, camera frame (not animated)")
+    translation: Row3 | None = Field(None, description="cm, camera frame (animated relative to the take's median)")
 
 
 class TakeFrame(BaseModel):
@@ -89,8 +89,11 @@ class TakeFrame(BaseModel):
 class TakeIn(BaseModel):
     """A recorded take as `magicmirror track --out` writes it (fields it adds are ignored)."""
 
+    format: Literal["magicmirror.take"] | None = Field(None, description="formats.take's header (optional)")
+    version: Annotated[int, Field(ge=1, le=1)] | None = None
     fps: Annotated[float, Field(gt=0.0, le=240.0)] = 30.0
-    names: list[str] = Field(min_length=1, max_length=64, description="ARKit blendshape names of `weights`")
+    names: list[str] = Field(min_length=1, max_length=64, description="ARKit blendshape names of `weights`: "
+                             "Apple's 52 (eyeBlinkLeft, browInnerUp, ...); the older eyeBlink_L spellings are read too")
     frames: list[TakeFrame] = Field(min_length=1, description=f"at most {MAX_TAKE_FRAMES}")
     rig: Literal["caricature", "regular"] = Field(
         "caricature", description="which of the avatar's GLBs plays the take (caricature.glb falls "

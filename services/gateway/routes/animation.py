@@ -9,7 +9,10 @@ from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import Response
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.formats import take as takes
 from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
+from magicmirror.formats.take import TakeError
 from magicmirror.infra.avatars import Avatar, AvatarState
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
@@ -20,51 +23,16 @@ router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 GLB = {"caricature": ("caricature.glb", "regular.glb"), "regular": ("regular.glb",)}
 
 
-def take_arrays(take: TakeIn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    """(times (F,) s from 0, weights (F, len(names)), rotations (F, 3, 3) or None when no frame has
-    a pose). Lost frames hold the last tracked frame (the first tracked one before it); Unprocessable
-    naming the frame when one is inconsistent."""
-    n = len(take.names)
-    if len(set(take.names)) != n:
-        raise Unprocessable("names: each blendshape name may appear once")
-    weights: list[np.ndarray | None] = []
-    rotations: list[np.ndarray | None] = []
-    for i, frame in enumerate(take.frames):
-        tracked = not frame.lost and frame.weights is not None
-        if tracked and len(frame.weights) != n:
-            raise Unprocessable(f"frames.{i}.weights: {len(frame.weights)} values for {n} names")
-        weights.append(np.asarray(frame.weights, np.float32) if tracked else None)
-        rotation = None
-        if tracked and frame.pose is not None:
-            rotation = np.asarray(frame.pose.rotation, np.float64)
-            if rotation.shape != (3, 3) or np.abs(rotation.T @ rotation - np.eye(3)).max() > 0.05 \
-                    or np.linalg.det(rotation) <= 0:
-                raise Unprocessable(f"frames.{i}.pose.rotation: not a 3×3 rotation matrix")
-        rotations.append(rotation)
-    if all(w is None for w in weights):
-        raise Unprocessable("frames: no frame of the take has a tracked face (all lost)")
-    times = [f.time for f in take.frames]
-    if all(t is None for t in times):
-        t = np.arange(len(times), dtype=np.float64) / take.fps
-    elif any(t is None for t in times):
-        raise Unprocessable("frames.time: give a time for every frame or for none (then index / fps)")
-    else:
-        t = np.asarray(times, np.float64)
-        bad = np.flatnonzero(np.diff(t) <= 0)
-        if len(bad):
-            raise Unprocessable(f"frames.{bad[0] + 1}.time: {t[bad[0] + 1]} s is not after the frame before")
-    has_pose = any(r is not None for r in rotations)
-    return (t - t[0], _held(weights), _held(rotations) if has_pose else None)
-
-
-def _held(values: list[np.ndarray | None]) -> np.ndarray:
-    """Fill the gaps of a per-frame list: forward from the last value, the first value before it."""
-    first = next(v for v in values if v is not None)
-    out, last = [], first
-    for v in values:
-        last = v if v is not None else last
-        out.append(last)
-    return np.stack(out)
+def take_arrays(take: TakeIn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
+    """(times (F,) s from 0, weights (F, 52) Apple order, rotations (F, 3, 3) and translations
+    (F, 3) cm or None when no frame has a pose): formats.take reads and checks the body (lost frames
+    hold the last tracked one); Unprocessable naming the field when it is not a take."""
+    try:
+        parsed = takes.from_dict(take.model_dump(exclude={"rig", "strength"}, exclude_none=True))
+    except TakeError as exc:
+        raise Unprocessable(str(exc)) from None
+    pose = (parsed.rotations, parsed.translations) if parsed.has_pose else (None, None)
+    return parsed.times - parsed.times[0], parsed.weights.astype(np.float32), *pose
 
 
 def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
@@ -100,7 +68,7 @@ def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float) -> tu
     description="The body is the take's weights JSON (the format `magicmirror track --out` writes; "
                 "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
                 "(or regular.glb, `rig`; `strength` blends the two like the live slider) with one LINEAR "
-                f"animation of its ARKit-named morph weights and of the head's rotation. At most {MAX_TAKE_FRAMES} frames and "
+                f"animation of its ARKit-named morph weights and of the head's rotation and translation. At most {MAX_TAKE_FRAMES} frames and "
                 f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.")
 async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, tenant: TenantDep) -> Response:
     avatar = owned_avatar(services, tenant, avatar_id)
@@ -112,10 +80,10 @@ async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, te
                        "record a shorter take")
 
     def build() -> tuple[str, bytes]:
-        times, weights, rotations = take_arrays(take)
+        times, weights, rotations, translations = take_arrays(take)
         name, glb = rig_glb(services, avatar, take.rig, take.strength)
         try:
-            return name, animate_rig_glb(glb, times, weights, take.names, rotations)
+            return name, animate_rig_glb(glb, times, weights, APPLE_NAMES, rotations, translations=translations)
         except ValueError as exc:
             raise Unprocessable(f"take: {exc}") from None
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from fastapi import APIRouter, File, Request, UploadFile
+from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from magicmirror.errors import InputError
@@ -25,18 +25,21 @@ router = APIRouter(prefix="/v1/avatars", tags=["videos"])
              responses={401: {}, 404: {}, 409: {}, 413: {}, 422: {}},
              summary="Translate an uploaded video of a face into the avatar's caricature, offline")
 async def create_video_job(avatar_id: str, request: Request, services: ServicesDep, tenant: TenantDep,
-                           video: Annotated[UploadFile, File(description="MP4, WebM, MOV, AVI ...")]
-                           ) -> JobCreated:
+                           video: Annotated[UploadFile, File(description="MP4, WebM, MOV, AVI ...")],
+                           calibrate_at: Annotated[float, Form(ge=0.0, le=3600.0, description=(
+                               "start (s) of a second where the face is neutral: the driver's identity "
+                               "and resting expression are calibrated on it"))] = 0.0) -> JobCreated:
     avatar = owned_avatar(services, tenant, avatar_id)
     if avatar.state is not AvatarState.ready:
         raise Conflict(f"avatar {avatar_id} is {avatar.state}, not ready: wait for its build job "
                        f"{avatar.job_id} to finish")
-    created = await run_in_threadpool(_store_and_enqueue, services, tenant, avatar_id, video)
+    created = await run_in_threadpool(_store_and_enqueue, services, tenant, avatar_id, video, calibrate_at)
     request.app.state.metrics.jobs_created.labels("video.translate").inc()
     return created
 
 
-def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: UploadFile) -> JobCreated:
+def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: UploadFile,
+                       calibrate_at: float = 0.0) -> JobCreated:
     limits = services.settings.limits
     job = Job(kind="video.translate", tenant=tenant, avatar_id=avatar_id,
               max_attempts=services.settings.max_attempts)
@@ -61,7 +64,7 @@ def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: U
         prefix = upload_prefix(job.job_id)
         services.storage.publish_folder(staging, prefix)
         job.args = {"video": f"{prefix}/{name}", "avatar_id": avatar_id,
-                    "fps": info.fps, "frames": info.frame_count}
+                    "fps": info.fps, "frames": info.frame_count, "calibrate_at": calibrate_at}
         services.avatars.add_job(avatar_id, job.job_id)
         services.queue.enqueue(job)
     except BaseException:

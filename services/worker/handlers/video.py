@@ -1,53 +1,38 @@
-"""The offline video job (the paper's title task): a face video → the avatar's caricature acting it.
+"""The offline video job (the paper's title task): a face video -> the avatar acting it.
 
-Per frame, the live pipeline's named steps (magicmirror.live.steps: landmarks → track); then the
-weight sequence is translated to caricature vertices with temporal smoothing
-(magicmirror.translation.avatar.translate_weights) where a trained translator exists for the
-avatar's face model (else the regular face F(w) is used); then the outputs: weights.json (the
-format `magicmirror track` writes and `magicmirror translate` reads) and weights.csv,
-caricature_animated.glb (morph-target animation, textured like the avatar when it has a texture)
-and preview.mp4 (input | caricature render). Args: video (storage key), avatar_id. Outputs go to
-`jobs/<job_id>/`, published in one rename.
+The tracking is magicmirror.offline.track, the same orchestrator `magicmirror track` runs (so the
+same video gives the same weights): the driver calibrated on a neutral second (args.calibrate_at,
+default the first), then per-frame pose and Apple's 52 weights. Outputs, in `jobs/<job_id>/`
+published in one rename: weights.json and weights.csv (formats.take, what `track --out/--csv`
+write and POST /animation, `translate` and `track --vmc` read); caricature_animated.glb (the
+avatar's caricature rig, ARKit-named targets, with the take's weights, head rotation and
+translation, like POST /animation); preview.mp4 (H.264: input | the caricature, turning with the
+head). Args: video (storage key), avatar_id, calibrate_at (s).
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from magicmirror.errors import InputError, MagicMirrorError
-from magicmirror.media.video import iter_frames, open_video
+from magicmirror.media.video import iter_frames
 from magicmirror.settings import get_settings
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
 PREVIEW_HEIGHT = 360
 GREY = np.full((8, 8, 3), 200, np.uint8)
-
-
-@dataclass
-class Track:
-    """Per-frame results of a video: weights (F, k), rotations (F, 3, 3), translations (F, 3) cm,
-    lost (F,) bool; lost frames repeat the last pose and weights."""
-
-    names: tuple[str, ...]
-    fps: float
-    times: list[float] = field(default_factory=list)
-    weights: list[np.ndarray] = field(default_factory=list)
-    rotations: list[np.ndarray] = field(default_factory=list)
-    translations: list[np.ndarray] = field(default_factory=list)
-    lost: list[bool] = field(default_factory=list)
+RIGS = ("caricature.glb", "regular.glb")
 
 
 def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
-    """(F, k) weights -> ((F, n, 3) float32 cm vertices, translated?): the caricature where a
-    trained translator exists for the face model, else the regular face F(w)."""
+    """(F, k) weights in the rig's names -> ((F, n, 3) float32 cm vertices, translated?): the
+    caricature where a trained translator exists for the face model, else the regular face F(w)."""
     try:
         from magicmirror.translation.avatar import translate_weights
         from magicmirror.translation.serving import Translator, weights_dir_for
@@ -55,7 +40,7 @@ def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
         weights_dir = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's: in the cache
         translator = Translator.create(model.face_model, weights_dir, threads=1)
     except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
-        log.warning("no caricature translator for %s (%s); the outputs use the regular face",
+        log.warning("no caricature translator for %s (%s); the preview uses the regular face",
                     model.face_model, exc)
         return model.evaluate(weights.astype(np.float32)).astype(np.float32), False
     return translate_weights(translator, model, weights).astype(np.float32), True
@@ -73,89 +58,44 @@ def avatar_texture(avatar_dir: Path, pack) -> tuple[np.ndarray, np.ndarray, np.n
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB), *uvs
 
 
-def track_video(path: Path, model, progress) -> Track:
-    from magicmirror.live import steps
-    from magicmirror.live.pipeline import default_camera
-    from magicmirror.perception import VideoFaceTracker, create_landmarker
-    from magicmirror.tracking import Tracker
+def track_options(avatar_dir: Path, args: dict):
+    """The orchestrator's options for this job: the avatar's cameras' focal ratio (as `track
+    --avatar` takes it) and the job's calibrate_at."""
+    from magicmirror.offline.track import VideoTrackOptions, avatar_focal_ratio
 
-    info = open_video(path)
-    fps = info.fps if info.fps > 0 else 30.0
-    face_tracker, tracker = VideoFaceTracker(create_landmarker(threads=1), max_faces=1), Tracker(model)
-    state = tracker.new_state()
-    camera = default_camera(info.width, info.height)
-    out = Track(names=tuple(model.names), fps=fps)
-    weights, R, t = np.zeros(len(model.names)), np.eye(3), np.zeros(3)
-    for index, time_s, rgb in iter_frames(path):
-        result, state = steps.track_frame(tracker, state, steps.find_landmarks(face_tracker, rgb), camera)
-        if not result.lost:
-            weights, R, t = result.weights, result.R, result.t
-        out.times.append(time_s)
-        out.weights.append(np.asarray(weights, np.float64))
-        out.rotations.append(np.asarray(R, np.float64))
-        out.translations.append(np.asarray(t, np.float64))
-        out.lost.append(bool(result.lost))
-        if index % 10 == 0:
-            progress("tracking", index / max(info.frame_count, index + 1))
-    if not out.times:
-        raise InputError("video: no frame decodes")
-    if all(out.lost):
-        raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
-    return out
-
-
-def write_weights(track: Track, folder: Path) -> None:
-    frames = [{"index": i, "time_s": round(t, 4), "lost": lost,
-               "weights": [round(float(w), 5) for w in weights],
-               "rotation": np.round(R, 6).tolist(), "translation_cm": np.round(tr, 4).tolist()}
-              for i, (t, lost, weights, R, tr) in enumerate(zip(track.times, track.lost, track.weights,
-                                                                track.rotations, track.translations,
-                                                                strict=True))]
-    doc = {"fps": track.fps, "names": list(track.names), "frames": frames}
-    (folder / "weights.json").write_text(json.dumps(doc))
-    with open(folder / "weights.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["frame", "time_s", "lost", *track.names])
-        for i, (t, lost, weights) in enumerate(zip(track.times, track.lost, track.weights, strict=True)):
-            writer.writerow([i, f"{t:.4f}", int(lost), *(f"{w:.5f}" for w in weights)])
-
-
-def write_preview(vertices: np.ndarray, fps: float, video: Path, triangles, texture, folder: Path,
-                  progress) -> None:
-    """preview.mp4: each input frame beside the caricature (vertices (F, n, 3) cm) rendered from
-    the front, at the same height; texture = (RGB, uv, triangle_uv)."""
-    from magicmirror.texture.render import orbit_camera, render
-
-    camera = orbit_camera(vertices[0], 0.0, size=PREVIEW_HEIGHT)
-    writer = None
     try:
-        for index, _, rgb in iter_frames(video):
-            if index >= len(vertices):
-                break
-            scale = PREVIEW_HEIGHT / rgb.shape[0]
-            left = cv2.resize(rgb, (max(2, round(rgb.shape[1] * scale / 2) * 2), PREVIEW_HEIGHT))
-            right, _ = render(vertices[index], triangles, texture[1], texture[2], texture[0], camera)
-            frame = np.concatenate([left, right], axis=1)
-            if writer is None:
-                writer = cv2.VideoWriter(str(folder / "preview.mp4"), cv2.VideoWriter_fourcc(*"mp4v"),
-                                         fps, (frame.shape[1], frame.shape[0]))
-                if not writer.isOpened():
-                    raise RuntimeError("OpenCV cannot write MP4 here (no encoder)")
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-            if index % 10 == 0:
-                progress("preview", index / len(vertices))
-    finally:
-        if writer is not None:
-            writer.release()
+        doc = json.loads((avatar_dir / "avatar.json").read_text())
+    except (OSError, ValueError):
+        doc = {}
+    at = args.get("calibrate_at", 0.0)
+    if isinstance(at, bool) or not isinstance(at, int | float) or not 0 <= at:
+        raise InputError(f"calibrate_at {at!r}: seconds from the video's start, ≥ 0")
+    return VideoTrackOptions(calibrate_at_s=float(at), focal_ratio=avatar_focal_ratio(doc))
+
+
+def animated_rig(avatar_dir: Path, take) -> bytes:
+    """The avatar's caricature rig (regular without one) playing the take: ARKit-named morph
+    weights, head rotation and translation (formats.glb_animation.animate_rig_glb)."""
+    from magicmirror.formats.glb_animation import animate_rig_glb
+
+    rig = next((avatar_dir / n for n in RIGS if (avatar_dir / n).is_file()), None)
+    if rig is None:
+        raise InputError("the avatar has no caricature.glb or regular.glb to play the video on")
+    return animate_rig_glb(rig.read_bytes(), take.times - take.times[0], take.weights, take.names,
+                           take.rotations if take.has_pose else None, name="performance",
+                           translations=take.translations)
 
 
 class VideoHandler(Handler):
     kind = "video.translate"
 
     def run(self, ctx: JobContext) -> dict:
+        from magicmirror.facemodel.arkit import ArkitMap
         from magicmirror.facemodel.blendshapes import load_blendshapes
         from magicmirror.facemodel.library import load_face_model
-        from magicmirror.formats.glb_animation import write_animated_glb
+        from magicmirror.formats import take as takes
+        from magicmirror.offline.preview import write_preview
+        from magicmirror.offline.track import track_video
 
         job = ctx.job
         avatar_id = job.args.get("avatar_id") or job.avatar_id
@@ -165,24 +105,27 @@ class VideoHandler(Handler):
         video = ctx.storage.local_path(job.args.get("video", ""))
         if blendshapes is None or video is None:
             raise InputError("the avatar's blendshapes or the uploaded video are missing from storage")
+        avatar_dir = blendshapes.parent
         model = load_blendshapes(blendshapes)
-        pack = load_face_model(model.face_model)
-        track = track_video(video, model, lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
+        take, _, _ = track_video(video, track_options(avatar_dir, job.args),
+                                 lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
+        if take.lost.all():
+            raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
         ctx.progress("translating", 0.6)
-        frames, translated = caricature_frames(model, np.stack(track.weights))
-        texture = avatar_texture(blendshapes.parent, pack)
+        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights))
         staging = ctx.staging()
         ctx.progress("writing weights", 0.66)
-        write_weights(track, staging)
+        takes.write_json(take, staging / "weights.json")
+        takes.write_csv(take, staging / "weights.csv")
         ctx.progress("animated glb", 0.7)
-        write_animated_glb(staging / "caricature_animated.glb", frames, model.triangles, track.fps,
-                           texture=texture[0], uv=texture[1], triangle_uv=texture[2])
-        write_preview(frames, track.fps, video, model.triangles, texture, staging,
-                      lambda s, f: ctx.progress(s, 0.72 + 0.26 * f))
+        (staging / "caricature_animated.glb").write_bytes(animated_rig(avatar_dir, take))
+        write_preview(staging / "preview.mp4", (rgb for _, _, rgb in iter_frames(video)), frames,
+                      take.rotations, take.fps, model.triangles, avatar_texture(avatar_dir, load_face_model(
+                          model.face_model)), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while the video was processed")
         ctx.storage.publish_folder(staging, f"jobs/{job.job_id}")
-        return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": len(track.times),
-                "lost_frames": int(sum(track.lost)), "caricature": translated}
+        return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": take.n_frames,
+                "lost_frames": int(take.lost.sum()), "caricature": translated}

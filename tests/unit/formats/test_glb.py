@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import trimesh
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.glb import CM_TO_M, FaceMesh, face_mesh_glb, split_uv_seams, write_glb
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
@@ -30,13 +31,16 @@ def test_round_trip_positions_targets_and_names(mesh, tmp_path):
     prim = doc["meshes"][0]["primitives"][0]
     np.testing.assert_allclose(read_accessor(doc, binary, prim["attributes"]["POSITION"]), mesh.vertices * CM_TO_M,
                                rtol=1e-6)
-    assert doc["meshes"][0]["extras"]["targetNames"] == ["jawOpen", "eyeBlink_L"]
-    for target, d in zip(prim["targets"], mesh.deltas, strict=True):
+    # ARKit targets are written as Apple's 52: the two given, zero deltas for the other 50
+    assert doc["meshes"][0]["extras"]["targetNames"] == list(APPLE_NAMES)
+    given = {"jawOpen": mesh.deltas[0], "eyeBlinkLeft": mesh.deltas[1]}
+    for name, target in zip(APPLE_NAMES, prim["targets"], strict=True):
+        d = given.get(name, np.zeros_like(mesh.deltas[0]))
         np.testing.assert_allclose(read_accessor(doc, binary, target["POSITION"]), d * CM_TO_M, atol=1e-7)
     np.testing.assert_array_equal(read_accessor(doc, binary, prim["indices"]), mesh.triangles.ravel())
     scene = trimesh.load(path)
     geom = list(scene.geometry.values())[0]
-    assert geom.metadata["targetNames"] == ["jawOpen", "eyeBlink_L"]
+    assert geom.metadata["targetNames"] == list(APPLE_NAMES)
     assert len(geom.faces) == len(mesh.triangles)
 
 

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.glb import FaceMesh, face_mesh_glb
 from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
@@ -24,20 +25,28 @@ def test_weights_and_rotation_round_trip_and_validate(rig, tmp_path):
     weights = np.linspace(0, 1, 10).reshape(5, 2)  # two of the rig's three targets, in another order
     yaw = Rotation.from_euler("y", np.linspace(-20, 20, 5)[:, None], degrees=True).as_matrix()
     # The head turned about glTF's up axis, as tracking reports it (model -> OpenCV camera).
-    blob = animate_rig_glb(rig, times, weights, ["mouthSmile_R", "jawOpen"], FRONTAL @ yaw)
+    # the internal spelling (mouthSmile_R) plays on the Apple-named rig too
+    translations = np.array([[0, 0, 50], [1, 0, 50], [2, 0, 50], [3, 0, 50], [4, 0, 50.0]])
+    blob = animate_rig_glb(rig, times, weights, ["mouthSmile_R", "jawOpen"], FRONTAL @ yaw,
+                           translations=translations)
     doc, binary = parse_glb(blob)
     anim = doc["animations"][-1]
-    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation"]
+    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation", "translation"]
     np.testing.assert_allclose(read_accessor(doc, binary, anim["samplers"][0]["input"]), times, atol=1e-7)
-    w = read_accessor(doc, binary, anim["samplers"][0]["output"]).reshape(5, 3)
-    np.testing.assert_allclose(w[:, 0], weights[:, 1], atol=1e-7)  # jawOpen
-    np.testing.assert_allclose(w[:, 1], 0.0)                       # eyeBlink_L, not in the take
-    np.testing.assert_allclose(w[:, 2], weights[:, 0], atol=1e-7)  # mouthSmile_R
+    w = read_accessor(doc, binary, anim["samplers"][0]["output"]).reshape(5, 52)
+    col = APPLE_NAMES.index
+    np.testing.assert_allclose(w[:, col("jawOpen")], weights[:, 1], atol=1e-7)
+    np.testing.assert_allclose(w[:, col("eyeBlinkLeft")], 0.0)     # not in the take
+    np.testing.assert_allclose(w[:, col("mouthSmileRight")], weights[:, 0], atol=1e-7)
+    # cm in OpenCV's camera frame -> m in glTF's, about the median (2 cm to the right)
+    moved = read_accessor(doc, binary, anim["samplers"][2]["output"])
+    np.testing.assert_allclose(moved[:, 0], (np.arange(5) - 2) * 0.01, atol=1e-7)
+    np.testing.assert_allclose(moved[:, 1:], 0.0, atol=1e-9)
     q = read_accessor(doc, binary, anim["samplers"][1]["output"])
     # A frontal face is the identity in glTF's frame; the yaw comes back as a turn about +Y.
     np.testing.assert_allclose(Rotation.from_quat(q).as_euler("yxz", degrees=True)[:, 0],
                                np.linspace(-20, 20, 5), atol=1e-4)
-    assert doc["meshes"][0]["extras"]["targetNames"] == ["jawOpen", "eyeBlink_L", "mouthSmile_R"]
+    assert doc["meshes"][0]["extras"]["targetNames"] == list(APPLE_NAMES)
     if validator_available():
         path = tmp_path / "take.glb"
         path.write_bytes(blob)
@@ -86,6 +95,6 @@ def test_blend_is_regular_at_0_caricature_at_1_and_linear_between(rig):
         np.testing.assert_allclose(target, s * read_accessor(doc_c, bin_c, prim["targets"][0]["POSITION"]), atol=1e-6)
         normals = positions(blob, prim["attributes"]["NORMAL"])
         np.testing.assert_allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
-    other = face_mesh_glb(FaceMesh(wide.vertices, wide.triangles, wide.deltas[:1], ("jawOpen",)))
+    other = face_mesh_glb(FaceMesh(wide.vertices[:3], wide.triangles[:1], wide.deltas[:1, :3], ("jawOpen",)))
     with pytest.raises(ValueError, match="differ"):
         blend_rig_glbs(other, rig, 0.5)

@@ -7,6 +7,7 @@ import pytest
 
 from magicmirror.cli.main import main
 from magicmirror.facemodel import load_builtin, save_blendshapes
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.tracking.calibration import blendshapes_from_face_model
 
 
@@ -44,14 +45,15 @@ def test_face_leaves_and_returns(face_leaves_video, avatar_dir, tmp_path):
     rc = main(["track", str(face_leaves_video), "--avatar", str(avatar_dir), "--out", str(out), "--csv", str(table)])
     assert rc == 0
     doc = json.loads(out.read_text())
-    assert doc["fps"] == pytest.approx(25) and len(doc["names"]) == 53
+    assert doc["fps"] == pytest.approx(25) and doc["names"] == list(APPLE_NAMES)
+    assert doc["format"] == "magicmirror.take" and doc["calibration"]["frames"] >= 5
     frames = doc["frames"]
     assert [f["index"] for f in frames] == list(range(45))
     lost = [f["index"] for f in frames if f["lost"]]
     assert set(range(16, 30)) <= set(lost) <= set(range(14, 31))  # the blank frames, within a frame
     back = [f for f in frames[31:] if not f["lost"]]
     assert len(back) == 14 and all(f["error_iod"] < 0.05 for f in back)
-    assert all(len(f["weights"]) == 53 and 0 <= min(f["weights"]) and max(f["weights"]) <= 1 for f in back)
+    assert all(len(f["weights"]) == 52 and 0 <= min(f["weights"]) and max(f["weights"]) <= 1 for f in back)
     assert doc["camera"]["K"][0][0] == pytest.approx(800 / 512 * 480)  # focal from the avatar's cameras
     rows = list(csv.DictReader(table.open()))
     assert len(rows) == 45 and rows[20]["lost"] == "1" and rows[40]["lost"] == "0"

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from magicmirror.cli.main import main
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
 from magicmirror.translation.avatar import (
     caricature_avatar,
@@ -30,8 +31,8 @@ def test_caricature_avatar_translates_each_blendshape(avatar_dir, tiny_trained, 
     path = caricature_avatar(avatar_dir, weights_dir=weights)
     doc, _ = parse_glb(path.read_bytes())
     mesh = doc["meshes"][0]
-    assert mesh["extras"]["targetNames"][:2] == ["browDown_L", "browDown_R"]
-    assert len(mesh["primitives"][0]["targets"]) == 6
+    assert mesh["extras"]["targetNames"] == list(APPLE_NAMES)  # the rig's 6 shapes among Apple's 52
+    assert len(mesh["primitives"][0]["targets"]) == 52
 
 
 def test_caricature_avatar_without_weights_warns(avatar_dir, tmp_path):
@@ -41,11 +42,11 @@ def test_caricature_avatar_without_weights_warns(avatar_dir, tmp_path):
 
 def test_translate_sequence_and_cli(avatar_dir, tiny_trained, tmp_path):
     _, _, weights = tiny_trained
-    frames = [{"weights": {"browDown_L": float(t), "cheekPuff_L": 0.5}} for t in np.linspace(0, 1, 7)]
+    frames = [{"weights": [float(t), 0.5]} for t in np.linspace(0, 1, 7)]
     wj = tmp_path / "weights.json"
-    wj.write_text(json.dumps({"fps": 25, "frames": frames}))
+    wj.write_text(json.dumps({"fps": 25, "names": ["browDownLeft", "cheekPuff"], "frames": frames}))
     w, fps = read_weights_json(wj, ("browDown_L", "cheekPuff_L", "other"))
-    assert fps == 25 and w.shape == (7, 3) and w[-1, 0] == 1.0 and np.all(w[:, 2] == 0)
+    assert fps == 25 and w.shape == (7, 3) and w[-1, 0] == 1.0 and np.all(w[:, 1] == 0.5) and np.all(w[:, 2] == 0)
     out = tmp_path / "out"
     summary = translate_avatar_sequence(avatar_dir, wj, out, 1.0, weights)
     v = np.load(out / "caricature_frames.npz")["vertices"]
