@@ -90,3 +90,32 @@ def write_preview(path: Path, video_frames: Iterable[np.ndarray], vertices: np.n
     finally:
         writer.close()
     return count
+
+
+def probe_video(path: Path) -> tuple[str, str]:
+    """(codec, pixel format) of a video file's first video stream, as ffmpeg reports them."""
+    import re
+    import subprocess
+
+    import imageio_ffmpeg
+
+    report = subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-hide_banner", "-i", str(path)],
+                            capture_output=True, text=True, timeout=60).stderr
+    found = re.search(r"Video: (\w+)[^,]*, (\w+)", report)
+    if found is None:
+        raise MagicMirrorError(f"{path}: ffmpeg finds no video stream")
+    return found.group(1), found.group(2)
+
+
+def moov_before_mdat(mp4: bytes) -> bool:
+    """True when the MP4's index (moov box) precedes its media data (mdat): 'faststart'."""
+    offset, order = 0, []
+    while offset + 8 <= len(mp4):
+        size, kind = int.from_bytes(mp4[offset:offset + 4], "big"), mp4[offset + 4:offset + 8]
+        order.append(kind)
+        if size == 1:
+            size = int.from_bytes(mp4[offset + 8:offset + 16], "big")
+        if size < 8:
+            break
+        offset += size
+    return b"moov" in order and b"mdat" in order and order.index(b"moov") < order.index(b"mdat")

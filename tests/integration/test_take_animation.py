@@ -12,6 +12,7 @@ import httpx
 import numpy as np
 import pytest
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
@@ -57,7 +58,7 @@ def post(stack, avatar_id: str, body, tenant: str = "a", **kw) -> httpx.Response
 def test_a_tracked_take_becomes_a_valid_animated_glb_of_the_rig(gateway_and_avatar, tracked_take, tmp_path):
     stack, avatar, rig = gateway_and_avatar
     take = tracked_take
-    assert take["names"] == list(rig.names) and len(take["frames"]) == 60
+    assert take["names"] == list(APPLE_NAMES) and len(take["frames"]) == 60
     reply = post(stack, avatar.avatar_id, take)
     assert reply.status_code == 200, reply.text
     assert reply.headers["content-type"] == "model/gltf-binary"
@@ -65,19 +66,19 @@ def test_a_tracked_take_becomes_a_valid_animated_glb_of_the_rig(gateway_and_avat
     blob = reply.content
     assert blob[:4] == b"glTF"
     doc, binary = parse_glb(blob)
-    assert doc["meshes"][0]["extras"]["targetNames"] == list(rig.names)  # ARKit names kept
+    assert doc["meshes"][0]["extras"]["targetNames"] == list(APPLE_NAMES)  # Apple's 52
     anim = doc["animations"][-1]
     times = read_accessor(doc, binary, anim["samplers"][0]["input"])
     weights = read_accessor(doc, binary, anim["samplers"][0]["output"]).reshape(len(times), -1)
     assert len(times) == 60 and times[0] == 0.0 and np.all(np.diff(times) > 0)
     np.testing.assert_allclose(times[-1], take["frames"][-1]["time"] - take["frames"][0]["time"], atol=1e-5)
-    jaw = rig.names.index("jawOpen")
+    jaw = APPLE_NAMES.index("jawOpen")
     tracked = [(i, f) for i, f in enumerate(take["frames"]) if not f["lost"]]
     assert len(tracked) > 50
     np.testing.assert_allclose([weights[i, jaw] for i, _ in tracked],
                                [f["weights"][jaw] for _, f in tracked], atol=1e-6)
     assert np.ptp(weights[:, jaw]) > 0.02  # a talking face: the mouth moves in the animation
-    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation"]
+    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation", "translation"]
     regular = post(stack, avatar.avatar_id, {**take, "rig": "regular"})
     assert regular.status_code == 200 and regular.headers["x-mm-rig"] == "regular.glb"
     # The live slider's strength: halfway between the regular and the caricature rig.
@@ -114,7 +115,7 @@ def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
     cases = {
         "frames.1.weights: 2 values for 1 names": {"names": ["jawOpen"],
                                                    "frames": [{"weights": [0.1]}, {"weights": [0.1, 0.2]}]},
-        "not morph targets of this rig: notAShape": {"names": ["notAShape"], "frames": [{"weights": [0.1]}]},
+        "'notAShape' is not an ARKit blendshape name": {"names": ["notAShape"], "frames": [{"weights": [0.1]}]},
         "all lost": {"names": ["jawOpen"], "frames": [{"lost": True, "weights": None}]},
         "frames.1.time": {"names": ["jawOpen"], "frames": [{"time": 0.5, "weights": [0.1]},
                                                            {"time": 0.5, "weights": [0.1]}]},

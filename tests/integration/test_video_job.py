@@ -3,15 +3,17 @@ animated GLB that passes the glTF validator (when installed) and a side-by-side 
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 
 import cv2
+import httpx
+import numpy as np
 import pytest
-import trimesh
 
 from clients.python import MagicMirrorClient
+from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from magicmirror.offline.preview import moov_before_mdat, probe_video
 from tests.integration.conftest import API_KEYS
 
 
@@ -33,23 +35,36 @@ def test_video_job_outputs_weights_animated_glb_and_preview(stack, faces_dir, tm
         paths = {p.name: p for p in mm.download_job_assets(job["job_id"], tmp_path)}
     doc = json.loads(paths["weights.json"].read_text())
     names = doc["names"]
-    assert len(doc["frames"]) == frames and "jawOpen" in names
-    assert all(0.0 <= w <= 1.0 for f in doc["frames"] for w in f["weights"])
+    assert names == list(APPLE_NAMES) and doc["format"] == "magicmirror.take"
+    assert len(doc["frames"]) == frames
+    assert all(0.0 <= w <= 1.0 for f in doc["frames"] if not f["lost"] for w in f["weights"])
     assert sum(f["lost"] for f in doc["frames"]) < frames * 0.1
-    jaw = [f["weights"][names.index("jawOpen")] for f in doc["frames"]]
+    jaw = [f["weights"][names.index("jawOpen")] for f in doc["frames"] if not f["lost"]]
     assert max(jaw) - min(jaw) > 0.05  # a talking face opens its mouth
+    from magicmirror.formats import take as takes
     from magicmirror.translation.avatar import read_weights_json
 
     weights, fps = read_weights_json(paths["weights.json"], tuple(names))  # `magicmirror translate` reads it
     assert weights.shape == (frames, len(names)) and fps == doc["fps"]
-    rows = list(csv.reader(io.StringIO(paths["weights.csv"].read_text())))
-    assert rows[0][:3] == ["frame", "time_s", "lost"] and len(rows) == frames + 1
-    scene = trimesh.load(paths["caricature_animated.glb"])
-    assert len(scene.geometry) == 1
+    from_csv = takes.read_csv(paths["weights.csv"])
+    np.testing.assert_allclose(from_csv.weights, takes.read_json(paths["weights.json"]).weights, atol=1e-6)
+    doc_glb, binary = parse_glb(paths["caricature_animated.glb"].read_bytes())
+    assert doc_glb["meshes"][0]["extras"]["targetNames"] == list(APPLE_NAMES)
+    anim = doc_glb["animations"][-1]
+    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation", "translation"]
+    assert len(read_accessor(doc_glb, binary, anim["samplers"][0]["input"])) == frames
     from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 
     if validator_available():
         assert validate_gltf(paths["caricature_animated.glb"])["issues"]["numErrors"] == 0
+    # the job's own weights.json, posted to /animation: a GLB with the head's rotation
+    reply = httpx.post(stack.url(f"/v1/avatars/{built['avatar_id']}/animation"), json=doc,
+                       headers=stack.headers("a"), timeout=120)
+    assert reply.status_code == 200, reply.text
+    posted, _ = parse_glb(reply.content)
+    assert "rotation" in [c["target"]["path"] for c in posted["animations"][-1]["channels"]]
+    assert probe_video(paths["preview.mp4"]) == ("h264", "yuv420p")
+    assert moov_before_mdat(paths["preview.mp4"].read_bytes())
     cap = cv2.VideoCapture(str(paths["preview.mp4"]))
     assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == frames
     ok, first = cap.read()

@@ -1,23 +1,10 @@
-// Records a live take: per-frame weights and head pose, in the format `magicmirror track --out`
-// writes (and POST /v1/avatars/{id}/animation reads), so a take and an offline track are one schema.
+// Records a live take: per-frame weights and head pose, in the one take format (take_format.ts,
+// generated from magicmirror/formats/take.py) that `magicmirror track --out` writes and
+// POST /v1/avatars/{id}/animation reads. `names` are SessionStart's: Apple's 52 ARKit names.
 import { toNumber, type LiveResult } from "./proto";
+import { TAKE_FORMAT, TAKE_UNITS, TAKE_VERSION, type Take, type TakeFrame } from "./take_format";
 
-export interface TakeFrame {
-  index: number;
-  /** seconds from the take's first frame (capture time) */
-  time: number;
-  lost: boolean;
-  /** one per name, in [0, 1]; null when the face was lost */
-  weights: number[] | null;
-  /** rotation 3×3 model -> OpenCV camera, translation cm; null when lost */
-  pose: { rotation: number[][]; translation: number[] } | null;
-}
-
-export interface Take {
-  fps: number;
-  names: string[];
-  frames: TakeFrame[];
-}
+export type { Take, TakeFrame };
 
 const round = (x: number, digits: number) => Number(x.toFixed(digits));
 
@@ -55,6 +42,9 @@ export class Recorder {
     this.recording = false;
     const f = this.frames;
     const span = f.length > 1 ? f[f.length - 1].time - f[0].time : 0;
-    return { fps: span > 0 ? round((f.length - 1) / span, 3) : 30, names, frames: f };
+    return {
+      format: TAKE_FORMAT, version: TAKE_VERSION, fps: span > 0 ? round((f.length - 1) / span, 3) : 30,
+      names, units: TAKE_UNITS, frames: f,
+    };
   }
 }

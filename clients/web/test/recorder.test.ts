@@ -19,8 +19,10 @@ describe("Recorder", () => {
     rec.add(result(2, 5000));
     rec.add(result(3, 5033, true));
     rec.add(result(4, 5066));
-    const take = rec.end(["jawOpen", "eyeBlink_L"]);
-    expect(take.names).toEqual(["jawOpen", "eyeBlink_L"]);
+    const take = rec.end(["jawOpen", "eyeBlinkLeft"]);
+    expect(take.names).toEqual(["jawOpen", "eyeBlinkLeft"]);
+    expect(take).toMatchObject({ format: "magicmirror.take", version: 1 });
+    expect(take.units.translation).toContain("cm");
     expect(take.frames.map((f) => f.time)).toEqual([0, 0.033, 0.066]);
     expect(take.frames.map((f) => f.index)).toEqual([0, 1, 2]);
     expect(take.frames[0].pose?.rotation).toEqual([[1, 0, 0], [0, -1, 0], [0, 0, -1]]);
