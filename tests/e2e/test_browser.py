@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 from tests.e2e.conftest import KEY, SCREENSHOTS
@@ -135,7 +136,8 @@ def test_create_avatar_then_live_session(browser, stack, faces_dir):
     keys = read_accessor(doc, binary, anim["samplers"][0]["input"])
     assert len(take["frames"]) >= 30 and len(keys) == len(take["frames"])
     assert doc["meshes"][0]["extras"]["targetNames"] == take["names"]
-    assert {c["target"]["path"] for c in anim["channels"]} == {"weights", "rotation"}
+    assert {c["target"]["path"] for c in anim["channels"]} == {"weights", "rotation", "translation"}
+    assert take["names"] == list(APPLE_NAMES) and take["format"] == "magicmirror.take"
     (SCREENSHOTS / "take.glb").write_bytes(glb)
     if validator_available():
         report = validate_gltf(SCREENSHOTS / "take.glb")

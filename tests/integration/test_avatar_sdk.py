@@ -11,6 +11,7 @@ import pytest
 import trimesh
 
 from clients.python import ApiError, MagicMirrorClient
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from tests.integration.conftest import API_KEYS
 
 
@@ -37,7 +38,7 @@ def test_upload_through_the_sdk_builds_an_avatar_whose_assets_load(stack, lab_ph
         avatar = mm.get_avatar(created["avatar_id"])
         assert avatar["state"] == "ready"
         assert {"regular.glb", "avatar.json", "blendshapes.npz"} <= set(avatar["assets"])
-        assert len(avatar["blendshape_names"]) >= 50 and "jawOpen" in avatar["blendshape_names"]
+        assert avatar["blendshape_names"] == list(APPLE_NAMES)
         paths = {p.name: p for p in mm.download_avatar_assets(created["avatar_id"], tmp_path / "out")}
         mesh = trimesh.load(paths["regular.glb"], force="mesh")
         assert len(mesh.vertices) >= 468 and len(mesh.faces) > 800

@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.infra.avatars import AvatarState
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import decode_vertices
@@ -18,7 +19,7 @@ def test_session_streams_tagged_results(live, video_frames):
     avatar = live.avatar()
     report = live.run(live.ws_url(avatar), video_frames[:90], fps=30)
     assert report.start is not None and report.start.n_vertices == 468
-    assert len(report.start.blendshape_names) == 53
+    assert list(report.start.blendshape_names) == list(APPLE_NAMES)
     assert report.start.max_message_bytes > 0
     # throughput is bench/live.py's business; here: results keep coming for the whole clip
     assert len(report.results) >= 10, (report.errors, live.stack.logs())
@@ -28,7 +29,7 @@ def test_session_streams_tagged_results(live, video_frames):
     tracked = [r for r in report.results if not r.lost]
     assert len(tracked) >= 0.9 * len(report.results)  # the face is in every frame of this clip
     r = tracked[-1]
-    assert len(r.rotation) == 9 and len(r.translation) == 3 and len(r.weights) == 53
+    assert len(r.rotation) == 9 and len(r.translation) == 3 and len(r.weights) == 52
     R = np.array(r.rotation).reshape(3, 3)
     assert np.allclose(R @ R.T, np.eye(3), atol=1e-3)
     v = decode_vertices(r.vertices, r.vertex_encoding)

@@ -18,6 +18,7 @@ from magicmirror.avatar import (
     read_cameras,
 )
 from magicmirror.errors import InputError
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.gltf_builder import parse_glb
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 
@@ -55,7 +56,8 @@ def test_acceptance(faces_dir, tmp_path, photo_set, pack):
     on_disk = read_avatar_json(out)
     assert on_disk == doc and on_disk["n_views"] == 6 and len(read_cameras(out)) == 6
     model = read_blendshapes(out)
-    assert model.deltas.shape == (doc["n_blendshapes"], doc["n_vertices"], 3)
+    assert model.deltas.shape == (len(model.names), doc["n_vertices"], 3)
+    assert doc["n_blendshapes"] == 52 and doc["blendshape_names"] == list(APPLE_NAMES)  # the export's names
     assert 0.0 <= model.albedo.min() and model.albedo.max() <= 1.0 and model.albedo.std() > 0.02
 
     scene = trimesh.load(out / "regular.glb")

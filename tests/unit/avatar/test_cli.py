@@ -21,7 +21,7 @@ def test_cli_builds_from_astronaut_copies(astronaut, tmp_path, capsys):
     captured = capsys.readouterr()
     assert code == 0, captured.err
     summary = json.loads(captured.out.strip().splitlines()[-1])
-    assert summary["face_model"] == "builtin" and summary["n_blendshapes"] == 53
+    assert summary["face_model"] == "builtin" and summary["n_blendshapes"] == 52
     assert "same angle" in captured.err  # two copies of one photo: coarse fit only, with a warning
     assert {p.name for p in (tmp_path / "out").iterdir()} >= {"avatar.json", "blendshapes.npz", "regular.glb",
                                                               "regular.mtl", "regular.obj"}

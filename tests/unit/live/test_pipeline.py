@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
+from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
 from magicmirror.live.wire import decode_vertices
@@ -53,7 +54,9 @@ def test_newest_frame_is_tracked_and_older_ones_counted(pipeline_parts, astronau
     assert result.mode == pb.MODE_REGULAR and result.strength == pytest.approx(0.5)
     v = decode_vertices(result.vertices, result.vertex_encoding)
     model = pipeline_parts[0]
-    assert np.allclose(v, model.evaluate(np.array(result.weights, np.float32)), atol=1e-4)
+    assert len(result.weights) == 52  # Apple's, whatever the rig's names; the split pairs merged by mean
+    rig_weights = ArkitMap.of(model.names).weights_from_apple(np.array(result.weights)).astype(np.float32)
+    assert np.allclose(v, model.evaluate(rig_weights), atol=0.05)
     assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5}
 
 
