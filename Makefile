@@ -55,7 +55,8 @@ run: models web
 # the Firefox driver (puppeteer-core over WebDriver BiDi); each test skips with the reason when its
 # browser cannot be installed.
 FIREFOX_DRIVER := tests/e2e/firefox
-browser: $(FIREFOX_DRIVER)/node_modules/.installed
+VRM_PAGE := tests/e2e/vrm
+browser: $(FIREFOX_DRIVER)/node_modules/.installed $(VRM_PAGE)/node_modules/.installed
 	@command -v chromium >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && apt-get update -qq && \
 	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; } || \
 	  echo "note: chromium could not be installed; browser tests will be skipped"
@@ -65,6 +66,11 @@ browser: $(FIREFOX_DRIVER)/node_modules/.installed
 
 $(FIREFOX_DRIVER)/node_modules/.installed: $(FIREFOX_DRIVER)/package.json
 	cd $(FIREFOX_DRIVER) && npm ci --no-audit --no-fund --loglevel=error
+	touch $@
+
+# three.js + @pixiv/three-vrm for the VRM test page (tests/e2e/test_vrm.py)
+$(VRM_PAGE)/node_modules/.installed: $(VRM_PAGE)/package.json
+	cd $(VRM_PAGE) && npm ci --no-audit --no-fund --loglevel=error
 	touch $@
 
 test: models web browser validator lint

@@ -98,6 +98,20 @@ def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, repor
                       weights_dir=weights_dir_for(blendshapes.face_model, cache_dir))
 
 
+def write_vrms(folder: Path, label: str) -> list[Path]:
+    """regular.vrm and caricature.vrm (VRM 1.0, formats.vrm) beside the rig GLBs the folder has."""
+    from magicmirror.formats.vrm import VrmMeta, vrm_from_glb
+
+    written = []
+    for kind in ("regular", "caricature"):
+        glb = folder / f"{kind}.glb"
+        if glb.is_file():
+            path = folder / f"{kind}.vrm"
+            path.write_bytes(vrm_from_glb(glb.read_bytes(), VrmMeta(f"{label} ({kind})")))
+            written.append(path)
+    return written
+
+
 def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
     triangles = model.triangles
     if texture is None:
@@ -188,6 +202,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
         _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
+        write_vrms(tmp, out_dir.name)
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture)
         write_json(tmp / AVATAR_JSON, doc)

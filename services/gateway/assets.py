@@ -7,7 +7,7 @@ from fastapi.responses import FileResponse
 from services.gateway.deps import Services
 from services.gateway.errors import NotFound
 
-MEDIA_TYPES = {".glb": "model/gltf-binary", ".png": "image/png", ".jpg": "image/jpeg",
+MEDIA_TYPES = {".glb": "model/gltf-binary", ".vrm": "model/gltf-binary", ".png": "image/png", ".jpg": "image/jpeg",
                ".json": "application/json", ".obj": "text/plain", ".mtl": "text/plain",
                ".csv": "text/csv", ".mp4": "video/mp4", ".npz": "application/octet-stream"}
 

@@ -174,7 +174,7 @@ def list_avatar_jobs(avatar_id: str, services: ServicesDep, tenant: TenantDep) -
 
 
 @router.get("/{avatar_id}/assets/{name}", response_class=FileResponse, responses={404: {}},
-            summary="Download an asset (regular.glb, caricature.glb, texture.png, ...)")
+            summary="Download an asset (regular.glb, caricature.glb, regular.vrm, caricature.vrm, texture.png, ...)")
 def get_avatar_asset(avatar_id: str, name: str, services: ServicesDep, tenant: TenantDep) -> FileResponse:
     avatar = owned_avatar(services, tenant, avatar_id)
     return asset_response(services, f"avatar {avatar_id}", avatar.assets, avatar.state,

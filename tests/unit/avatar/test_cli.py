@@ -24,4 +24,4 @@ def test_cli_builds_from_astronaut_copies(astronaut, tmp_path, capsys):
     assert summary["face_model"] == "builtin" and summary["n_blendshapes"] == 52
     assert "same angle" in captured.err  # two copies of one photo: coarse fit only, with a warning
     assert {p.name for p in (tmp_path / "out").iterdir()} >= {"avatar.json", "blendshapes.npz", "regular.glb",
-                                                              "regular.mtl", "regular.obj"}
+                                                              "regular.mtl", "regular.obj", "regular.vrm"}
