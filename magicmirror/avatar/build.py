@@ -202,7 +202,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
         _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
-        write_vrms(tmp, out_dir.name)
+        write_vrms(tmp, "Magic Mirror avatar")
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture)
         write_json(tmp / AVATAR_JSON, doc)
