@@ -22,6 +22,7 @@ from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
 from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
+from magicmirror.offline.driver import CalibratingTracker
 
 Output = tuple[str, bytes]  # (stream name: "out" or "tracked", payload)
 
@@ -34,11 +35,13 @@ class SessionFailed(Exception):
 class Controls:
     mode: int = pb.MODE_CARICATURE
     strength: float = 1.0
+    calibrate: bool = False  # asked for, not yet started
 
     def apply(self, control: pb.LiveControl) -> None:
         if control.mode != pb.MODE_UNSPECIFIED:
             self.mode = control.mode
         self.strength = control.strength
+        self.calibrate = self.calibrate or control.calibrate
 
 
 @dataclass
@@ -65,7 +68,9 @@ class TrackingPipeline:
     """decode -> landmarks -> track -> [translate] -> encode, for one session.
 
     model: the avatar's BlendshapeModel; face_tracker: perception.VideoFaceTracker; tracker:
-    tracking.Tracker; translate: callable (n, 3) regular vertices, strength -> (n, 3) caricature
+    tracking.Tracker, whose settings the session's own tracker takes: the driver's face is tracked
+    (offline.driver.CalibratingTracker: calibrated over the session's first second and on a
+    calibrate control), and the weights drive the avatar's rig by name; translate: callable (n, 3) regular vertices, strength -> (n, 3) caricature
     vertices with the session's smoothing, or None when a translation service does it (split)
     or no translator exists (results then say mode REGULAR); encoding: VertexEncoding.
     """
@@ -77,8 +82,7 @@ class TrackingPipeline:
         self.model, self.face_tracker, self.tracker = model, face_tracker, tracker
         self.translate, self.encoding, self.split = translate, encoding, split
         self.max_age_ms, self.max_pixels = max_age_ms, max_pixels
-        self.state = tracker.new_state()
-        self.arkit = ArkitMap.of(model.names)  # results carry Apple's 52 names, whatever the rig's
+        self.driver: CalibratingTracker | None = None  # made for the first frame's camera
         cp = checkpoint or {}
         self.controls = Controls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0))
         self.drops = DropCounter(int(cp.get("last_index", 0)), int(cp.get("dropped", 0)))
@@ -123,10 +127,11 @@ class TrackingPipeline:
         t1 = time.perf_counter()
         landmarks = steps.find_landmarks(self.face_tracker, rgb)
         t2 = time.perf_counter()
-        camera = default_camera(frame.width, frame.height)
-        frame_result, self.state = steps.track_frame(self.tracker, self.state, landmarks, camera)
+        driver = self._driver(default_camera(frame.width, frame.height))
+        frame_result, _ = driver.track(entry.received_ts_ms / 1000.0, landmarks)
         t3 = time.perf_counter()
-        vertices = None if frame_result.lost else steps.regular_vertices(self.model, frame_result.weights)
+        vertices = None if frame_result.lost else steps.regular_vertices(
+            self.model, rig_weights(driver.model.names, self.model.names, frame_result.weights))
         mode = pb.MODE_REGULAR
         if vertices is not None and not self.split and self.translate is not None \
                 and self.controls.mode == pb.MODE_CARICATURE:
@@ -136,7 +141,7 @@ class TrackingPipeline:
         result = pb.LiveResult(seq=frame.seq, capture_ts_ms=frame.capture_ts_ms, mode=mode,
                                strength=self.controls.strength, dropped=self.drops.dropped)
         encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
-        steps.fill_result(result, frame_result, vertices, encoding, self.arkit)
+        steps.fill_result(result, frame_result, vertices, encoding, driver.arkit)
         tm = result.timings
         tm.decode_ms, tm.landmarks_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         tm.track_ms, tm.translate_ms = (t3 - t1) * 1e3, (t4 - t3) * 1e3
@@ -149,6 +154,26 @@ class TrackingPipeline:
                                     mode=self.controls.mode, strength=self.controls.strength)
             return "tracked", tracked.SerializeToString()
         return "out", pb.ServerMessage(result=result).SerializeToString()
+
+
+    def _driver(self, camera: np.ndarray) -> CalibratingTracker:
+        """The session's tracker of the driver's face, for this camera (a new frame size starts a
+        new one); a pending calibrate control starts its window."""
+        if self.driver is None or not np.array_equal(self.driver.K, camera):
+            self.driver = CalibratingTracker(camera, self.tracker.settings)
+        if self.controls.calibrate:
+            self.driver.calibrate()
+            self.controls.calibrate = False
+        return self.driver
+
+
+def rig_weights(driver_names: tuple[str, ...], rig_names: tuple[str, ...], weights: np.ndarray) -> np.ndarray:
+    """(k_driver,) weights -> (k_rig,) by name; a rig name the driver lacks through Apple's 52."""
+    if driver_names == rig_names:
+        return weights
+    apple = ArkitMap.of(rig_names).weights_from_apple(ArkitMap.of(driver_names).weights_to_apple(weights))
+    column = {n: i for i, n in enumerate(driver_names)}
+    return np.array([weights[column[n]] if n in column else apple[j] for j, n in enumerate(rig_names)])
 
 
 class TranslationPipeline:

@@ -52,13 +52,6 @@ def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
     return faces[0].landmarks if faces else None
 
 
-def track_frame(tracker, state, landmarks: np.ndarray | None, camera: np.ndarray):
-    """Pose and blendshape weights for one frame: (FrameResult, new TrackerState).
-
-    tracker: magicmirror.tracking.Tracker for the avatar's model; camera (3, 3) intrinsics."""
-    return tracker.track(state, landmarks, None, camera)
-
-
 def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:
     """(k,) weights -> (n, 3) float32 model-frame vertices F(w), cm."""
     return model.evaluate(weights.astype(np.float32)).astype(np.float32, copy=False)

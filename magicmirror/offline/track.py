@@ -2,9 +2,9 @@
 the worker's video job alike, so the same video gives the same weights on both paths.
 
 Per frame: video-mode landmarks (perception), then pose and weights (tracking.Tracker). The model
-tracked is the driver's own: the builtin pack with the identity and resting expression of the
-person in the video, fitted over a neutral window (the first second, or the one the user names:
-`--calibrate-at`, the job's `calibrate_at`). So the driver's neutral face gives near-zero weights,
+tracked is the driver's own: the builtin pack with the identity of the person in the video (fitted
+to 40 of its frames, spread over the video) and their resting expression, fitted over a neutral
+window (the first second, or the one the user names: `--calibrate-at`, the job's `calibrate_at`). So the driver's neutral face gives near-zero weights,
 and the weights (Apple's 52) drive anyone's avatar, not just the avatar of the person filmed.
 """
 
@@ -26,6 +26,8 @@ from magicmirror.tracking import Tracker, TrackerSettings, default_camera
 MIN_PRESENCE = 0.5
 MIN_CALIBRATION_FRAMES = 5
 REST_QUANTILE = 0.5  # the window is neutral by contract: its median is the driver's resting face
+REST_ROUNDS = 3      # the lasso shrinks each estimate of the rest: three rounds leave ≤ 0.1 of it
+IDENTITY_FRAMES = 40
 
 Progress = Callable[[str, float], None]
 
@@ -104,8 +106,10 @@ def calibration_frames(video: VideoLandmarks, at_s: float, span_s: float) -> lis
     return later[: max(MIN_CALIBRATION_FRAMES, round(span_s * video.fps))]
 
 
-def calibrate_driver(frames: list[np.ndarray], K: np.ndarray, settings: TrackerSettings) -> BlendshapeModel:
-    """The builtin pack with the driver's identity and resting expression fitted to `frames`."""
+def calibrate_driver(frames: list[np.ndarray], K: np.ndarray, settings: TrackerSettings,
+                     identity_frames: list[np.ndarray] | None = None) -> BlendshapeModel:
+    """The builtin pack with the driver's identity (fitted to `identity_frames`, else `frames`) and
+    resting expression (the median of the neutral `frames`' weights, REST_ROUNDS rounds)."""
     from magicmirror.facemodel import load_builtin
     from magicmirror.tracking.calibration import (
         blendshapes_from_face_model,
@@ -116,9 +120,17 @@ def calibrate_driver(frames: list[np.ndarray], K: np.ndarray, settings: TrackerS
     face = load_builtin()
     if not frames:
         return blendshapes_from_face_model(face)
-    beta = fit_identity(face, frames, K, settings=settings)
-    rest = fit_rest_expression(face, frames, K, beta, quantile=REST_QUANTILE, settings=settings)
+    beta = fit_identity(face, identity_frames or frames, K, settings=settings)
+    rest = fit_rest_expression(face, frames, K, beta, quantile=REST_QUANTILE, settings=settings,
+                               rounds=REST_ROUNDS)
     return blendshapes_from_face_model(face, beta, rest)
+
+
+def identity_sample(video: VideoLandmarks, count: int = IDENTITY_FRAMES) -> list[np.ndarray]:
+    """`count` faces spread over the whole video: more head poses pin the identity down better
+    than one neutral second (offline, every frame is at hand)."""
+    found = [m for m in video.marks if m is not None]
+    return found[:: max(1, len(found) // count)]
 
 
 def track_landmarks(video: VideoLandmarks, options: VideoTrackOptions, progress: Progress | None = None
@@ -129,7 +141,7 @@ def track_landmarks(video: VideoLandmarks, options: VideoTrackOptions, progress:
     K = default_camera(w, h, options.focal_px or (options.focal_ratio * w if options.focal_ratio else None))
     calibration = calibration_frames(video, options.calibrate_at_s, options.calibration_s)
     with threadpool_limits(1, user_api="blas"):
-        model = calibrate_driver(calibration, K, options.settings)
+        model = calibrate_driver(calibration, K, options.settings, identity_sample(video))
     tracker = Tracker(model, options.settings)
     state, results = tracker.new_state(), []
     # the tracker's matrix products are small: BLAS threads only contend (10-100x slower under load)

@@ -70,21 +70,27 @@ def fit_identity(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, round
 
 
 def fit_rest_expression(face: FaceModel, frames: list[np.ndarray], K: np.ndarray, identity: np.ndarray | None,
-                        quantile: float = 0.2, settings: TrackerSettings | None = None) -> np.ndarray:
+                        quantile: float = 0.2, settings: TrackerSettings | None = None,
+                        rounds: int = 1) -> np.ndarray:
     """(k_exp,) float64 expression weights of the subject's resting face: per shape, the `quantile`
-    of its weights over the landmark frames (tracked with b0 = neutral + identity).
+    of its weights over the landmark frames (tracked with b0 = neutral + identity); each further
+    round tracks again with the rest so far in b0 and adds what is left (the lasso shrinks each
+    round's estimate, so one round leaves part of the rest to show as weights).
 
     A shape that is on in most frames belongs to the face, not to an expression: the builtin pack's
     neutral has higher brows and narrower eyes than many people, which the fit otherwise explains
     with browDown and eyeWide on every frame, and a blink then shows as eyeWide falling instead of
     eyeBlink rising."""
     settings = replace(settings or TrackerSettings(), mu_sm=0.0)
-    tracker = Tracker(blendshapes_from_face_model(face, identity), settings)
-    state, weights = tracker.new_state(), []
-    for lm in frames:
-        result, state = tracker.track(state, lm, None, K)
-        if not result.lost:
-            weights.append(result.weights)
-    if not weights:
-        return np.zeros(len(face.expression_names))
-    return np.quantile(np.array(weights), quantile, axis=0)
+    rest = np.zeros(len(face.expression_names))
+    for _ in range(rounds):
+        tracker = Tracker(blendshapes_from_face_model(face, identity, rest), settings)
+        state, weights = tracker.new_state(), []
+        for lm in frames:
+            result, state = tracker.track(state, lm, None, K)
+            if not result.lost:
+                weights.append(result.weights)
+        if not weights:
+            break
+        rest = rest + np.quantile(np.array(weights), quantile, axis=0)
+    return rest
