@@ -50,9 +50,10 @@ export class LiveSession {
     this.ws = null;
   }
 
-  control(strength: number, caricature: boolean) {
+  /** calibrate: the driver holds a neutral face; the service refits it over the next second */
+  control(strength: number, caricature: boolean, calibrate = false) {
     if (this.ws?.readyState === WebSocket.OPEN) {
-      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR));
+      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR, calibrate));
     }
   }
 

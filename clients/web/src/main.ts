@@ -240,6 +240,7 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   live.start();
   $<HTMLButtonElement>("live-stop").disabled = false;
   $<HTMLButtonElement>("record").disabled = false;
+  $<HTMLButtonElement>("calibrate").disabled = false;
 };
 
 function hud() {
@@ -255,9 +256,14 @@ function stopLive() {
   live?.stop();
   live = null;
   $<HTMLButtonElement>("live-stop").disabled = true;
+  $<HTMLButtonElement>("calibrate").disabled = true;
 }
 
 $<HTMLButtonElement>("live-stop").onclick = stopLive;
+$<HTMLButtonElement>("calibrate").onclick = () => {
+  live?.control(Number(strength.value), caricature.checked, true);
+  say("Calibrating: hold a neutral face for a second.");
+};
 strength.oninput = () => {
   $<HTMLOutputElement>("strength-value").value = Number(strength.value).toFixed(2);
   live?.control(Number(strength.value), caricature.checked);

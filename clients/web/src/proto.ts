@@ -35,8 +35,8 @@ export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, w
   ).finish();
 }
 
-export function encodeControl(strength: number, mode: number) {
-  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode } })).finish();
+export function encodeControl(strength: number, mode: number, calibrate = false) {
+  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode, calibrate } })).finish();
 }
 
 export function decodeServer(data: ArrayBuffer): ServerEnvelope {

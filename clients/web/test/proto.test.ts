@@ -13,6 +13,8 @@ describe("live wire format", () => {
     const msg = ClientMessage.decode(encodeControl(1.5, 2)) as unknown as { control: { strength: number; mode: number } };
     expect(msg.control.strength).toBeCloseTo(1.5);
     expect(msg.control.mode).toBe(2);
+    const calibrate = ClientMessage.decode(encodeControl(1, 2, true)) as unknown as { control: { calibrate: boolean } };
+    expect(calibrate.control.calibrate).toBe(true);
   });
   it("decodes float32 and float16 vertices", () => {
     const f = new Float32Array([1.5, -2.25, 3]);
