@@ -71,9 +71,13 @@ FEA_WEIGHT_SUM = 75.0
 # L1 weight factors (of μ_spa) that make the lids' closing a blink: the builtin pack's browDown,
 # eyeSquint, eyeWide and eyeLookDown move the lids too, and on the liveportrait clips they took
 # most of the closing (eyeBlink peaked at 0.2-0.4 for closed eyes); their own evidence (brows,
-# lower lids, gaze) still sets them, at three times the cost.
+# lower lids, gaze) still sets them, at three times the cost. The other gaze shapes (eyeLookIn,
+# Out, Up), at the same cost: at 1x they sat at >= 0.95 on 9-33 % of the frames of 15 of 27
+# fixture videos (bench.any_face), at 3x on none above 5 %, with jawOpen, smile and blink
+# correlations unchanged (d3, d12: within 0.01).
 EYE_SPA_SCALE = (("eyeBlink_L", 0.2), ("eyeBlink_R", 0.2),
-                 *((f"{n}_{s}", 3.0) for n in ("browDown", "eyeSquint", "eyeWide", "eyeLookDown") for s in "LR"))
+                 *((f"{n}_{s}", 3.0) for n in ("browDown", "eyeSquint", "eyeWide", "eyeLookDown", "eyeLookIn",
+                                               "eyeLookOut", "eyeLookUp") for s in "LR"))
 
 
 @dataclass(frozen=True)
