@@ -12,6 +12,7 @@ import trimesh
 
 from clients.python import ApiError, MagicMirrorClient
 from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.formats.gltf_builder import parse_glb
 from tests.integration.conftest import API_KEYS
 
 
@@ -37,7 +38,9 @@ def test_upload_through_the_sdk_builds_an_avatar_whose_assets_load(stack, lab_ph
         assert progress == sorted(progress) and progress[-1] == 1.0
         avatar = mm.get_avatar(created["avatar_id"])
         assert avatar["state"] == "ready"
-        assert {"regular.glb", "avatar.json", "blendshapes.npz"} <= set(avatar["assets"])
+        assert {"regular.glb", "regular.vrm", "avatar.json", "blendshapes.npz"} <= set(avatar["assets"])
+        if "caricature.glb" in avatar["assets"]:
+            assert "caricature.vrm" in avatar["assets"]
         assert avatar["blendshape_names"] == list(APPLE_NAMES)
         paths = {p.name: p for p in mm.download_avatar_assets(created["avatar_id"], tmp_path / "out")}
         mesh = trimesh.load(paths["regular.glb"], force="mesh")
@@ -46,6 +49,8 @@ def test_upload_through_the_sdk_builds_an_avatar_whose_assets_load(stack, lab_ph
             texture = cv2.imread(str(paths["texture.png"]))
             assert texture is not None and texture.shape[:2] == (512, 512)
             assert mesh.visual.kind == "texture" and mesh.visual.uv.shape == (len(mesh.vertices), 2)
+        vrm, _ = parse_glb(paths["regular.vrm"].read_bytes())  # VRM 1.0 through the assets API
+        assert vrm["extensions"]["VRMC_vrm"]["specVersion"] == "1.0"
         doc = json.loads(paths["avatar.json"].read_text())
         assert doc["n_views"] == len(lab_photos)
         assert [a["avatar_id"] for a in mm.list_avatars()] == [created["avatar_id"]]
