@@ -72,7 +72,7 @@ FEA_WEIGHT_SUM = 75.0
 # eyeSquint, eyeWide and eyeLookDown move the lids too, and on the liveportrait clips they took
 # most of the closing (eyeBlink peaked at 0.2-0.4 for closed eyes); their own evidence (brows,
 # lower lids, gaze) still sets them, at three times the cost. The other gaze shapes (eyeLookIn,
-# Out, Up), at the same cost: at 1x they sat at >= 0.95 on 9-33 % of the frames of 15 of 27
+# Out, Up), at the same cost: at 1x they sat at >= 0.95 on 5-33 % of the frames of 14 of 27
 # fixture videos (bench.any_face), at 3x on none above 5 %, with jawOpen, smile and blink
 # correlations unchanged (d3, d12: within 0.01).
 EYE_SPA_SCALE = (("eyeBlink_L", 0.2), ("eyeBlink_R", 0.2),
