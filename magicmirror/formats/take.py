@@ -74,13 +74,11 @@ def from_tracking(fps: float, times: Sequence[float], weights: Sequence[np.ndarr
     """A take from per-frame tracking results (None where lost); weights in the rig's `names`
     (converted to Apple's 52). extras: quality, error_iod (F,) lists, meta dict."""
     lost = np.array([w is None for w in weights], bool)
-    if lost.all():  # nothing tracked: a record of the frames, which readers refuse to play
-        weights, rotations = [np.zeros(len(names))], [np.diag([1.0, -1.0, -1.0])]
-        translations = [np.zeros(3)]
     arkit = ArkitMap.of(tuple(names))
-    held = _held([None if w is None else arkit.weights_to_apple(w) for w in weights], len(lost))
-    take = Take(fps=float(fps), times=np.asarray(times, np.float64), weights=held,
-                rotations=_held(list(rotations), len(lost)), translations=_held(list(translations), len(lost)),
+    rest = (np.zeros(len(APPLE_NAMES)), np.diag([1.0, -1.0, -1.0]), np.zeros(3))  # all lost: a record only
+    take = Take(fps=float(fps), times=np.asarray(times, np.float64),
+                weights=_held([None if w is None else arkit.weights_to_apple(w) for w in weights], rest[0]),
+                rotations=_held(list(rotations), rest[1]), translations=_held(list(translations), rest[2]),
                 lost=lost,
                 quality=None if extras.get("quality") is None else list(extras["quality"]),
                 error_iod=_optional(extras.get("error_iod")),
@@ -93,12 +91,10 @@ def _optional(values) -> np.ndarray | None:
     return None if values is None else np.asarray([np.nan if v is None else v for v in values], np.float64)
 
 
-def _held(values: list, n: int) -> np.ndarray:
-    """(n, ...) from a per-frame list with gaps (None): forward from the last value, the first
-    before it; one value alone fills all n."""
-    if len(values) == 1 and n != 1:
-        values = values * n
-    first = next(v for v in values if v is not None)
+def _held(values: list, default: np.ndarray) -> np.ndarray:
+    """(F, ...) from a per-frame list with gaps (None): forward from the last value, the first
+    before it; `default` everywhere when every value is None."""
+    first = next((v for v in values if v is not None), default)
     out, last = [], first
     for v in values:
         last = v if v is not None else last
