@@ -18,7 +18,7 @@ def clip(faces_dir):
 
 
 def test_calibrates_after_a_second_and_again_on_request(clip):
-    driver = CalibratingTracker(default_camera(*clip.size))
+    driver = CalibratingTracker(default_camera(*clip.size), background=False)
     weights, asked = [], False
     for t, lm in zip(clip.times, clip.marks, strict=True):
         if t >= 1.1 and not asked:
@@ -32,10 +32,23 @@ def test_calibrates_after_a_second_and_again_on_request(clip):
     assert len(weights[0]) == 52
     # calibrated on the driver's own face, their frames read as less expression than on the
     # uncalibrated builtin face (d3's first second holds a wink, so not all of it is rest)
-    plain = CalibratingTracker(default_camera(*clip.size), span_s=1e9)  # never calibrates
+    plain = CalibratingTracker(default_camera(*clip.size), span_s=1e9, background=False)  # never calibrates
     raw = [plain.track(t, lm)[1] for t, lm in zip(clip.times, clip.marks, strict=True)]
     later = [i for i, t in enumerate(clip.times) if 1.0 <= t < 1.4 and weights[i] is not None]
     assert np.median([weights[i] for i in later], axis=0).sum() < np.median([raw[i] for i in later], axis=0).sum()
+
+
+def test_the_fit_runs_beside_the_tracking_and_takes_over_when_done(clip):
+    driver = CalibratingTracker(default_camera(*clip.size), span_s=0.3)
+    first = driver.model
+    for t, lm in zip(clip.times, clip.marks, strict=True):
+        driver.track(t, lm)
+        if t > 0.3:
+            break
+    assert driver.calibrations == 0 and driver._fitting is not None  # fitting; frames still tracked
+    driver._fitting[0].join(timeout=60)
+    driver.track(clip.times[20], clip.marks[20])
+    assert driver.calibrations == 1 and driver.model is not first
 
 
 def test_a_calibrate_control_restarts_the_pipelines_calibration():
