@@ -17,6 +17,7 @@ def clip(faces_dir):
     return detect_landmarks(faces_dir / "videos/liveportrait/d3.mp4", max_frames=75)
 
 
+@pytest.mark.slow
 def test_calibrates_after_a_second_and_again_on_request(clip):
     driver = CalibratingTracker(default_camera(*clip.size), background=False)
     weights, asked = [], False
@@ -38,6 +39,7 @@ def test_calibrates_after_a_second_and_again_on_request(clip):
     assert np.median([weights[i] for i in later], axis=0).sum() < np.median([raw[i] for i in later], axis=0).sum()
 
 
+@pytest.mark.slow
 def test_the_fit_runs_beside_the_tracking_and_takes_over_when_done(clip):
     driver = CalibratingTracker(default_camera(*clip.size), span_s=0.3)
     first = driver.model
