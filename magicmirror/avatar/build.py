@@ -24,6 +24,7 @@ from magicmirror.avatar.folder import (
     write_json,
 )
 from magicmirror.errors import InputError
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.formats.glb import FaceMesh, write_glb
@@ -100,6 +101,20 @@ def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, repor
                       weights_dir=weights_dir_for(blendshapes.face_model, cache_dir))
 
 
+def write_vrms(folder: Path, label: str) -> list[Path]:
+    """regular.vrm and caricature.vrm (VRM 1.0, formats.vrm) beside the rig GLBs the folder has."""
+    from magicmirror.formats.vrm import VrmMeta, vrm_from_glb
+
+    written = []
+    for kind in ("regular", "caricature"):
+        glb = folder / f"{kind}.glb"
+        if glb.is_file():
+            path = folder / f"{kind}.vrm"
+            path.write_bytes(vrm_from_glb(glb.read_bytes(), VrmMeta(f"{label} ({kind})")))
+            written.append(path)
+    return written
+
+
 def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
     triangles = model.triangles
     if texture is None:
@@ -127,8 +142,8 @@ def summary_json(result: StaticResult, model: FaceModel, names: list[str], timin
                       "focal_length_px": round(float(cam.K[0, 0]), 3), "camera": cam.to_dict()})
     return {
         "schema_version": AVATAR_SCHEMA_VERSION, "face_model": model.name, "n_vertices": model.n_vertices,
-        "n_triangles": int(len(model.triangles)), "n_blendshapes": len(result.names),
-        "blendshape_names": list(result.names), "n_views": len(names),
+        "n_triangles": int(len(model.triangles)), "n_blendshapes": len(APPLE_NAMES),
+        "blendshape_names": list(APPLE_NAMES), "n_views": len(names),
         "focal_factor": round(result.focal_factor, 5),
         "focal_length_px": round(float(result.cameras[0].K[0, 0]), 3),
         "refined": result.refined, "n_correspondences": result.n_correspondences,
@@ -190,6 +205,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
         _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
+        write_vrms(tmp, "Magic Mirror avatar")
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture)
         write_json(tmp / AVATAR_JSON, doc)

@@ -53,4 +53,10 @@ def configure_logging(service: str, level: str = "INFO", secrets: tuple[str, ...
     root = logging.getLogger()
     root.handlers[:] = [handler]
     root.setLevel(level.upper())
+    # uvicorn's own logging config (applied by any earlier uvicorn.Config in the process) gives its
+    # loggers handlers of their own that do not propagate: they would log past the redacting filter.
+    for name in ("uvicorn", "uvicorn.error", "uvicorn.access"):
+        logger = logging.getLogger(name)
+        logger.handlers[:] = []
+        logger.propagate = True
     logging.getLogger("httpx").setLevel(logging.WARNING)

@@ -64,11 +64,12 @@ def test_iter_frames_stops_past_its_cap(tmp_path):
                                   lambda p: mp4(p / "fast.mp4", fps=2000, n=200)])
 def test_the_worker_refuses_them_before_tracking(tmp_path, make, monkeypatch):
     import magicmirror.perception as perception
-    from services.worker.handlers.video import track_video
+    from magicmirror.offline.track import VideoTrackOptions
+    from services.worker.handlers.video import track_counted
 
     def no_model(*args, **kwargs):
         raise AssertionError("the landmark model was loaded for a video that should be refused")
 
     monkeypatch.setattr(perception, "create_landmarker", no_model)
     with pytest.raises(InputError, match="longer than 60 s|over the limit of 60"):
-        track_video(make(tmp_path), model=None, progress=lambda *a: None)
+        track_counted(make(tmp_path), VideoTrackOptions(), lambda *a: None)
