@@ -1,0 +1,125 @@
+"""A surface grown from a closed vertex loop to a pole: rings of rays swept from the loop's
+directions (seen from a centre) to the direction opposite `forward`, each ray ending on a given
+radius function. The head (from the face's outline), the eye sockets and the mouth cavity (from the
+face's holes) are all such sheets, so each joins its loop exactly, vertex for vertex.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Sheet:
+    """vertices (m, 3) cm, the new vertices only (rings 1..R-1 by azimuth, then the pole);
+    triangles (f, 3) into [loop vertices' own indices, then base + new vertex number]; uv (f, 3, 2)
+    per corner, u = azimuth / 2 pi, v = ring fraction (0 at the loop, 1 at the pole);
+    grid (R + 1, N + 1, 3): row 0 the loop resampled at the ring azimuths, rows 1..R-1 the rings,
+    row R the pole (column N repeats column 0), for mapping (u, v) back to the surface."""
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray
+    grid: np.ndarray
+
+
+def _frame(forward: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    f = forward / np.linalg.norm(forward)
+    helper = np.array([0.0, 1.0, 0.0]) if abs(f[1]) < 0.9 else np.array([1.0, 0.0, 0.0])
+    e1 = np.cross(helper, f)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(f, e1), f
+
+
+def _zip(a_param: np.ndarray, b_param: np.ndarray) -> list[tuple[str, int, str, int, str, int]]:
+    """Triangles of the strip between loop a and ring b, both closed and parametrized 0..1 in the
+    same direction: a merge walk; corners named ("a" | "b", index), indices wrap."""
+    tris: list = []
+    i = j = 0
+    na, nb = len(a_param), len(b_param)
+    while i < na or j < nb:
+        next_a = a_param[i + 1] if i + 1 < na else 1.0
+        next_b = b_param[j + 1] if j + 1 < nb else 1.0
+        if j >= nb or (i < na and next_a <= next_b):
+            tris.append(("a", i, "a", i + 1, "b", j))
+            i += 1
+        else:
+            tris.append(("a", i, "b", j + 1, "b", j))
+            j += 1
+    return tris
+
+
+def grow_sheet(loop_points: np.ndarray, loop_index: np.ndarray, base: int, centre: np.ndarray,
+               forward: np.ndarray, radius: Callable[[np.ndarray], np.ndarray], n_azimuth: int,
+               n_rings: int, blend: float = 0.2) -> Sheet:
+    """The sheet from a loop (L, 3) cm, in loop order (its vertex indices loop_index (L,)) to the
+    pole behind `centre` along -forward. radius((m, 3) unit directions) -> (m,) cm from centre.
+    The gap between the loop and the radius surface is blended out over the first `blend` of the
+    sweep. Triangles wind like the loop's order seen from +forward; the caller flips them to match."""
+    e1, e2, f = _frame(np.asarray(forward, np.float64))
+    d = loop_points - centre
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    alpha = np.arccos(np.clip(d @ f, -1.0, 1.0))
+    beta = np.unwrap(np.arctan2(d @ e2, d @ e1))
+    sign = 1.0 if beta[-1] > beta[0] else -1.0
+    param = sign * (beta - beta[0]) / (2 * np.pi)
+    if np.any(np.diff(param) <= 0) or param[-1] >= 1.0:
+        raise ValueError("loop is not star-shaped around the sheet's axis")
+    u = np.arange(n_azimuth) / n_azimuth
+    closed = np.append(param, 1.0)
+    ring_pts = np.stack([np.interp(u, closed, np.append(loop_points[:, c], loop_points[0, c]))
+                         for c in range(3)], axis=1)
+    d_ring = ring_pts - centre
+    d_ring /= np.linalg.norm(d_ring, axis=1, keepdims=True)
+    a0 = np.arccos(np.clip(d_ring @ f, -1.0, 1.0))
+    b0 = beta[0] + sign * 2 * np.pi * u
+    offset = ring_pts - (centre + radius(d_ring)[:, None] * d_ring)
+    t = np.arange(1, n_rings) / n_rings
+    alpha_k = a0[None] + (np.pi - a0[None]) * t[:, None]  # (R-1, N)
+    dirs = (np.cos(alpha_k)[..., None] * f + np.sin(alpha_k)[..., None]
+            * (np.cos(b0)[None, :, None] * e1 + np.sin(b0)[None, :, None] * e2))
+    r = radius(dirs.reshape(-1, 3)).reshape(dirs.shape[:2])
+    w = np.clip(1.0 - t / blend, 0.0, 1.0) ** 2
+    rings = centre + r[..., None] * dirs + w[:, None, None] * offset[None]
+    pole = centre - radius(-f[None])[0] * f
+    vertices = np.concatenate([rings.reshape(-1, 3), pole[None]])
+    grid = np.concatenate([ring_pts[None], rings, np.repeat(pole[None, None], n_azimuth, axis=1)])
+    grid = np.concatenate([grid, grid[:, :1]], axis=1)
+    tris, uvs = _sheet_triangles(loop_index, closed, base, n_azimuth, n_rings)
+    return Sheet(vertices, tris, uvs, grid)
+
+
+def _sheet_triangles(loop_index: np.ndarray, loop_param: np.ndarray, base: int, n: int, rings: int):
+    """(f, 3) triangles and (f, 3, 2) corner uvs of the loop strip, the ring quads and the pole fan."""
+    n_loop = len(loop_index)
+
+    def ring_vertex(k: int, i: int) -> int:
+        return base + (k - 1) * n + (i % n)
+
+    tris, uvs = [], []
+    for corners in _zip(loop_param[:-1], np.arange(n) / n):
+        tri, uv = [], []
+        for which, idx in zip(corners[0::2], corners[1::2], strict=True):
+            if which == "a":
+                tri.append(int(loop_index[idx % n_loop]))
+                uv.append((loop_param[idx], 0.0))
+            else:
+                tri.append(ring_vertex(1, idx))
+                uv.append((idx / n, 1.0 / rings))
+        tris.append(tri)
+        uvs.append(uv)
+    for k in range(1, rings - 1):
+        for i in range(n):
+            a, b = ring_vertex(k, i), ring_vertex(k, i + 1)
+            c, e = ring_vertex(k + 1, i + 1), ring_vertex(k + 1, i)
+            ua, ub, va, vb = i / n, (i + 1) / n, k / rings, (k + 1) / rings
+            tris += [[a, b, c], [a, c, e]]
+            uvs += [[(ua, va), (ub, va), (ub, vb)], [(ua, va), (ub, vb), (ua, vb)]]
+    pole = base + (rings - 1) * n
+    for i in range(n):
+        tris.append([ring_vertex(rings - 1, i), ring_vertex(rings - 1, i + 1), pole])
+        uvs.append([(i / n, (rings - 1) / rings), ((i + 1) / n, (rings - 1) / rings), ((i + 0.5) / n, 1.0)])
+    return np.asarray(tris, np.int64), np.asarray(uvs, np.float64)
