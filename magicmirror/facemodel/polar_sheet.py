@@ -62,7 +62,6 @@ def grow_sheet(loop_points: np.ndarray, loop_index: np.ndarray, base: int, centr
     e1, e2, f = _frame(np.asarray(forward, np.float64))
     d = loop_points - centre
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    alpha = np.arccos(np.clip(d @ f, -1.0, 1.0))
     beta = np.unwrap(np.arctan2(d @ e2, d @ e1))
     sign = 1.0 if beta[-1] > beta[0] else -1.0
     param = sign * (beta - beta[0]) / (2 * np.pi)
