@@ -82,8 +82,31 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
     return texture, None
 
 
+def _head_stage(images, result: StaticResult, model: FaceModel, texture, warnings: list[str]):
+    """The whole head around b0 (facemodel.head), or None for a face mesh it cannot grow from."""
+    from magicmirror.avatar.head_assets import build_head_assets, has_face_holes
+
+    if not has_face_holes(result.b0, model.triangles):
+        warnings.append(f"face model {model.name}: no generated head for this topology; the avatar is the face only")
+        return None
+    return build_head_assets(images, result.cameras, result.b0, model.triangles, texture,
+                             model.landmark_vertices(result.b0))
+
+
+def _head_writer(out_dir: Path, head, names):
+    """caricature_avatar's write_rig for the whole head: caricature.glb and caricature_*.png."""
+    if head is None:
+        return None
+    from magicmirror.avatar.head_assets import CARICATURE_YAWS, write_head_outputs
+
+    def write(path: Path, b0: np.ndarray, deltas: np.ndarray) -> None:
+        write_head_outputs(Path(path).parent, head, b0, deltas, tuple(names), Path(path).name, "caricature",
+                           CARICATURE_YAWS)
+    return write
+
+
 def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,
-                     cache_dir: Path) -> None:
+                     cache_dir: Path, head=None) -> None:
     """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
 
     Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=) with
@@ -94,24 +117,31 @@ def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, repor
         return
     caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
                       progress=lambda f: report("caricature", f),
-                      weights_dir=weights_dir_for(blendshapes.face_model, cache_dir))
+                      weights_dir=weights_dir_for(blendshapes.face_model, cache_dir),
+                      write_rig=_head_writer(out_dir, head, blendshapes.names))
 
 
-def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
+def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture, head=None) -> None:
     triangles = model.triangles
     if texture is None:
         write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0, triangles, result.deltas, result.names))
         write_obj(tmp / REGULAR_OBJ, result.b0, triangles, model.uv, model.triangle_uv)
-        return
-    from magicmirror.texture import write_texture_assets
+    else:
+        from magicmirror.texture import write_texture_assets
 
-    # texture.png, labels.png, renders and the textured regular.glb
-    write_texture_assets(tmp, texture, result.b0, triangles, result.deltas, result.names)
-    write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
+        # texture.png, labels.png, renders and the textured regular.glb
+        write_texture_assets(tmp, texture, result.b0, triangles, result.deltas, result.names)
+        write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
+    if head is not None:  # the whole head replaces the face-only regular.glb and renders
+        from magicmirror.avatar.head_assets import write_head_outputs
+        from magicmirror.texture.head_render import HEAD_RENDER_YAWS
+
+        write_head_outputs(tmp, head, result.b0, result.deltas, tuple(result.names), REGULAR_GLB, "render",
+                           HEAD_RENDER_YAWS)
 
 
 def summary_json(result: StaticResult, model: FaceModel, names: list[str], timings: dict, warnings: list[str],
-                 texture) -> dict:
+                 texture, head=None) -> dict:
     """The avatar.json document."""
     views = []
     for name, v, cam in zip(names, result.views, result.cameras, strict=True):
@@ -136,6 +166,7 @@ def summary_json(result: StaticResult, model: FaceModel, names: list[str], timin
         "photo_consistency_after": round(result.photo_consistency_after, 5),
         "lighting_residual": round(result.lighting_residual, 5),
         "views": views, "texture": texture.summary() if texture is not None else None,
+        "head": head.summary() if head is not None else None,
         "timings_s": {k: round(v, 3) for k, v in timings.items()}, "warnings": warnings,
     }
 
@@ -177,18 +208,21 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         warnings.append(texture_warning)
     if texture is not None:
         timings["texture"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    head = _head_stage(images, result, model, texture, warnings)
+    timings["head"] = time.perf_counter() - t0
 
     report("write", 0.0)
     blendshapes = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles,
                                   model.landmark_triangles, model.landmark_barycentric, result.albedo, model.name)
     with atomic_folder(out_dir) as tmp:
         t0 = time.perf_counter()
-        _write_meshes(tmp, result, model, texture)
+        _write_meshes(tmp, result, model, texture, head)
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
+        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head)
         timings["total"] = time.perf_counter() - t_start
-        doc = summary_json(result, model, names, timings, warnings, texture)
+        doc = summary_json(result, model, names, timings, warnings, texture, head)
         write_json(tmp / AVATAR_JSON, doc)
     report("write", 1.0)
     return doc

@@ -26,6 +26,7 @@ HEAD_AZIMUTHS, HEAD_RINGS = 160, 56
 SOCKET_AZIMUTHS, SOCKET_RINGS = 32, 6
 SHEET_V0 = 0.06  # head-texture rows below this hold the cavity colour (sockets, mouth)
 CAVITY_UV = (0.5, 0.02)
+HEAD_PAD = 0.008  # of the head texture's side: its border in the atlas (8 texels of 1024)
 NOSE_TIP, CHIN, FOREHEAD_TOP, GLABELLA, TEMPLE_L = 1, 152, 10, 168, 454
 
 
@@ -236,30 +237,38 @@ def _head_mesh(face_v: np.ndarray, face_t: np.ndarray, loops: FaceLoops, shape: 
     return vertices, triangles, np.concatenate(uvs), grid, still
 
 
-def build_head(face_vertices: np.ndarray, face_triangles: np.ndarray, eye_colour=(92, 64, 44)) -> Head:
+def _corners(v: np.ndarray, loop: np.ndarray) -> np.ndarray:
+    """(2,) the loop's vertices of least and greatest x (an eye opening's corners)."""
+    return np.asarray(loop)[[np.argmin(v[loop, 0]), np.argmax(v[loop, 0])]]
+
+
+def build_head(face_vertices: np.ndarray, face_triangles: np.ndarray, landmarks: np.ndarray | None = None,
+               eye_colour=(92, 64, 44)) -> Head:
     """The whole head around a face mesh (n, 3) cm with (f, 3) triangles (a disc with eye and
-    mouth holes, MediaPipe vertex numbering for the landmarks that place the template).
-    eye_colour: the iris's RGB."""
+    mouth holes); landmarks (468, 3) MediaPipe's points on it, which place the template (default:
+    the first 468 vertices, the builtin pack's numbering); eye_colour: the iris's RGB."""
     from magicmirror.facemodel.head_parts import eye_part, teeth_part, tongue_part
 
     v = np.asarray(face_vertices, np.float64)
     t = np.asarray(face_triangles, np.int64)
-    if v.ndim != 2 or v.shape[1] != 3 or len(v) < 468:
-        raise InputError(f"head: face vertices {v.shape}, expected (>= 468, 3) in MediaPipe numbering")
+    lm = v[:468] if landmarks is None else np.asarray(landmarks, np.float64)
+    if v.ndim != 2 or v.shape[1] != 3 or lm.shape != (468, 3):
+        raise InputError(f"head: face vertices {v.shape} and landmarks {lm.shape}, expected (n, 3) and (468, 3)")
     loops = face_loops(v, t)
     iod = iod_of(v, loops)
     s = iod / 6.3
-    shape = head_shape_for_face(v[GLABELLA], v[CHIN], v[FOREHEAD_TOP], v[TEMPLE_L], iod)
+    shape = head_shape_for_face(lm[GLABELLA], lm[CHIN], lm[FOREHEAD_TOP], lm[TEMPLE_L], iod)
+    chin = int(np.argmin(np.linalg.norm(v - lm[CHIN], axis=1)))
     eye_centres, eye_r = eye_spheres(v, loops, s)
     vertices, triangles, sheet_uv, grid, still = _head_mesh(v, t, loops, shape, s, eye_centres, eye_r)
     index, weight = follow_map(len(vertices), triangles, len(v), still)
     head = HeadPart("head", vertices, triangles, None, index, weight)
     mouth_c, mouth_axes = _mouth_cavity(v, loops.mouth, s)
     parts = [head,
-             eye_part("eye_L", eye_centres[0], eye_r, loops.eye_l, +1, eye_colour),
-             eye_part("eye_R", eye_centres[1], eye_r, loops.eye_r, -1, eye_colour),
-             teeth_part(v, loops.mouth, mouth_c, mouth_axes, s),
-             tongue_part(v, loops.mouth, mouth_c, mouth_axes, s)]
+             eye_part("eye_L", eye_centres[0], eye_r, _corners(v, loops.eye_l), +1, eye_colour),
+             eye_part("eye_R", eye_centres[1], eye_r, _corners(v, loops.eye_r), -1, eye_colour),
+             teeth_part(v, loops.mouth, mouth_c, mouth_axes, s, chin),
+             tongue_part(v, loops.mouth, mouth_c, mouth_axes, s, chin)]
     return Head(parts, len(v), len(t), sheet_uv, grid, shape, eye_centres, eye_r)
 
 
@@ -268,7 +277,10 @@ def atlas_uv(head: Head, face_uv: np.ndarray, face_triangle_uv: np.ndarray) -> t
     side, each half square): (uv (m, 2), triangle_uv (f, 3)) for the head part's triangles."""
     face_corners = np.asarray(face_uv, np.float64)[np.asarray(face_triangle_uv)]  # (f_face, 3, 2)
     face_corners = face_corners * np.array([0.5, 1.0])
-    rest = head.sheet_uv * np.array([0.5, 1.0]) + np.array([0.5, 0.0])
+    # The head texture sits HEAD_PAD in from the head half's edges (see pad_head_texture), so that
+    # filtering never mixes in the face half.
+    inner = HEAD_PAD + head.sheet_uv * (1 - 2 * HEAD_PAD)
+    rest = np.stack([0.5 + 0.5 * inner[..., 0], inner[..., 1]], axis=-1)
     corners = np.concatenate([face_corners, rest]).reshape(-1, 2)
     unique, inverse = np.unique(np.round(corners, 7), axis=0, return_inverse=True)
     return unique.astype(np.float32), inverse.reshape(-1, 3).astype(np.int64)

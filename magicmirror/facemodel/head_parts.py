@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from magicmirror.facemodel.head import CHIN, HeadPart
+from magicmirror.facemodel.head import HeadPart
 
 # Gaze: degrees the eyeball turns at weight 1 (ARKit's eyeLook* ranges, roughly a comfortable gaze).
 LOOK_OUT_DEG, LOOK_IN_DEG, LOOK_UP_DEG, LOOK_DOWN_DEG = 30.0, 26.0, 22.0, 26.0
@@ -80,17 +80,18 @@ def _eye_corner_uv(angles: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return np.stack([0.5 + 0.5 * rho * np.cos(phi), 0.5 + 0.5 * rho * np.sin(phi)], axis=-1)
 
 
-def eye_part(name: str, centre: np.ndarray, radius: float, loop: np.ndarray, side: int, iris_rgb) -> HeadPart:
-    """An eyeball at centre (3,) cm looking along +Z that follows the mean of its eye opening's
-    vertices `loop`; side +1 for the subject's left eye (+X), -1 for the right."""
+def eye_part(name: str, centre: np.ndarray, radius: float, corners: np.ndarray, side: int, iris_rgb) -> HeadPart:
+    """An eyeball at centre (3,) cm looking along +Z that follows its eye opening's two corner
+    vertices `corners` (2,) (blinks and squints barely move them); side +1 for the subject's left
+    eye (+X), -1 for the right."""
     unit, tris, angles = _uv_sphere(16, 32)
     vertices = centre + radius * unit
     suffix = "_L" if side > 0 else "_R"
     turns = {"eyeLookOut": _rotation("y", side * LOOK_OUT_DEG), "eyeLookIn": _rotation("y", -side * LOOK_IN_DEG),
              "eyeLookUp": _rotation("x", -LOOK_UP_DEG), "eyeLookDown": _rotation("x", LOOK_DOWN_DEG)}
     targets = {key + suffix: (radius * unit) @ rot.T - radius * unit for key, rot in turns.items()}
-    index = np.broadcast_to(np.asarray(loop, np.int64), (len(vertices), len(loop))).copy()
-    weight = np.full(index.shape, 1.0 / len(loop))
+    index = np.broadcast_to(np.asarray(corners, np.int64), (len(vertices), 2)).copy()
+    weight = np.full(index.shape, 0.5)
     return HeadPart(name, vertices, tris, _eye_corner_uv(angles, tris), index, weight, targets,
                     eye_texture(iris_rgb))
 
@@ -153,8 +154,10 @@ def _follow_rows(n: int, sets: list[tuple[np.ndarray, float]]) -> tuple[np.ndarr
     return np.broadcast_to(idx, (n, len(idx))).copy(), np.broadcast_to(w, (n, len(w))).copy()
 
 
-def teeth_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: np.ndarray, s: float) -> HeadPart:
-    """Upper teeth (following the upper lip) and lower teeth (the lower lip and chin: the jaw)."""
+def teeth_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: np.ndarray, s: float,
+               chin: int) -> HeadPart:
+    """Upper teeth (following the upper lip) and lower teeth (the lower lip and the chin vertex:
+    the jaw)."""
     stomion = face_v[loop, 1].mean()
     upper_v, upper_t, upper_uv = _arch(centre, axes, stomion + 0.02 * s, 0.95 * s, s)
     lower_v, lower_t, lower_uv = _arch(centre * np.array([1, 1, 1]) - np.array([0, 0, 0.1 * s]), axes * 0.96,
@@ -164,7 +167,7 @@ def teeth_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: n
     vertices = np.concatenate([upper_v, lower_v])
     upper, lower = _lip_sets(face_v, loop)
     up_i, up_w = _follow_rows(len(upper_v), [(upper, 1.0)])
-    lo_i, lo_w = _follow_rows(len(lower_v), [(lower, 0.5), (np.array([CHIN]), 0.5)])
+    lo_i, lo_w = _follow_rows(len(lower_v), [(lower, 0.5), (np.array([chin]), 0.5)])
     width = max(up_i.shape[1], lo_i.shape[1])
     index = np.zeros((len(vertices), width), np.int64)
     weight = np.zeros((len(vertices), width))
@@ -174,7 +177,8 @@ def teeth_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: n
                     index, weight, {}, teeth_texture())
 
 
-def tongue_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: np.ndarray, s: float) -> HeadPart:
+def tongue_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: np.ndarray, s: float,
+                chin: int) -> HeadPart:
     """A flattened ellipsoid on the cavity's floor following the jaw; tongueOut pushes its tip
     2 cm forward (the front moves most, the root not at all)."""
     unit, tris, _ = _uv_sphere(10, 20)
@@ -185,7 +189,7 @@ def tongue_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: 
     front = np.clip((vertices[:, 2] - (c[2] - semi[2])) / (2 * semi[2]), 0.0, 1.0) ** 2
     targets = {"tongueOut": front[:, None] * np.array([0.0, 0.25 * s, 2.0 * s])}
     _, lower = _lip_sets(face_v, loop)
-    index, weight = _follow_rows(len(vertices), [(lower, 0.5), (np.array([CHIN]), 0.5)])
+    index, weight = _follow_rows(len(vertices), [(lower, 0.5), (np.array([chin]), 0.5)])
     uv = np.full((len(tris), 3, 2), 0.5)
     texture = np.broadcast_to(TONGUE.astype(np.uint8), (4, 4, 3)).copy()
     return HeadPart("tongue", vertices, tris, uv, index, weight, targets, texture)

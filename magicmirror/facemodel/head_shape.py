@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 REFERENCE_IOD_CM = 6.3
-RAY_SAMPLES = 160
+RAY_SAMPLES = 100
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ def cast_rays(directions: np.ndarray, shape: HeadShape) -> np.ndarray:
     last = RAY_SAMPLES - 1 - np.argmax(inside[:, ::-1], axis=1)
     lo = radii[np.clip(last, 0, RAY_SAMPLES - 2)]
     hi = lo + radii[1]
-    for _ in range(20):  # bisection on the bracket [lo inside, hi outside]
+    for _ in range(14):  # bisection on the bracket [lo inside, hi outside]
         mid = 0.5 * (lo + hi)
         outside = head_sdf(shape.centre + directions * mid[:, None], shape) >= 0
         hi = np.where(outside, mid, hi)

@@ -57,24 +57,21 @@ def grow_sheet(loop_points: np.ndarray, loop_index: np.ndarray, base: int, centr
                n_rings: int, blend: float = 0.2) -> Sheet:
     """The sheet from a loop (L, 3) cm, in loop order (its vertex indices loop_index (L,)) to the
     pole behind `centre` along -forward. radius((m, 3) unit directions) -> (m,) cm from centre.
+    Ring vertices sit at equal arc-length steps along the loop, each swept from its own direction.
     The gap between the loop and the radius surface is blended out over the first `blend` of the
     sweep. Triangles wind like the loop's order seen from +forward; the caller flips them to match."""
     e1, e2, f = _frame(np.asarray(forward, np.float64))
-    d = loop_points - centre
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    beta = np.unwrap(np.arctan2(d @ e2, d @ e1))
-    sign = 1.0 if beta[-1] > beta[0] else -1.0
-    param = sign * (beta - beta[0]) / (2 * np.pi)
-    if np.any(np.diff(param) <= 0) or param[-1] >= 1.0:
-        raise ValueError("loop is not star-shaped around the sheet's axis")
+    closed_pts = np.concatenate([loop_points, loop_points[:1]])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(closed_pts, axis=0), axis=1))])
+    if arc[-1] <= 0 or np.any(np.diff(arc) <= 0):
+        raise ValueError("loop has repeated points")
+    closed = arc / arc[-1]  # the loop's parameter: arc length, 0 at vertex 0, 1 back at it
     u = np.arange(n_azimuth) / n_azimuth
-    closed = np.append(param, 1.0)
-    ring_pts = np.stack([np.interp(u, closed, np.append(loop_points[:, c], loop_points[0, c]))
-                         for c in range(3)], axis=1)
+    ring_pts = np.stack([np.interp(u, closed, closed_pts[:, c]) for c in range(3)], axis=1)
     d_ring = ring_pts - centre
     d_ring /= np.linalg.norm(d_ring, axis=1, keepdims=True)
     a0 = np.arccos(np.clip(d_ring @ f, -1.0, 1.0))
-    b0 = beta[0] + sign * 2 * np.pi * u
+    b0 = np.arctan2(d_ring @ e2, d_ring @ e1)
     offset = ring_pts - (centre + radius(d_ring)[:, None] * d_ring)
     t = np.arange(1, n_rings) / n_rings
     alpha_k = a0[None] + (np.pi - a0[None]) * t[:, None]  # (R-1, N)

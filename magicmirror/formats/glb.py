@@ -24,7 +24,8 @@ class FaceMesh:
     morph targets; names k target names; uv (n, 2) per-vertex texture coordinates in [0, 1], v up,
     or None; texture (h, w, 3) uint8 RGB (row 0 at v = 1) or None; source_vertex (n,) int, the
     model vertex each mesh vertex copies where uv seams split vertices, or None (same order): stored
-    in mesh.extras.sourceVertex so a client can drive the mesh with model-topology vertices."""
+    in mesh.extras.sourceVertex so a client can drive the mesh with model-topology vertices;
+    extras: more JSON-ready entries for mesh.extras (e.g. a head part's follow map)."""
 
     vertices: np.ndarray
     triangles: np.ndarray
@@ -33,6 +34,7 @@ class FaceMesh:
     uv: np.ndarray | None = None
     texture: np.ndarray | None = None
     source_vertex: np.ndarray | None = None
+    extras: dict | None = None
 
 
 def split_uv_seams(triangles: np.ndarray, uv: np.ndarray, triangle_uv: np.ndarray
@@ -88,6 +90,7 @@ def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> i
         extras["targetNames"] = list(mesh.names)
     if mesh.source_vertex is not None:
         extras["sourceVertex"] = np.asarray(mesh.source_vertex, np.int64).tolist()
+    extras.update(mesh.extras or {})
     if extras:
         gltf_mesh["extras"] = extras
     node = builder.add("nodes", {"name": name, "mesh": builder.add("meshes", gltf_mesh)})
@@ -103,9 +106,30 @@ def face_mesh_glb(mesh: FaceMesh, name: str = "face") -> bytes:
     return builder.to_glb()
 
 
-def write_glb(path: Path, mesh: FaceMesh, name: str = "face") -> None:
-    """Write the .glb atomically (a temporary file beside it, then rename)."""
+def parts_glb(parts: list[tuple[str, FaceMesh]]) -> bytes:
+    """One .glb of several named meshes: the first is the scene's root node, the others its
+    children (so posing the root poses them all, e.g. head, eye_L, eye_R, teeth, tongue)."""
+    builder = GltfBuilder()
+    nodes = [add_face_mesh(builder, mesh, name) for name, mesh in parts]
+    if len(nodes) > 1:
+        builder.doc["nodes"][nodes[0]]["children"] = nodes[1:]
+    builder.doc["scenes"] = [{"nodes": nodes[:1]}]
+    builder.doc["scene"] = 0
+    return builder.to_glb()
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
     path = Path(path)
     tmp = path.with_name(path.name + ".part")
-    tmp.write_bytes(face_mesh_glb(mesh, name))
+    tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def write_glb(path: Path, mesh: FaceMesh, name: str = "face") -> None:
+    """Write the .glb atomically (a temporary file beside it, then rename)."""
+    _write_atomic(path, face_mesh_glb(mesh, name))
+
+
+def write_parts_glb(path: Path, parts: list[tuple[str, FaceMesh]]) -> None:
+    """Write parts_glb(parts) atomically."""
+    _write_atomic(path, parts_glb(parts))

@@ -99,13 +99,15 @@ def _texture_from_folder(avatar_dir: Path):
 def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = None,
                       blendshapes: BlendshapeModel | None = None, texture=None,
                       progress: Callable[[float], None] | None = None, strength: float = 1.0,
-                      weights_dir: Path | None = None) -> Path | None:
+                      weights_dir: Path | None = None,
+                      write_rig: Callable[[Path, np.ndarray, np.ndarray], None] | None = None) -> Path | None:
     """Write DIR/caricature.glb: the caricature of b0 with ARKit-named morph targets that are the
     translated blendshapes, textured like the regular avatar when a texture is known.
 
     Either avatar_dir (reads blendshapes.npz, texture.png + regular.obj UVs) or the avatar build's
     out_dir / blendshapes / texture (a TextureResult). Returns the path, or None with a warning when
-    no translation weights exist for the rig's face model (the avatar stays usable without it)."""
+    no translation weights exist for the rig's face model (the avatar stays usable without it).
+    write_rig(path, b0', deltas'), when given, writes the file instead (e.g. the whole head's meshes)."""
     from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
 
     folder = Path(out_dir if out_dir is not None else avatar_dir)
@@ -118,6 +120,12 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
     b0, deltas = caricature_rig(translator, rig, strength)
     if progress:
         progress(0.8)
+    path = folder / CARICATURE_GLB
+    if write_rig is not None:
+        write_rig(path, b0, deltas)
+        if progress:
+            progress(1.0)
+        return path
     tex = ((texture.texture, texture.uv, texture.triangle_uv) if texture is not None
            else _texture_from_folder(folder))
     if tex is not None:
@@ -126,7 +134,6 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
                         source_vertex=vertex_of)
     else:
         mesh = FaceMesh(b0, rig.triangles, deltas, rig.names)
-    path = folder / CARICATURE_GLB
     write_glb(path, mesh, "caricature")
     if progress:
         progress(1.0)

@@ -1,0 +1,164 @@
+"""The head's own texture (hair, ears, neck, the back of the head) from the photos where they see
+it, the rest filled from the hair and skin colours the photos show; every texel is filled.
+
+The head texture is the head sheet's (u, v) square (facemodel.head: u azimuth, v from the face's
+outline to the back pole; rows below SHEET_V0 are the cavity colour). Texels map to the surface
+through the sheet's grid. A photo's colour is kept only where the head faces the camera, is not
+hidden, and looks like hair or skin (the template head is not the person's exact outline, so a
+texel may land on background). Unseen texels take the hair colour on the scalp (a template hair
+region) and the skin colour elsewhere; near the face's outline the head blends into the face
+texture's own outline colours, so the join shows no seam. Images (h, w, 3) uint8 RGB; cm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from magicmirror.facemodel.head import HEAD_PAD, SHEET_V0, Head
+from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture.projection import depth_buffer
+
+HEAD_TEXTURE_SIZE = 512
+CAVITY_RGB = np.array([62.0, 22.0, 26.0])
+MIN_COSINE = 0.25          # a view sees a texel it faces at least this much
+DEPTH_TOLERANCE_CM = 0.6
+MAX_LAB_DISTANCE = 30.0    # a photo colour this far from both hair and skin is background
+JOIN_BLEND = 0.06          # share of the sheet (from the face outline) blended into the face's colours
+
+
+@dataclass(frozen=True)
+class HeadTexture:
+    """texture (S, S, 3) uint8 RGB, row 0 at v = 1; seen (S, S) bool texels a photo coloured;
+    hair_rgb / skin_rgb (3,) the fill colours; hair (S, S) float the hair prior's weight;
+    filled_fraction: share of texels given a finite colour before quantization."""
+
+    texture: np.ndarray
+    seen: np.ndarray
+    hair: np.ndarray
+    hair_rgb: np.ndarray
+    skin_rgb: np.ndarray
+    filled_fraction: float
+
+    def summary(self) -> dict:
+        return {"seen_fraction": round(float(self.seen.mean()), 4), "filled_fraction": round(self.filled_fraction, 5),
+                "hair_rgb": [int(c) for c in self.hair_rgb], "skin_rgb": [int(c) for c in self.skin_rgb]}
+
+
+def texel_points(grid: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points (S, S, 3), outward normals (S, S, 3), sheet fraction t (S, S)) of the head texture's
+    texels; rows below SHEET_V0 repeat the outline (they are the cavity colour anyway)."""
+    rings, cols = grid.shape[0] - 1, grid.shape[1] - 1
+    u = (np.arange(size) + 0.5) / size
+    v = 1.0 - (np.arange(size) + 0.5) / size
+    t = np.clip((v - SHEET_V0) / (1.0 - SHEET_V0), 0.0, 1.0)
+    gr, gc = t * rings, u * cols
+    r0 = np.clip(np.floor(gr).astype(int), 0, rings - 1)
+    c0 = np.clip(np.floor(gc).astype(int), 0, cols - 1)
+    fr, fc = (gr - r0)[:, None, None], (gc - c0)[None, :, None]
+    g = grid
+    points = ((1 - fr) * ((1 - fc) * g[r0][:, c0] + fc * g[r0][:, c0 + 1])
+              + fr * ((1 - fc) * g[r0 + 1][:, c0] + fc * g[r0 + 1][:, c0 + 1]))
+    du = np.gradient(points, axis=1)
+    dv = np.gradient(points, axis=0)
+    normals = np.cross(du, dv)
+    normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-12)
+    return points, normals, np.broadcast_to(t[:, None], (size, size))
+
+
+def _view_colours(image: np.ndarray, camera: ViewCamera, points: np.ndarray, normals: np.ndarray,
+                  mesh_v: np.ndarray, mesh_t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(colour (S, S, 3) float RGB, weight (S, S)) of one view; weight 0 where unseen."""
+    flat = points.reshape(-1, 3)
+    pix, z = camera.project(flat)
+    zbuf, scale = depth_buffer(mesh_v, mesh_t, camera)
+    h, w = image.shape[:2]
+    inside = (pix[:, 0] >= 0) & (pix[:, 0] < w - 1) & (pix[:, 1] >= 0) & (pix[:, 1] < h - 1) & (z > 0)
+    bx = np.clip((pix[:, 0] * scale).astype(np.int64), 0, zbuf.shape[1] - 1)
+    by = np.clip((pix[:, 1] * scale).astype(np.int64), 0, zbuf.shape[0] - 1)
+    unoccluded = z <= zbuf[by, bx] + DEPTH_TOLERANCE_CM
+    cosine = np.einsum("md,md->m", normals.reshape(-1, 3), camera.view_direction(flat))
+    weight = np.where(inside & unoccluded & (cosine > MIN_COSINE), cosine, 0.0) ** 2
+    maps = (pix - 0.5).astype(np.float32).reshape(points.shape[:2] + (2,))
+    colour = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+    return colour.astype(np.float64), weight.reshape(points.shape[:2])
+
+
+def _lab(rgb: np.ndarray) -> np.ndarray:
+    return cv2.cvtColor(np.clip(rgb, 0, 255).astype(np.float32).reshape(-1, 1, 3) / 255.0,
+                        cv2.COLOR_RGB2LAB).reshape(np.shape(rgb))
+
+
+def hair_prior(points: np.ndarray, head: Head) -> np.ndarray:
+    """(S, S) in [0, 1]: where a template hairstyle covers the scalp (above the ears, and behind
+    them down to the nape), softened; 0 on the ears, neck and face."""
+    shape = head.shape
+    ear_top = shape.ear_centre[1] + 0.7 * shape.ear_axes[1]
+    nape = shape.ear_centre[1] - 1.1 * shape.ear_axes[1]
+    behind = points[..., 2] < shape.ear_centre[2] - 1.2 * shape.ear_axes[2]
+    hair = (points[..., 1] > ear_top) | (behind & (points[..., 1] > nape))
+    near_ear = np.linalg.norm((np.abs(points) - np.abs(shape.ear_centre)) / (shape.ear_axes * [2.0, 1.2, 1.4]), axis=-1) < 1
+    hair &= ~near_ear
+    soft = cv2.GaussianBlur(hair.astype(np.float32), (0, 0), points.shape[0] / 120)
+    return np.clip(soft, 0.0, 1.0)
+
+
+def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], head: Head,
+                 head_vertices: np.ndarray, outline_rgb: np.ndarray, skin_rgb: np.ndarray,
+                 size: int = HEAD_TEXTURE_SIZE) -> HeadTexture:
+    """The head texture from posed photos. head_vertices: the head mesh (the head part) for
+    visibility; outline_rgb (N + 1, 3): the face texture's colour along its outline at the sheet's
+    azimuths (u = 0..1); skin_rgb (3,): the face's skin colour."""
+    points, normals, t = texel_points(head.grid, size)
+    tris = head.part("head").triangles
+    colour_sum, weight_sum = np.zeros((size, size, 3)), np.zeros((size, size))
+    views = [_view_colours(im, cam, points, normals, head_vertices, tris) for im, cam in zip(images, cameras,
+                                                                                               strict=True)]
+    hair_w = hair_prior(points, head)
+    hair_rgb = _hair_colour(views, hair_w, t, skin_rgb)
+    hair_lab, skin_lab = _lab(hair_rgb), _lab(np.asarray(skin_rgb, np.float64))
+    for colour, weight in views:
+        lab = _lab(colour)
+        plausible = np.minimum(np.linalg.norm(lab - hair_lab, axis=-1), np.linalg.norm(lab - skin_lab, axis=-1))
+        weight = np.where(plausible < MAX_LAB_DISTANCE, weight, 0.0)
+        colour_sum += weight[..., None] * colour
+        weight_sum += weight
+    seen = weight_sum > 1e-3
+    photo = colour_sum / np.maximum(weight_sum, 1e-9)[..., None]
+    prior = hair_w[..., None] * hair_rgb + (1 - hair_w[..., None]) * np.asarray(skin_rgb, np.float64)
+    confidence = cv2.GaussianBlur(np.clip(weight_sum * 4, 0, 1).astype(np.float32), (0, 0), size / 100)
+    out = confidence[..., None] * np.where(seen[..., None], photo, prior) + (1 - confidence[..., None]) * prior
+    join = np.clip(1.0 - t / JOIN_BLEND, 0.0, 1.0)[..., None]
+    u_cols = np.linspace(0, len(outline_rgb) - 1, size)
+    outline = np.stack([np.interp(u_cols, np.arange(len(outline_rgb)), outline_rgb[:, c]) for c in range(3)], -1)
+    out = join * outline[None] + (1 - join) * out
+    v = 1.0 - (np.arange(size) + 0.5) / size
+    out[v < SHEET_V0] = CAVITY_RGB
+    filled = float(np.isfinite(out).all(axis=-1).mean())
+    return HeadTexture(np.clip(np.nan_to_num(out) + 0.5, 0, 255).astype(np.uint8), seen, hair_w, hair_rgb,
+                       np.asarray(skin_rgb, np.float64), filled)
+
+
+def _hair_colour(views, hair_w: np.ndarray, t: np.ndarray, skin_rgb: np.ndarray) -> np.ndarray:
+    """The hair colour: the median of well-seen photo colours on the front of the scalp (just past
+    the face's outline, where the front photos see hair); a dark brown when no view sees it."""
+    samples = []
+    for colour, weight in views:
+        pick = (weight > 0.3) & (hair_w > 0.9) & (t < 0.3)
+        samples.append(colour[pick])
+    samples = np.concatenate(samples) if samples else np.zeros((0, 3))
+    if len(samples) < 20:
+        return np.array([70.0, 52.0, 40.0])
+    return np.median(samples, axis=0)
+
+
+def pad_head_texture(texture: np.ndarray, side: int) -> np.ndarray:
+    """(side, side, 3): the head texture shrunk by HEAD_PAD on each edge and bordered by its own
+    wrapped (u: the azimuth is periodic) and replicated (v) texels, as atlas_uv addresses it."""
+    pad = max(1, round(HEAD_PAD * side))
+    inner = cv2.resize(texture, (side - 2 * pad, side - 2 * pad), interpolation=cv2.INTER_AREA)
+    wrapped = cv2.copyMakeBorder(inner, 0, 0, pad, pad, cv2.BORDER_WRAP)
+    return cv2.copyMakeBorder(wrapped, pad, pad, 0, 0, cv2.BORDER_REPLICATE)
