@@ -62,9 +62,14 @@ def test_acceptance(faces_dir, tmp_path, photo_set, pack):
     geom = list(scene.geometry.values())[0]
     assert len(geom.metadata["targetNames"]) >= 46
     gltf, _ = parse_glb((out / "regular.glb").read_bytes())
-    # uv seams split vertices; sourceVertex maps each back onto the model topology
-    source = gltf["meshes"][0]["extras"]["sourceVertex"]
-    assert len(source) == len(geom.vertices) and set(source) == set(range(doc["n_vertices"]))
+    # uv seams split vertices; sourceVertex maps each back onto the head's vertices, whose first
+    # n_vertices are the model's (the face), the rest following the face (followIndex)
+    extras = gltf["meshes"][0]["extras"]
+    source = extras["sourceVertex"]
+    assert gltf["meshes"][0]["name"] == "head" and extras["followFaceCount"] == doc["n_vertices"]
+    assert len(source) == len(geom.vertices) and set(source) == set(range(doc["head"]["parts"]["head"]["vertices"]))
+    assert [m["name"] for m in gltf["meshes"]] == ["head", "eye_L", "eye_R", "teeth", "tongue"]
+    assert max(extras["followIndex"]) < doc["n_vertices"]
     assert doc["texture"]["fill_fraction"] >= 0.98
     assert len(gltf["meshes"][0]["primitives"][0]["targets"]) == len(geom.metadata["targetNames"])
     obj_lines = (out / "regular.obj").read_text().splitlines()
