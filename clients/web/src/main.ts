@@ -228,9 +228,14 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   }
   liveAvatar = id;
   live = new LiveSession(api.liveUrl(id, location), webcam, {
-    onStart: (n) => { names = n; say("Live."); live?.control(Number(strength.value), caricature.checked); },
+    onStart: (n) => {
+      names = n;
+      viewer?.setNames(n);
+      say("Live.");
+      live?.control(Number(strength.value), caricature.checked);
+    },
     onResult: (r, verts) => {
-      if (!r.lost) viewer?.update(verts, r.rotation);
+      if (!r.lost) viewer?.update(verts, r.rotation, r.weights);
       recorder.add(r);
       hud();
     },

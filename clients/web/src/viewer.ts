@@ -3,6 +3,7 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { PresentQueue, RateMeter } from "./metrics";
+import { applyFollow, followMap, gazeInfluences, restFace, type FollowExtras, type FollowMap } from "./follow";
 
 const CM_TO_M = 0.01;
 /** Where the browser rasterizes WebGL on the CPU (no GPU), the cost of a frame grows with its
@@ -20,11 +21,16 @@ export class Viewer {
   private mesh: THREE.Mesh | null = null;
   /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
   private sourceVertex: Int32Array | null = null;
+  /** A whole-head avatar's parts (head, eyes, teeth, tongue): each follows the face's vertices. */
+  private parts: { mesh: THREE.Mesh; rest: Float32Array; map: FollowMap; targets: string[] }[] = [];
+  private faceRest: Float32Array | null = null;
+  private names: string[] = [];
   renders = 0;
   /** Frames drawn per second: what the HUD shows as fps. */
   readonly drawn = new RateMeter();
   private renderPending = false;
-  private pending = new PresentQueue<{ vertices: Float32Array | null; rotation: number[] | null }>(2);
+  private pending = new PresentQueue<{ vertices: Float32Array | null; rotation: number[] | null;
+    weights: number[] | null }>(2);
 
   /** The WebGL renderer's name (e.g. "SwiftShader", "llvmpipe" when there is no GPU). */
   readonly glRenderer: string;
@@ -61,7 +67,7 @@ export class Viewer {
     requestAnimationFrame(() => {
       this.renderPending = false;
       const next = this.pending.take();
-      if (next) this.apply(next.vertices, next.rotation);
+      if (next) this.apply(next.vertices, next.rotation, next.weights);
       this.render();
       if (this.pending.size) this.requestRender();
     });
@@ -87,23 +93,24 @@ export class Viewer {
     loader.setRequestHeader(headers);
     const gltf = await loader.loadAsync(url);
     this.head.clear();
-    let found: THREE.Mesh | null = null;
+    const meshes: THREE.Mesh[] = [];
     gltf.scene.traverse((o) => {
-      if (!found && (o as THREE.Mesh).isMesh) found = o as THREE.Mesh;
+      if ((o as THREE.Mesh).isMesh) meshes.push(o as THREE.Mesh);
     });
-    if (!found) throw new Error("The avatar file has no mesh.");
-    const mesh = found as THREE.Mesh;
+    if (!meshes.length) throw new Error("The avatar file has no mesh.");
+    const mesh = meshes[0];
     mesh.removeFromParent();
     mesh.position.set(0, 0, 0);
     mesh.geometry.morphAttributes = {};
     (mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
-    const extras = (mesh.userData ?? {}) as { sourceVertex?: number[] };
+    const extras = (mesh.userData ?? {}) as FollowExtras;
     this.sourceVertex = extras.sourceVertex ? Int32Array.from(extras.sourceVertex) : null;
+    this.setupParts(meshes);
     const pos = mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
     pos.setUsage(THREE.DynamicDrawUsage);
     mesh.geometry.computeBoundingSphere();
     this.mesh = mesh;
-    this.head.add(mesh);
+    this.head.add(mesh);  // a whole head's other parts are its children
     const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
     this.camera.position.set(0, 0, r * 4.5);
     this.controls.target.set(0, 0, 0);
@@ -111,17 +118,53 @@ export class Viewer {
     this.requestRender();
   }
 
+  /** Follow maps of a whole-head GLB's meshes; the eyes keep their gaze morph targets. */
+  private setupParts(meshes: THREE.Mesh[]) {
+    this.parts = [];
+    this.faceRest = null;
+    for (const m of meshes) {
+      const extras = (m.userData ?? {}) as FollowExtras;
+      const map = followMap(extras);
+      if (!map) continue;
+      const pos = m.geometry.getAttribute("position") as THREE.BufferAttribute;
+      pos.setUsage(THREE.DynamicDrawUsage);
+      const rest = Float32Array.from(pos.array as Float32Array);
+      if (!this.faceRest && extras.sourceVertex) this.faceRest = restFace(rest, extras.sourceVertex, map.nFace);
+      const targets = extras.targetNames ?? [];
+      if (m !== meshes[0] && !targets.some((t) => t.startsWith("eyeLook"))) {
+        m.geometry.morphAttributes = {};
+        (m as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
+      }
+      this.parts.push({ mesh: m, rest, map, targets });
+    }
+    if (!this.faceRest) this.parts = [];
+  }
+
+  /** The live session's blendshape names (the order of each result's weights). */
+  setNames(names: string[]) {
+    this.names = names;
+  }
+
   /** Shows a result on a coming animation frame (one result per frame, in arrival order).
    * vertices: model-frame cm (n*3). rotation: row-major model->camera (OpenCV), used for head turn. */
-  update(vertices: Float32Array | null, rotation: number[] | null) {
+  update(vertices: Float32Array | null, rotation: number[] | null, weights: number[] | null = null) {
     if (!this.mesh) return;
-    this.pending.push({ vertices, rotation });
+    this.pending.push({ vertices, rotation, weights });
     this.requestRender();
   }
 
-  private apply(vertices: Float32Array | null, rotation: number[] | null) {
+  private apply(vertices: Float32Array | null, rotation: number[] | null, weights: number[] | null = null) {
     if (!this.mesh) return;
-    if (vertices) {
+    if (vertices && this.parts.length && this.faceRest) {
+      for (const p of this.parts) {
+        const pos = p.mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
+        applyFollow(pos.array as Float32Array, p.rest, p.map, vertices, this.faceRest, CM_TO_M);
+        pos.needsUpdate = true;
+        p.mesh.geometry.computeVertexNormals();
+        const influences = (p.mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences;
+        if (influences && weights) gazeInfluences(p.targets, this.names, weights).forEach((w, i) => { influences[i] = w; });
+      }
+    } else if (vertices) {
       const pos = this.mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
       const arr = pos.array as Float32Array;
       const count = pos.count;
