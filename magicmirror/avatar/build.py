@@ -90,7 +90,26 @@ def _head_stage(images, result: StaticResult, model: FaceModel, texture, warning
         warnings.append(f"face model {model.name}: no generated head for this topology; the avatar is the face only")
         return None
     return build_head_assets(images, result.cameras, result.b0, model.triangles, texture,
-                             model.landmark_vertices(result.b0))
+                             model.landmark_vertices(result.b0), person_masks(images, warnings))
+
+
+def person_masks(images, warnings: list[str]) -> list:
+    """Each photo's person probability (perception.segmentation), None where it fails; all None
+    (with a warning) when the segmentation model is not installed: the head stays the template."""
+    from magicmirror.perception import create_segmenter
+
+    try:
+        segmenter = create_segmenter(threads=1)
+    except Exception as exc:  # noqa: BLE001 - a missing or broken model file must not fail the build
+        warnings.append(f"person segmentation unavailable ({exc}); the head is the template")
+        return [None] * len(images)
+    out = []
+    for image in images:
+        try:
+            out.append(segmenter(image))
+        except Exception:  # noqa: BLE001 - one failed view only loses its silhouette
+            out.append(None)
+    return out
 
 
 def _head_writer(out_dir: Path, head, names):
@@ -223,6 +242,8 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head)
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture, head)
+        if head is not None:
+            doc["head"] = head.summary(names)
         write_json(tmp / AVATAR_JSON, doc)
     report("write", 1.0)
     return doc

@@ -18,6 +18,11 @@ import numpy as np
 
 from magicmirror.facemodel.head import Head, HeadPart, atlas_uv, build_head, face_loops
 from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_parts_glb
+from magicmirror.reconstruction.head_silhouette import (
+    SilhouetteFit,
+    fit_head_silhouettes,
+    head_mask,
+)
 from magicmirror.texture.head_fill import HeadTexture, head_texture, pad_head_texture
 from magicmirror.texture.head_render import HEAD_RENDER_YAWS, TexturedMesh, render_head
 
@@ -39,13 +44,19 @@ class HeadAssets:
     uv: np.ndarray
     triangle_uv: np.ndarray
     head_texture: HeadTexture | None
+    silhouettes: SilhouetteFit | None = None
 
-    def summary(self) -> dict:
+    def summary(self, view_names: list[str] | None = None) -> dict:
+        fit = self.silhouettes
+        name = (lambda i: view_names[i]) if view_names else (lambda i: i)
         return {"parts": {p.name: {"vertices": int(len(p.vertices)), "triangles": int(len(p.triangles))}
                           for p in self.head.parts},
                 "eye_radius_cm": round(self.head.eye_radius, 3),
                 "texture": self.head_texture.summary() if self.head_texture is not None else None,
-                "silhouette_views": []}
+                "silhouette_views": [name(i) for i in fit.views_used] if fit else [],
+                "silhouette_rejected": {str(name(i)): why for i, why in fit.rejected.items()} if fit else {},
+                "silhouette_iou_before": [round(x, 4) for x in fit.iou_before] if fit else [],
+                "silhouette_iou_after": [round(x, 4) for x in fit.iou_after] if fit else []}
 
 
 def has_face_holes(b0: np.ndarray, triangles: np.ndarray) -> bool:
@@ -94,17 +105,41 @@ def iris_colour(images, cameras, b0: np.ndarray, loop: np.ndarray) -> np.ndarray
     return np.median(pick, axis=0) if len(pick) else np.median(pixels, axis=0)
 
 
+def cut_points(head: Head) -> np.ndarray:
+    """(m, 3) the head's vertices at the chin's height: where its silhouette is compared down to."""
+    v = head.part("head").vertices
+    return v[np.abs(v[:, 1] - head.chin_y) < 0.6]
+
+
+def fit_to_silhouettes(head: Head, cameras, probabilities) -> tuple[Head, SilhouetteFit]:
+    """The head's outline fitted to the views' person masks ((H, W) probability, or None where
+    segmentation failed)."""
+    from magicmirror.facemodel.head import laplacian
+
+    part = head.part("head")
+    masks = [None if p is None else head_mask(p, cam, cut_points(head))
+             for p, cam in zip(probabilities, cameras, strict=True)]
+    # Below the cut no view votes; the smoothness term carries the fit down to the still neck cut.
+    fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
+                               laplacian(len(part.vertices), part.triangles), cameras, masks)
+    return head.with_head_vertices(fit.vertices), fit
+
+
 def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, texture,
-                      landmarks: np.ndarray | None = None) -> HeadAssets:
-    """The head around b0 (n, 3) cm, textured from the photos when `texture` (a TextureResult of
-    the face) is given; landmarks (468, 3): MediaPipe's points on b0 (default: b0's first 468)."""
+                      landmarks: np.ndarray | None = None, person_masks=None) -> HeadAssets:
+    """The head around b0 (n, 3) cm, fitted to the photos' person masks when given (one (H, W)
+    probability or None per view) and textured from the photos when `texture` (a TextureResult
+    of the face) is given; landmarks (468, 3): MediaPipe's points on b0 (default: b0's first 468)."""
     b0 = np.asarray(b0, np.float64)
     loops = face_loops(b0, triangles)
     iris = iris_colour(images, cameras, b0, loops.eye_l) if images else np.array([92.0, 64.0, 44.0])
     head = build_head(b0, triangles, landmarks, eye_colour=iris)
+    fit = None
+    if person_masks is not None:
+        head, fit = fit_to_silhouettes(head, cameras, person_masks)
     if texture is None:
         uv, tri_uv = atlas_uv(head, np.zeros((len(b0), 2)), np.asarray(triangles))
-        return HeadAssets(head, b0, None, uv, tri_uv, None)
+        return HeadAssets(head, b0, None, uv, tri_uv, None, fit)
     uv, tri_uv = atlas_uv(head, texture.uv, texture.triangle_uv)
     face = texture.face_mask
     skin = np.median(texture.texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
@@ -112,7 +147,7 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
     size = texture.texture.shape[0]
     head_tex = head_texture(images, cameras, head, head.part("head").vertices, outline, skin)
     half = pad_head_texture(head_tex.texture, size)
-    return HeadAssets(head, b0, np.concatenate([texture.texture, half], axis=1), uv, tri_uv, head_tex)
+    return HeadAssets(head, b0, np.concatenate([texture.texture, half], axis=1), uv, tri_uv, head_tex, fit)
 
 
 def posed_parts(assets: HeadAssets, face: np.ndarray, weights: dict[str, float] | None = None) -> list[np.ndarray]:

@@ -23,6 +23,7 @@ from magicmirror.facemodel.polar_sheet import grow_sheet
 
 FOLLOW_K = 12
 HEAD_AZIMUTHS, HEAD_RINGS = 160, 56
+FIT_FIRST_RING = 5  # silhouette fitting leaves the first rings next to the face as grown
 SOCKET_AZIMUTHS, SOCKET_RINGS = 32, 6
 SHEET_V0 = 0.06  # head-texture rows below this hold the cavity colour (sockets, mouth)
 CAVITY_UV = (0.5, 0.02)
@@ -79,9 +80,38 @@ class Head:
     shape: HeadShape
     eye_centres: np.ndarray  # (2, 3) left, right
     eye_radius: float
+    still: np.ndarray  # (n_head,) bool: the neck cut's vertices, which nothing moves
+
+    @property
+    def chin_y(self) -> float:
+        """The face's lowest point's height (cm)."""
+        return float(self.part("head").vertices[:self.n_face, 1].min())
 
     def part(self, name: str) -> HeadPart:
         return next(p for p in self.parts if p.name == name)
+
+    def movable(self, first_ring: int = FIT_FIRST_RING) -> np.ndarray:
+        """(n_head,) bool: head-sheet vertices from ring `first_ring` on (the rings next to the
+        face stay, so the join keeps its shape), the neck cut excluded; sockets excluded."""
+        n = len(self.part("head").vertices)
+        index = np.arange(n) - self.n_face
+        ring = index // HEAD_AZIMUTHS + 1
+        sheet = (index >= 0) & (index <= (HEAD_RINGS - 1) * HEAD_AZIMUTHS)
+        return sheet & (ring >= first_ring) & ~self.still
+
+    def with_head_vertices(self, vertices: np.ndarray) -> Head:
+        """The same head with its head part's vertices replaced (e.g. fitted to silhouettes); the
+        texture grid follows them."""
+        head = self.part("head")
+        moved = HeadPart(head.name, np.asarray(vertices, np.float64), head.triangles, head.uv, head.follow_index,
+                         head.follow_weight, head.targets, head.texture)
+        grid = self.grid.copy()
+        sheet = moved.vertices[self.n_face:self.n_face + (HEAD_RINGS - 1) * HEAD_AZIMUTHS]
+        grid[1:-1, :-1] = sheet.reshape(HEAD_RINGS - 1, HEAD_AZIMUTHS, 3)
+        grid[1:-1, -1] = grid[1:-1, 0]
+        grid[-1] = moved.vertices[self.n_face + (HEAD_RINGS - 1) * HEAD_AZIMUTHS]
+        return Head([moved, *self.parts[1:]], self.n_face, self.face_triangles, self.sheet_uv, grid, self.shape,
+                    self.eye_centres, self.eye_radius, self.still)
 
 
 def _directed_boundary(triangles: np.ndarray) -> dict[int, int]:
@@ -154,7 +184,7 @@ def iod_of(v: np.ndarray, loops: FaceLoops) -> float:
     return float(np.linalg.norm(v[loops.eye_l].mean(axis=0) - v[loops.eye_r].mean(axis=0)))
 
 
-def _laplacian(n: int, triangles: np.ndarray) -> sp.csr_matrix:
+def laplacian(n: int, triangles: np.ndarray) -> sp.csr_matrix:
     """Uniform graph Laplacian D - A of the mesh's edges, (n, n)."""
     i = np.concatenate([triangles[:, 0], triangles[:, 1], triangles[:, 2]])
     j = np.concatenate([triangles[:, 1], triangles[:, 2], triangles[:, 0]])
@@ -168,7 +198,7 @@ def follow_map(n_vertices: int, triangles: np.ndarray, n_face: int, still: np.nd
     """Harmonic extension weights: (n, K) face-vertex indices and (n, K) weights such that a free
     vertex moves by the weighted face displacements (face vertices: themselves; `still` (n,) bool
     vertices: not at all). Each row keeps its FOLLOW_K largest weights, rescaled to the row's sum."""
-    lap = _laplacian(n_vertices, triangles)
+    lap = laplacian(n_vertices, triangles)
     free = np.flatnonzero((np.arange(n_vertices) >= n_face) & ~still)
     interface = np.unique(lap[free][:, :n_face].nonzero()[1])
     solve = spla.splu(lap[free][:, free].tocsc())
@@ -189,7 +219,7 @@ def follow_map(n_vertices: int, triangles: np.ndarray, n_face: int, still: np.nd
 def _smooth_free(vertices: np.ndarray, triangles: np.ndarray, fixed: np.ndarray, iterations: int) -> np.ndarray:
     """A few Laplacian smoothing steps of the vertices that are not `fixed` (ray-casting steps
     on the ears' rims and the neck's cut edge)."""
-    lap = _laplacian(len(vertices), triangles)
+    lap = laplacian(len(vertices), triangles)
     degree = lap.diagonal()
     adjacency = sp.diags(degree) - lap
     v = vertices.copy()
@@ -269,7 +299,7 @@ def build_head(face_vertices: np.ndarray, face_triangles: np.ndarray, landmarks:
              eye_part("eye_R", eye_centres[1], eye_r, _corners(v, loops.eye_r), -1, eye_colour),
              teeth_part(v, loops.mouth, mouth_c, mouth_axes, s, chin),
              tongue_part(v, loops.mouth, mouth_c, mouth_axes, s, chin)]
-    return Head(parts, len(v), len(t), sheet_uv, grid, shape, eye_centres, eye_r)
+    return Head(parts, len(v), len(t), sheet_uv, grid, shape, eye_centres, eye_r, still)
 
 
 def atlas_uv(head: Head, face_uv: np.ndarray, face_triangle_uv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -26,7 +26,7 @@ HEAD_TEXTURE_SIZE = 512
 CAVITY_RGB = np.array([62.0, 22.0, 26.0])
 MIN_COSINE = 0.25          # a view sees a texel it faces at least this much
 DEPTH_TOLERANCE_CM = 0.6
-MAX_LAB_DISTANCE = 30.0    # a photo colour this far from both hair and skin is background
+MAX_LAB_DISTANCE = 22.0    # a photo colour this far from both hair and skin is background
 JOIN_BLEND = 0.06          # share of the sheet (from the face outline) blended into the face's colours
 
 

@@ -1,0 +1,170 @@
+"""Fit the generated head's outline to each photo's head-and-hair silhouette (a visual-hull-like
+fit): head vertices on a view's rendered outline move along their normals by the signed distance
+(distance transform) between the rendered outline and the person mask, and a Laplacian-smoothed
+normal offset spreads the moves over the head. The face, the first rings next to it and the neck
+cut stay where they are. A view whose mask is unusable (empty, far from the template, or hair cut
+off by the frame) is left out; no usable view leaves the template as it was.
+
+Model frame, cm; cameras map model -> image (reconstruction.camera.ViewCamera); masks (H, W) float
+person probability (perception.segmentation) in the photo's pixels.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture.projection import vertex_normals
+from magicmirror.texture.raster import rasterize
+
+FIT_SIZE = 320           # silhouettes are compared at this longest side (pixels)
+ITERATIONS = 6
+SMOOTHNESS = 80.0        # weight of |L e|^2 against the outline data term
+MAX_OFFSET_CM = 3.0
+MIN_VIEW_IOU = 0.55      # a mask that overlaps the template's outline less than this is not the head
+CONTOUR_COSINE = 0.35    # a vertex is on a view's outline when |n . view| is below this
+MAX_TOP_CUT = 0.25       # a view whose mask fills more of the image's top rows than this has lost the head's top
+CUT_MARGIN_PX = 6        # nor are those this near the cut (its straight edge is not the head's outline)
+BORDER_PX = 3            # outline points this near the image border are not fitted (the frame cut them)
+
+
+@dataclass(frozen=True)
+class SilhouetteFit:
+    """vertices (n, 3) cm the fitted head; views_used: indices of the views fitted to;
+    rejected {view index: reason}; iou_before / iou_after: per used view, rendered head vs mask."""
+
+    vertices: np.ndarray
+    views_used: list[int]
+    rejected: dict[int, str]
+    iou_before: list[float]
+    iou_after: list[float]
+
+
+def _scaled(camera: ViewCamera) -> tuple[float, int, int]:
+    scale = min(1.0, FIT_SIZE / max(camera.width, camera.height))
+    return scale, max(1, round(camera.width * scale)), max(1, round(camera.height * scale))
+
+
+def render_mask(vertices: np.ndarray, triangles: np.ndarray, camera: ViewCamera) -> np.ndarray:
+    """(h', w') bool silhouette of the mesh at the fitting scale."""
+    scale, w, h = _scaled(camera)
+    pix, z = camera.project(vertices)
+    keep = (z[triangles] > 1e-6).all(axis=1)
+    return rasterize(pix * scale, triangles[keep], w, h).mask
+
+
+def head_mask(probability: np.ndarray, camera: ViewCamera, cut_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """((h', w') bool the person above the cut, (h', w') bool the region above the cut) at the
+    fitting scale; the cut is the image line through the projected cut points (m, 3) (the head's
+    vertices at the chin's height: below it clothing often covers the neck)."""
+    scale, w, h = _scaled(camera)
+    person = cv2.resize(probability.astype(np.float32), (w, h), interpolation=cv2.INTER_AREA) > 0.5
+    pix, _ = camera.project(cut_points)
+    pix = pix * scale
+    slope, intercept = np.polyfit(pix[:, 0], pix[:, 1], 1) if np.ptp(pix[:, 0]) > 1 else (0.0, pix[:, 1].mean())
+    xx, yy = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    region = yy < slope * xx + intercept
+    return person & region, region
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    union = np.logical_or(a, b).sum()
+    return float(np.logical_and(a, b).sum() / union) if union else 0.0
+
+
+def _signed_distance(mask: np.ndarray) -> np.ndarray:
+    """(h, w) float px: positive outside the mask, negative inside."""
+    m = mask.astype(np.uint8)
+    outside = cv2.distanceTransform(1 - m, cv2.DIST_L2, 3)
+    inside = cv2.distanceTransform(m, cv2.DIST_L2, 3)
+    return outside - inside
+
+
+def _lookup(image: np.ndarray, pix: np.ndarray) -> np.ndarray:
+    x = np.clip(pix[:, 0].astype(int), 0, image.shape[1] - 1)
+    y = np.clip(pix[:, 1].astype(int), 0, image.shape[0] - 1)
+    return image[y, x]
+
+
+def _offset_votes(vertices, triangles, movable, cameras, targets):
+    """Per vertex: the mean wanted normal offset (cm) over the views whose outline it is on, and
+    how many views voted."""
+    normals = vertex_normals(vertices, triangles)
+    want, votes = np.zeros(len(vertices)), np.zeros(len(vertices))
+    for camera, (target, region) in zip(cameras, targets, strict=True):
+        scale, _, _ = _scaled(camera)
+        rendered = render_mask(vertices, triangles, camera) & region
+        fitted_region = cv2.erode(region.astype(np.uint8), np.ones((2 * CUT_MARGIN_PX + 1,) * 2, np.uint8)) > 0
+        to_target, to_outline = _signed_distance(target), np.abs(_signed_distance(rendered))
+        pix, z = camera.project(vertices)
+        pix = pix * scale
+        view = camera.view_direction(vertices)
+        cosine = np.einsum("nd,nd->n", normals, view)
+        h, w = target.shape
+        inside = ((pix[:, 0] > BORDER_PX) & (pix[:, 0] < w - BORDER_PX) & (pix[:, 1] > BORDER_PX)
+                  & (pix[:, 1] < h - BORDER_PX))
+        on_outline = (movable & inside & _lookup(fitted_region, pix) & (np.abs(cosine) < CONTOUR_COSINE)
+                      & (_lookup(to_outline, pix) < 2.0))
+        sideways = np.sqrt(np.maximum(1.0 - cosine ** 2, 0.05))
+        cm_per_px = z / (camera.K[0, 0] * scale)
+        wanted = -_lookup(to_target, pix) * cm_per_px / sideways
+        want[on_outline] += wanted[on_outline]
+        votes[on_outline] += 1
+    return np.where(votes > 0, want / np.maximum(votes, 1), 0.0), votes, normals
+
+
+def _smooth_offsets(laplacian: sp.csr_matrix, movable: np.ndarray, want: np.ndarray, votes: np.ndarray) -> np.ndarray:
+    """argmin_e sum_votes (e - want)^2 + SMOOTHNESS |L e|^2 over the movable vertices (others 0)."""
+    free = np.flatnonzero(movable)
+    lap = laplacian[free][:, free]
+    system = sp.diags((votes[free] > 0).astype(float)) + SMOOTHNESS * (lap.T @ lap)
+    e = np.zeros(len(want))
+    e[free] = spla.spsolve(system.tocsc(), (votes[free] > 0) * want[free])
+    return np.clip(e, -MAX_OFFSET_CM, MAX_OFFSET_CM)
+
+
+def usable_views(vertices, triangles, cameras, masks) -> tuple[list[int], dict[int, str]]:
+    """Views whose head mask can be fitted to, and why the others cannot."""
+    used, rejected = [], {}
+    for i, (camera, pair) in enumerate(zip(cameras, masks, strict=True)):
+        if pair is None or pair[0].sum() < 50:
+            rejected[i] = "no person found"
+            continue
+        mask, region = pair
+        if mask[:2].mean() > MAX_TOP_CUT:
+            rejected[i] = "hair cut off by the frame"
+            continue
+        overlap = iou(render_mask(vertices, triangles, camera) & region, mask)
+        if overlap < MIN_VIEW_IOU:
+            rejected[i] = f"mask overlaps the template head {overlap:.2f} < {MIN_VIEW_IOU}"
+            continue
+        used.append(i)
+    return used, rejected
+
+
+def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray,
+                         laplacian: sp.csr_matrix, cameras: Sequence[ViewCamera],
+                         masks: Sequence[np.ndarray | None]) -> SilhouetteFit:
+    """Fit the movable (n,) bool vertices of a closed head mesh (n, 3) cm to the views' head masks
+    ((mask, region) pairs from head_mask, or None where segmentation failed); IoUs are taken
+    inside each view's region (above the cut)."""
+    vertices = np.asarray(vertices, np.float64)
+    used, rejected = usable_views(vertices, triangles, cameras, masks)
+    cams, targets = [cameras[i] for i in used], [masks[i] for i in used]
+    before = [iou(render_mask(vertices, triangles, c) & r, t) for c, (t, r) in zip(cams, targets, strict=True)]
+    if not used:
+        return SilhouetteFit(vertices, [], rejected, [], [])
+    fitted = vertices.copy()
+    for _ in range(ITERATIONS):
+        want, votes, normals = _offset_votes(fitted, triangles, movable, cams, targets)
+        if not votes.any():
+            break
+        fitted = fitted + _smooth_offsets(laplacian, movable, want, votes)[:, None] * normals
+    after = [iou(render_mask(fitted, triangles, c) & r, t) for c, (t, r) in zip(cams, targets, strict=True)]
+    return SilhouetteFit(fitted, used, rejected, before, after)
