@@ -1,0 +1,205 @@
+"""The whole head (issue 14) on the multiview fixture sets with the builtin pack: silhouette IoU per
+view, closedness from 36 yaws x 3 pitches (weights 0 and jawOpen 1; regular and caricature at
+strengths 0, 1, 2), eye rotation, head-texture fill and colours, GLB size and validation, and
+the build time of 5 views.
+
+    python -m bench.head [--sets facegeo_S3_man_phone facegeo_S1_lab] [--size 256]
+
+Closed: rendered masks of all parts; a background pixel inside the head's outline is one inside
+the outline's filled outer contour that no triangle covers. Silhouette IoU: rendered head vs the
+person-segmentation mask, both above the chin's cut (reconstruction.head_silhouette.head_mask).
+Writes bench/results/head.json.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import cv2  # noqa: E402
+import numpy as np  # noqa: E402
+
+from bench.common import write_result  # noqa: E402
+
+MULTIVIEW = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/multiview"
+YAWS = np.arange(36) * 10.0
+PITCHES = (-30.0, 0.0, 30.0)
+STRENGTHS = (0.0, 1.0, 2.0)
+
+
+def holes_inside_outline(mask: np.ndarray) -> np.ndarray:
+    """(h, w) bool: pixels inside the mask's filled outer contours that the mask does not cover."""
+    contours, _ = cv2.findContours(mask.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    filled = np.zeros(mask.shape, np.uint8)
+    cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
+    return (filled > 0) & ~mask
+
+
+def closedness(parts_vertices: list[np.ndarray], parts_triangles: list[np.ndarray], size: int,
+               names: list[str]) -> dict:
+    """Background pixels inside the outline over YAWS x PITCHES (worst view, total, and the parts
+    drawn next to them)."""
+    from magicmirror.texture.raster import rasterize
+    from magicmirror.texture.render import orbit_camera
+
+    vertices = np.concatenate(parts_vertices)
+    offsets = np.cumsum([0] + [len(v) for v in parts_vertices[:-1]])
+    triangles = np.concatenate([t + o for t, o in zip(parts_triangles, offsets, strict=True)])
+    part_of = np.concatenate([np.full(len(t), i) for i, t in enumerate(parts_triangles)])
+    worst, total, views, around = 0, 0, 0, set()
+    for pitch in PITCHES:
+        for yaw in YAWS:
+            cam = orbit_camera(vertices, float(yaw), size, float(pitch))
+            pix, z = cam.project(vertices)
+            front = np.flatnonzero((z[triangles] > 1e-6).all(axis=1))
+            raster = rasterize(pix, triangles[front], size, size, depth=z)
+            holes = holes_inside_outline(raster.mask)
+            near = cv2.dilate(holes.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+            around |= set(part_of[front[raster.triangle[near & raster.mask]]].tolist())
+            worst, total, views = max(worst, int(holes.sum())), total + int(holes.sum()), views + 1
+    return {"views": views, "background_pixels_inside_total": total, "worst_view": worst,
+            "parts_around": [names[i] for i in sorted(around)]}
+
+
+def eye_rotation_deg(assets) -> float:
+    """Angle (degrees, + = outward, towards +X) the left eye's gaze turns at eyeLookOut_L = 1."""
+    eye = assets.head.part("eye_L")
+    centre = eye.vertices.mean(axis=0)
+    front = int(np.argmax(eye.vertices[:, 2]))
+    a = eye.vertices[front] - centre
+    b = a + eye.targets["eyeLookOut_L"][front]
+    angle = np.degrees(np.arccos(np.clip(a @ b / np.linalg.norm(a) / np.linalg.norm(b), -1, 1)))
+    return float(angle * np.sign(b[0] - a[0]))
+
+
+def back_colours(assets, images, cameras) -> dict:
+    """Head-texture fill and whether the back half's Lab colours lie within the range (1st-99th
+    percentile per channel) of the hair and skin the photos saw."""
+    from magicmirror.texture.head_fill import texel_points
+
+    tex = assets.head_texture
+    points, _, t = texel_points(assets.head.grid, tex.texture.shape[0])
+    lab = cv2.cvtColor(tex.texture, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
+    back = (points[..., 2] < assets.head.shape.centre[2]).ravel() & (t.ravel() > 0)
+    seen_lab = np.concatenate([lab[tex.seen.ravel()],
+                               cv2.cvtColor(assets.atlas[:, :assets.atlas.shape[0]], cv2.COLOR_RGB2LAB)
+                               .reshape(-1, 3).astype(float)[::7]])
+    lo, hi = np.percentile(seen_lab, 1, axis=0), np.percentile(seen_lab, 99, axis=0)
+    inside = ((lab[back] >= lo) & (lab[back] <= hi)).all(axis=1)
+    return {"filled_fraction": tex.filled_fraction, "seen_fraction": round(float(tex.seen.mean()), 4),
+            "back_half_within_seen_range": round(float(inside.mean()), 4),
+            "hair_rgb": [int(c) for c in tex.hair_rgb], "skin_rgb": [int(c) for c in tex.skin_rgb]}
+
+
+def silhouette_ious(assets, cameras, masks) -> list[dict]:
+    from magicmirror.avatar.head_assets import cut_points
+    from magicmirror.reconstruction.head_silhouette import head_mask, iou, render_mask
+
+    part = assets.head.part("head")
+    used = set(assets.silhouettes.views_used) if assets.silhouettes else set()
+    out = []
+    for i, (cam, prob) in enumerate(zip(cameras, masks, strict=True)):
+        if prob is None:
+            out.append({"view": i, "iou": None, "used": False})
+            continue
+        target, region = head_mask(prob, cam, cut_points(assets.head))
+        out.append({"view": i, "iou": round(iou(render_mask(part.vertices, part.triangles, cam) & region, target), 4),
+                    "used": i in used})
+    return out
+
+
+def rig_closedness(assets, rig, size: int) -> dict:
+    """Closedness for the regular rig and the caricature at each strength, weights 0 and jawOpen 1."""
+    from magicmirror.avatar.head_assets import posed_parts
+    from magicmirror.translation.serving import Translator
+
+    tris = [p.triangles for p in assets.head.parts]
+    names = [p.name for p in assets.head.parts]
+    jaw = rig.deltas[list(rig.names).index("jawOpen")]
+    faces = {"regular": (rig.b0, rig.b0 + jaw)}
+    translator = Translator.create("builtin")
+    translator.set_neutral(rig.b0)
+    for s in STRENGTHS:
+        faces[f"caricature_{s:g}"] = tuple(translator.translate_batch(np.stack([rig.b0, rig.b0 + jaw]).astype(np.float32), s))
+    out = {}
+    for name, (neutral, open_jaw) in faces.items():
+        out[name] = {"weights_0": closedness(posed_parts(assets, neutral), tris, size, names),
+                     "jawOpen_1": closedness(posed_parts(assets, open_jaw), tris, size, names)}
+    return out
+
+
+def one_set(name: str, size: int) -> dict:
+    from magicmirror.avatar import BuildOptions, build_avatar
+    from magicmirror.avatar.build import detect_landmarks, person_masks
+    from magicmirror.avatar.head_assets import build_head_assets
+    from magicmirror.facemodel.blendshapes import BlendshapeModel
+    from magicmirror.facemodel.library import load_face_model
+    from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+    from magicmirror.media.images import read_image
+    from magicmirror.reconstruction.static_modeling import reconstruct
+    from magicmirror.texture import build_texture
+
+    photos = sorted(p for p in (MULTIVIEW / name).iterdir() if p.suffix.lower() in (".png", ".jpg"))[:5]
+    with tempfile.TemporaryDirectory() as tmp:
+        t0 = time.perf_counter()
+        doc = build_avatar(photos, Path(tmp) / "avatar", BuildOptions(face_model="builtin"))
+        build_s = time.perf_counter() - t0
+        glbs = {f: (Path(tmp) / "avatar" / f) for f in ("regular.glb", "caricature.glb")}
+        sizes = {f: round(p.stat().st_size / 1e6, 3) for f, p in glbs.items() if p.exists()}
+        errors = ({f: validate_gltf(p)["issues"]["numErrors"] for f, p in glbs.items() if p.exists()}
+                  if validator_available() else None)
+    images = [read_image(p) for p in photos]
+    model = load_face_model("builtin")
+    landmarks, _ = detect_landmarks(images, [p.name for p in photos])
+    result = reconstruct(images, landmarks, [p.name for p in photos], model)
+    texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
+                            style="comic")
+    masks = person_masks(images, [])
+    assets = build_head_assets(images, result.cameras, result.b0, model.triangles, texture, None, masks)
+    rig = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles, model.landmark_triangles,
+                          model.landmark_barycentric, result.albedo, model.name)
+    ious = silhouette_ious(assets, result.cameras, masks)
+    values = [v["iou"] for v in ious if v["iou"] is not None]
+    return {"photos": [p.name for p in photos], "image_size": list(images[0].shape[1::-1]),
+            "build_total_s": round(build_s, 2), "build_timings_s": doc["timings_s"],
+            "silhouette": {"per_view": ious, "median": round(float(np.median(values)), 4) if values else None,
+                           "worst": round(float(np.min(values)), 4) if values else None,
+                           "views_used": doc["head"]["silhouette_views"],
+                           "rejected": doc["head"]["silhouette_rejected"]},
+            "closed": rig_closedness(assets, rig, size),
+            "eye_look_out_L_deg": round(eye_rotation_deg(assets), 2),
+            "texture": back_colours(assets, images, result.cameras),
+            "glb_mb": sizes, "validator_errors": errors}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sets", nargs="+", default=["facegeo_S3_man_phone", "facegeo_S1_lab"])
+    parser.add_argument("--size", type=int, default=256, help="closedness render size (pixels)")
+    args = parser.parse_args(argv)
+    cv2.setNumThreads(1)
+    load = os.getloadavg()
+    results = {name: one_set(name, args.size) for name in args.sets if (MULTIVIEW / name).is_dir()}
+    if not results:
+        print("no multiview fixtures (../shared/fixtures/faces/multiview): nothing measured")
+        return 0
+    path = write_result("head", {"load_average": [round(x, 2) for x in load], "closed_render_px": args.size,
+                                 "sets": results})
+    for name, r in results.items():
+        closed = {k: max(v["weights_0"]["worst_view"], v["jawOpen_1"]["worst_view"]) for k, v in r["closed"].items()}
+        print(f"{name}: IoU median {r['silhouette']['median']} worst {r['silhouette']['worst']}; "
+              f"closed worst bg px {closed}; eyeLookOut_L {r['eye_look_out_L_deg']} deg; "
+              f"texture {r['texture']}; build {r['build_total_s']} s; GLB {r['glb_mb']} MB, errors {r['validator_errors']}")
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
