@@ -1,0 +1,53 @@
+"""The whole-head GLB: named meshes, morph targets on the moving parts, follow maps that rebuild
+every part from the face alone (what the browser's live view does)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from magicmirror.avatar.head_assets import build_head_assets, glb_parts, posed_parts
+from magicmirror.facemodel.library import load_builtin
+from magicmirror.formats.glb import parts_glb
+from magicmirror.formats.gltf_builder import parse_glb, read_accessor
+from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+
+
+@pytest.fixture(scope="module")
+def rig():
+    model = load_builtin()
+    assets = build_head_assets([], [], model.neutral, model.triangles, None)
+    return model, assets
+
+
+def test_glb_has_named_parts_with_their_targets(rig, tmp_path):
+    model, assets = rig
+    names = model.expression_names
+    data = parts_glb(glb_parts(assets, model.neutral, model.expression_modes, names))
+    doc, _ = parse_glb(data)
+    assert [m["name"] for m in doc["meshes"]] == ["head", "eye_L", "eye_R", "teeth", "tongue"]
+    root = doc["scenes"][0]["nodes"]
+    assert len(root) == 1 and len(doc["nodes"][root[0]]["children"]) == 4
+    targets = {m["name"]: m["extras"]["targetNames"] for m in doc["meshes"]}
+    assert targets["head"] == list(names)
+    assert "eyeLookOut_L" in targets["eye_L"] and "jawOpen" in targets["teeth"] and "tongueOut" in targets["tongue"]
+    if validator_available():
+        path = tmp_path / "head.glb"
+        path.write_bytes(data)
+        assert validate_gltf(path)["issues"]["numErrors"] == 0
+
+
+def test_follow_maps_rebuild_the_parts_from_the_face(rig):
+    model, assets = rig
+    face = model.neutral + model.expression_modes[list(model.expression_names).index("jawOpen")]
+    data = parts_glb(glb_parts(assets, model.neutral, model.expression_modes, model.expression_names))
+    doc, binary = parse_glb(data)
+    expected = posed_parts(assets, face)
+    for mesh, want in zip(doc["meshes"], expected, strict=True):
+        extras = mesh["extras"]
+        k = extras["followK"]
+        rest = read_accessor(doc, binary, mesh["primitives"][0]["attributes"]["POSITION"]) * 100.0  # m -> cm
+        index = np.asarray(extras["followIndex"]).reshape(-1, k)
+        weight = np.asarray(extras["followWeight"]).reshape(-1, k)
+        moved = rest + np.einsum("nkd,nk->nd", (face - model.neutral)[index], weight)
+        np.testing.assert_allclose(moved, want[extras["sourceVertex"]], atol=2e-3)

@@ -1,0 +1,66 @@
+"""Fitting the generated head to silhouettes: a synthetic person whose head is wider than the
+template pulls the template's outline out; unusable masks are left out."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from magicmirror.avatar.head_assets import cut_points
+from magicmirror.facemodel.head import build_head, laplacian
+from magicmirror.facemodel.library import load_builtin
+from magicmirror.reconstruction.head_silhouette import (
+    fit_head_silhouettes,
+    head_mask,
+    iou,
+    render_mask,
+)
+from magicmirror.texture.render import orbit_camera
+
+
+@pytest.fixture(scope="module")
+def setup():
+    model = load_builtin()
+    head = build_head(model.neutral, model.triangles)
+    part = head.part("head")
+    cameras = [orbit_camera(part.vertices, yaw, 320) for yaw in (0.0, 50.0, -50.0)]
+    # The "person": the template with its cranium 12 % wider, rendered as a probability map.
+    person = part.vertices.copy()
+    centre = head.shape.cranium_centre
+    up = person[:, 1] > head.chin_y
+    person[up, 0] = centre[0] + 1.12 * (person[up, 0] - centre[0])
+    probabilities = [render_mask(person, part.triangles, cam).astype(np.float32) for cam in cameras]
+    return head, part, cameras, probabilities
+
+
+def test_fit_pulls_the_outline_onto_the_silhouettes(setup):
+    head, part, cameras, probabilities = setup
+    masks = [head_mask(p, cam, cut_points(head)) for p, cam in zip(probabilities, cameras, strict=True)]
+    fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
+                               laplacian(len(part.vertices), part.triangles), cameras, masks)
+    assert fit.views_used == [0, 1, 2] and not fit.rejected
+    assert min(fit.iou_after) > max(fit.iou_before) - 0.02 and np.mean(fit.iou_after) > np.mean(fit.iou_before) + 0.02
+    assert np.mean(fit.iou_after) > 0.93
+    np.testing.assert_array_equal(fit.vertices[:468], part.vertices[:468])  # the face stays
+    np.testing.assert_array_equal(fit.vertices[head.still], part.vertices[head.still])
+
+
+def test_unusable_views_are_left_out(setup):
+    head, part, cameras, probabilities = setup
+    cut_top = probabilities[0].copy()
+    cut_top[:40] = 1.0  # hair running off the top of the frame
+    masks = [None, head_mask(cut_top, cameras[0], cut_points(head)),
+             head_mask(np.zeros_like(probabilities[2]), cameras[2], cut_points(head))]
+    fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
+                               laplacian(len(part.vertices), part.triangles), cameras, masks)
+    assert fit.views_used == [] and set(fit.rejected) == {0, 1, 2}
+    assert "cut off" in fit.rejected[1]
+    np.testing.assert_array_equal(fit.vertices, part.vertices)  # the template, unchanged
+
+
+def test_iou():
+    a = np.zeros((4, 4), bool)
+    b = a.copy()
+    a[:2], b[1:3] = True, True
+    assert iou(a, b) == pytest.approx(4 / 12)
+    assert iou(np.zeros((2, 2), bool), np.zeros((2, 2), bool)) == 0.0

@@ -1,0 +1,57 @@
+"""The head texture from photos of a known head: seen where photographed, hair and skin elsewhere."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from magicmirror.facemodel.head import atlas_uv, build_head
+from magicmirror.facemodel.library import load_builtin
+from magicmirror.texture.head_fill import hair_prior, head_texture, pad_head_texture, texel_points
+from magicmirror.texture.head_render import TexturedMesh, render_head
+from magicmirror.texture.render import orbit_camera
+
+HAIR, SKIN = np.array([120.0, 60.0, 30.0]), np.array([210.0, 170.0, 150.0])
+
+
+@pytest.fixture(scope="module")
+def scene():
+    model = load_builtin()
+    head = build_head(model.neutral, model.triangles)
+    part = head.part("head")
+    size = 128
+    points, _, _ = texel_points(head.grid, size)
+    w = hair_prior(points, head)[..., None]
+    truth = (w * HAIR + (1 - w) * SKIN).astype(np.uint8)
+    face_tex = np.full((size, size, 3), SKIN, np.uint8)
+    atlas = np.concatenate([face_tex, pad_head_texture(truth, size)], axis=1)
+    uv, tri_uv = atlas_uv(head, model.uv, model.triangle_uv)
+    mesh = TexturedMesh(part.vertices, part.triangles, uv[tri_uv], atlas)
+    cameras, images = [], []
+    for yaw in (0.0, 60.0, -60.0):
+        cam = orbit_camera(part.vertices, yaw, 256)
+        cameras.append(cam)
+        images.append(render_head([mesh], yaw, 0.0, 256, background=(0, 200, 0))[0])
+    return head, part, cameras, images
+
+
+def test_every_texel_filled_and_photographed_colours_kept(scene):
+    head, part, cameras, images = scene
+    outline = np.tile(SKIN, (head.grid.shape[1], 1))
+    tex = head_texture(images, cameras, head, part.vertices, outline, SKIN, size=128)
+    assert tex.filled_fraction == 1.0 and tex.texture.shape == (128, 128, 3)
+    assert 0.1 < tex.seen.mean() < 0.9
+    np.testing.assert_allclose(tex.hair_rgb, HAIR, atol=45)  # shaded by the renderer's Lambert term
+    points, _, t = texel_points(head.grid, 128)
+    back = (points[..., 2] < head.shape.centre[2]) & (t > 0.3) & (tex.hair > 0.9)
+    assert np.abs(tex.texture[back].astype(float) - tex.hair_rgb).max() < 60
+    # green background never lands on the head
+    assert (tex.texture[..., 1].astype(int) - tex.texture[..., 0] < 60).all()
+
+
+def test_pad_keeps_the_size_and_wraps_the_azimuth():
+    tex = np.zeros((64, 64, 3), np.uint8)
+    tex[:, :8] = 255
+    padded = pad_head_texture(tex, 64)
+    assert padded.shape == (64, 64, 3)
+    assert padded[32, -1].max() == 255  # the right border repeats the left edge (u wraps)
