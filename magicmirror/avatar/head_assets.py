@@ -26,7 +26,6 @@ from magicmirror.reconstruction.head_silhouette import (
 from magicmirror.texture.head_fill import HeadTexture, head_texture, pad_head_texture
 from magicmirror.texture.head_render import HEAD_RENDER_YAWS, TexturedMesh, render_head
 
-TONGUE_OUT = "tongueOut"  # not in the face rig (no tracker estimates it); a target of the tongue only
 MIN_TARGET_CM = 1e-4      # a part's morph target smaller than this everywhere is left out
 CARICATURE_YAWS = {k: v for k, v in HEAD_RENDER_YAWS.items() if k != "back"}
 RENDER_SIZE = 512

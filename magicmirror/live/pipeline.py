@@ -119,10 +119,11 @@ class TrackingPipeline:
             self.failures.failed(str(exc))
             return "out", error_message(pb.Error.BAD_IMAGE, str(exc), seq=frame.seq)
         t1 = time.perf_counter()
-        landmarks = steps.find_landmarks(self.face_tracker, rgb)
+        face = steps.find_face(self.face_tracker, rgb)
         t2 = time.perf_counter()
         camera = default_camera(frame.width, frame.height)
-        frame_result, self.state = steps.track_frame(self.tracker, self.state, landmarks, camera)
+        frame_result, self.state = steps.track_frame(self.tracker, self.state, face.landmarks if face else None,
+                                                     camera, face.iris_offsets if face else None)
         t3 = time.perf_counter()
         vertices = None if frame_result.lost else steps.regular_vertices(self.model, frame_result.weights)
         mode = pb.MODE_REGULAR

@@ -7,6 +7,7 @@ be timed and tested alone; magicmirror.live.pipeline strings them together per s
 from __future__ import annotations
 
 import io
+from dataclasses import replace
 
 import cv2
 import numpy as np
@@ -16,6 +17,7 @@ from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import encode_vertices
+from magicmirror.tracking.gaze import with_gaze
 
 
 def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
@@ -42,20 +44,30 @@ def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
     return rgb
 
 
-def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
-    """Video-mode landmarks: (468, 3) float32 image px (docs/conventions.md), None if no face.
-
-    face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous frame's
-    ROI and detects only when it lost the face."""
+def find_face(face_tracker, rgb: np.ndarray):
+    """Video-mode face (perception.Face: landmarks (468, 3) float32 image px, iris offsets), None
+    if no face. face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous
+    frame's ROI and detects only when it lost the face."""
     faces = face_tracker.process(rgb)
-    return faces[0].landmarks if faces else None
+    return faces[0] if faces else None
 
 
-def track_frame(tracker, state, landmarks: np.ndarray | None, camera: np.ndarray):
-    """Pose and blendshape weights for one frame: (FrameResult, new TrackerState).
+def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
+    """Video-mode landmarks: (468, 3) float32 image px (docs/conventions.md), None if no face."""
+    face = find_face(face_tracker, rgb)
+    return face.landmarks if face is not None else None
+
+
+def track_frame(tracker, state, landmarks: np.ndarray | None, camera: np.ndarray, iris_offsets: dict | None = None):
+    """Pose and blendshape weights for one frame: (FrameResult, new TrackerState); with the iris
+    model's iris offsets (perception.Face.iris_offsets) the eyeLook* weights are the gaze
+    (tracking.gaze).
 
     tracker: magicmirror.tracking.Tracker for the avatar's model; camera (3, 3) intrinsics."""
-    return tracker.track(state, landmarks, None, camera)
+    result, state = tracker.track(state, landmarks, None, camera)
+    if iris_offsets and not result.lost:
+        result = replace(result, weights=with_gaze(result.weights, tracker.names, iris_offsets))
+    return result, state
 
 
 def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:

@@ -48,6 +48,20 @@ def eye_roi(landmarks: np.ndarray, side: str) -> Roi:
     return Roi(float(c[0]), float(c[1]), float(ROI_SCALE * np.hypot(*d)), float(np.arctan2(d[1], d[0])))
 
 
+def iris_offset(contour: np.ndarray, iris: np.ndarray) -> np.ndarray:
+    """(2,) float: the iris centre's offset from the eye corners' midpoint over the corner-to-corner
+    distance, from (71, 2) eye points and (5, 2) iris points (EyeLandmarker.eye, image px): x
+    towards the image's right (the subject's left in a non-mirrored frame), y up."""
+    a, b = np.asarray(contour[CORNERS[0]], float), np.asarray(contour[CORNERS[1]], float)
+    if a[0] > b[0]:
+        a, b = b, a
+    d = b - a
+    length = max(float(np.hypot(*d)), 1e-6)
+    axis = d / length
+    rel = np.asarray(iris[0], float) - 0.5 * (a + b)
+    return np.array([rel @ axis, -(rel @ np.array([-axis[1], axis[0]]))]) / length
+
+
 class EyeLandmarker:
     """The iris model on LiteRT: `eye(image, landmarks, side)` and `refine(image, landmarks)`.
 

@@ -21,7 +21,8 @@ class Face:
     keypoints: (6, 2) float32 image pixels (eyes, nose tip, mouth, tragions; image-left first);
     landmarks: (468, 3) float32, x and y in image pixels, z in pixels on the x scale, relative,
       negative towards the camera (docs/conventions.md); presence: landmark model's face-presence
-      probability in [0, 1].
+      probability in [0, 1]; iris_offsets: {"L" | "R": (2,) perception.eyes.iris_offset} where the
+      iris model ran on this face's track (VideoFaceTracker), else None.
     """
 
     score: float
@@ -29,6 +30,7 @@ class Face:
     keypoints: np.ndarray
     landmarks: np.ndarray
     presence: float
+    iris_offsets: dict | None = None
 
     @property
     def area(self) -> float:

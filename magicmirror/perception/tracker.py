@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magicmirror.perception.eyes import KEPT, SIDES, WRITTEN
+from magicmirror.perception.eyes import KEPT, SIDES, WRITTEN, iris_offset
 from magicmirror.perception.face import Face, Roi, roi_from_landmarks
 from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detection_roi
 
@@ -25,12 +25,13 @@ from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detecti
 @dataclass
 class _Track:
     """roi for the next frame; eye_offsets {side: (14, 2) refined − mesh px (eyes.WRITTEN) at its last
-    refinement}; frames tracked so far."""
+    refinement}; iris {side: (2,) eyes.iris_offset at its last refinement}; frames tracked so far."""
 
     roi: Roi
     score: float
     eye_offsets: dict | None = None
     frames: int = 0
+    iris: dict | None = None
 
 
 class VideoFaceTracker:
@@ -89,6 +90,7 @@ class VideoFaceTracker:
         mesh = face.landmarks
         eyes = self.landmarker.eyes
         offsets = dict(track.eye_offsets or {}) if track is not None else {}
+        iris = dict(track.iris or {}) if track is not None else {}
         frames = track.frames if track is not None else 0
         if eyes is not None:
             due = set(SIDES) if self.eyes_per_frame == 2 or not offsets else {"RL"[frames % 2]}
@@ -96,12 +98,15 @@ class VideoFaceTracker:
             for side, idx in WRITTEN.items():
                 if side in due:
                     self.eye_runs += 1
-                    refined[idx, :2] = eyes.eye(frame, mesh, side)[0][KEPT]
+                    contour, iris_points = eyes.eye(frame, mesh, side)
+                    refined[idx, :2] = contour[KEPT]
                     offsets[side] = refined[idx, :2] - mesh[idx, :2]
+                    iris[side] = iris_offset(contour, iris_points)
                 else:
                     refined[idx, :2] = mesh[idx, :2] + offsets[side]
             face.landmarks = refined
-        return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1)
+            face.iris_offsets = dict(iris)
+        return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1, iris or None)
 
     def _landmark(self, frame: np.ndarray, roi: Roi, score: float) -> Face | None:
         self.landmark_runs += 1
