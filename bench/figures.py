@@ -2,7 +2,8 @@
 builtin pack (our own data only: no fixture photo or anything made from one is drawn).
 
 Writes docs/figures/static_stages.png (per-stage time bars), live_latency.png (latency
-percentiles per live scenario) and caricatures.png (builtin faces at strength 0, 1, 2)."""
+percentiles per live scenario), caricatures.png (builtin faces at strength 0, 1, 2) and heads.png
+(generated whole heads, regular and caricature)."""
 
 from __future__ import annotations
 
@@ -81,6 +82,38 @@ def caricatures() -> Path:
     return _save(fig, "caricatures.png")
 
 
+def heads() -> Path:
+    """Generated whole heads (builtin pack, random identities, template hair and skin colours):
+    regular and caricature (strength 1), front and three-quarter views."""
+    from magicmirror.avatar.head_assets import build_head_assets, head_renders
+    from magicmirror.facemodel.library import load_builtin
+    from magicmirror.texture.head_fill import pad_head_texture, template_head_texture
+    from magicmirror.translation.serving import Translator
+
+    model = load_builtin()
+    translator = Translator.create("builtin")
+    rng = np.random.default_rng(7)
+    looks = [((60, 42, 30), (224, 182, 160)), ((25, 20, 18), (170, 120, 92)), ((150, 95, 50), (236, 200, 180))]
+    rows = [[], []]
+    for hair, skin in looks:
+        b0 = model.shape(identity=rng.standard_normal(len(model.identity_modes))).astype(np.float64)
+        assets = build_head_assets([], [], b0, model.triangles, None)
+        side = 512
+        assets.atlas = np.concatenate([np.full((side, side, 3), skin, np.uint8),
+                                       pad_head_texture(template_head_texture(assets.head, hair, skin), side)], axis=1)
+        translator.set_neutral(b0)
+        caricature = translator.translate_batch(b0[None].astype(np.float32), 1.0)[0]
+        for row, face in zip(rows, (b0, caricature), strict=True):
+            views = head_renders(assets, face, {"front": 0.0, "left": 35.0}, size=320)
+            row.extend(views.values())
+    grid = np.concatenate([np.concatenate(r, axis=1) for r in rows], axis=0)
+    fig, ax = plt.subplots(figsize=(12, 4.2))
+    ax.imshow(grid)
+    ax.set_axis_off()
+    ax.set_title("Generated heads (builtin pack, random identities): regular (top), caricature at strength 1 (bottom)")
+    return _save(fig, "heads.png")
+
+
 def _save(fig, name: str) -> Path:
     FIGURES.mkdir(parents=True, exist_ok=True)
     path = FIGURES / name
@@ -91,7 +124,7 @@ def _save(fig, name: str) -> Path:
 
 
 def main() -> int:
-    for make in (static_stages, live_latency, caricatures):
+    for make in (static_stages, live_latency, caricatures, heads):
         print(make())
     return 0
 

@@ -137,7 +137,8 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
     if person_masks is not None:
         head, fit = fit_to_silhouettes(head, cameras, person_masks)
     if texture is None:
-        uv, tri_uv = atlas_uv(head, np.zeros((len(b0), 2)), np.asarray(triangles))
+        # no face texture: the face's corners all address the middle of the face half
+        uv, tri_uv = atlas_uv(head, np.full((len(b0), 2), 0.5), np.asarray(triangles))
         return HeadAssets(head, b0, None, uv, tri_uv, None, fit)
     uv, tri_uv = atlas_uv(head, texture.uv, texture.triangle_uv)
     face = texture.face_mask

@@ -142,6 +142,17 @@ def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], he
                        np.asarray(skin_rgb, np.float64), filled)
 
 
+def template_head_texture(head: Head, hair_rgb, skin_rgb, size: int = HEAD_TEXTURE_SIZE) -> np.ndarray:
+    """(S, S, 3) uint8: the head texture with no photos: the template hair region in hair_rgb, the
+    rest in skin_rgb, the cavity rows dark (e.g. for generated identities)."""
+    points, _, _ = texel_points(head.grid, size)
+    w = hair_prior(points, head)[..., None]
+    out = w * np.asarray(hair_rgb, np.float64) + (1 - w) * np.asarray(skin_rgb, np.float64)
+    v = 1.0 - (np.arange(size) + 0.5) / size
+    out[v < SHEET_V0] = CAVITY_RGB
+    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
 def _hair_colour(views, hair_w: np.ndarray, t: np.ndarray, skin_rgb: np.ndarray) -> np.ndarray:
     """The hair colour: the median of well-seen photo colours on the front of the scalp (just past
     the face's outline, where the front photos see hair); a dark brown when no view sees it."""
