@@ -32,6 +32,8 @@ MULTIVIEW = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/multivi
 YAWS = np.arange(36) * 10.0
 PITCHES = (-30.0, 0.0, 30.0)
 STRENGTHS = (0.0, 1.0, 2.0)
+VIDEOS = MULTIVIEW.parent / "videos"
+GAZE_VIDEOS = ("liveportrait/d3.mp4", "liveportrait/d18.mp4")
 
 
 def holes_inside_outline(mask: np.ndarray) -> np.ndarray:
@@ -135,6 +137,28 @@ def rig_closedness(assets, rig, size: int) -> dict:
     return out
 
 
+def gaze_correlation(video: Path, max_frames: int = 150) -> dict:
+    """Per frame of a fixture video: the tracked gaze (eyeLookOut_L - eyeLookIn_L from
+    tracking.gaze) against the iris model's iris-centre offset of the left eye; Pearson r."""
+    from magicmirror.media.video import iter_frames
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+    from magicmirror.tracking.gaze import gaze_weights
+
+    tracker = VideoFaceTracker(create_landmarker(threads=1), eyes_per_frame=2)
+    gaze, offsets = [], []
+    for index, _, rgb in iter_frames(video):
+        if index >= max_frames:
+            break
+        faces = tracker.process(rgb)
+        if faces and faces[0].iris_offsets and "L" in faces[0].iris_offsets:
+            w = gaze_weights(faces[0].iris_offsets)
+            gaze.append(w["eyeLookOut_L"] - w["eyeLookIn_L"])
+            offsets.append(float(faces[0].iris_offsets["L"][0]))
+    r = float(np.corrcoef(gaze, offsets)[0, 1]) if len(gaze) > 2 and np.std(gaze) > 0 else None
+    return {"video": video.name, "frames": len(gaze), "pearson_r": None if r is None else round(r, 4),
+            "offset_range": [round(min(offsets), 4), round(max(offsets), 4)] if offsets else None}
+
+
 def one_set(name: str, size: int) -> dict:
     from magicmirror.avatar import BuildOptions, build_avatar
     from magicmirror.avatar.build import detect_landmarks, person_masks
@@ -190,8 +214,10 @@ def main(argv: list[str] | None = None) -> int:
     if not results:
         print("no multiview fixtures (../shared/fixtures/faces/multiview): nothing measured")
         return 0
+    gaze = [gaze_correlation(VIDEOS / v) for v in GAZE_VIDEOS if (VIDEOS / v).is_file()]
     path = write_result("head", {"load_average": [round(x, 2) for x in load], "closed_render_px": args.size,
-                                 "sets": results})
+                                 "sets": results, "gaze": gaze})
+    print(f"gaze: {gaze}")
     for name, r in results.items():
         closed = {k: max(v["weights_0"]["worst_view"], v["jawOpen_1"]["worst_view"]) for k, v in r["closed"].items()}
         print(f"{name}: IoU median {r['silhouette']['median']} worst {r['silhouette']['worst']}; "
