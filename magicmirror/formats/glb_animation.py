@@ -77,14 +77,16 @@ def animated_glb(frames: np.ndarray, triangles: np.ndarray, fps: float, *, uv: n
     return builder.to_glb()
 
 
-def _rig_accessors(doc: dict) -> tuple[dict, list[int]]:
-    """(the rig mesh's extras, [POSITION, NORMAL, each target's POSITION] accessor indices)."""
-    node = next(n for n in doc["nodes"] if "mesh" in n)
-    mesh = doc["meshes"][node["mesh"]]
-    prim = mesh["primitives"][0]
-    return (mesh.get("extras", {}),
-            [prim["attributes"]["POSITION"], prim["attributes"]["NORMAL"]]
-            + [t["POSITION"] for t in prim.get("targets", [])])
+def _rig_accessors(doc: dict) -> list[tuple[dict, list[int]]]:
+    """Per mesh (the rig's first; a whole head's parts after it): (its extras, [POSITION, NORMAL,
+    each target's POSITION] accessor indices)."""
+    out = []
+    for mesh in doc["meshes"]:
+        prim = mesh["primitives"][0]
+        out.append((mesh.get("extras", {}),
+                    [prim["attributes"]["POSITION"], prim["attributes"]["NORMAL"]]
+                    + [t["POSITION"] for t in prim.get("targets", [])]))
+    return out
 
 
 def blend_rig_glbs(regular: bytes, caricature: bytes, strength: float) -> bytes:
@@ -95,27 +97,31 @@ def blend_rig_glbs(regular: bytes, caricature: bytes, strength: float) -> bytes:
     the two rigs do not match vertex for vertex."""
     doc_r, bin_r = parse_glb(regular)
     doc_c, bin_c = parse_glb(caricature)
-    (extras_r, acc_r), (extras_c, acc_c) = _rig_accessors(doc_r), _rig_accessors(doc_c)
-    if extras_r.get("targetNames") != extras_c.get("targetNames") or \
-            extras_r.get("sourceVertex") != extras_c.get("sourceVertex") or len(acc_r) != len(acc_c):
-        raise ValueError("the regular and caricature rigs differ in targets or vertices")
+    meshes_r, meshes_c = _rig_accessors(doc_r), _rig_accessors(doc_c)
+    if len(meshes_r) != len(meshes_c):
+        raise ValueError("the regular and caricature rigs differ in meshes")
     builder = GltfBuilder.from_glb(caricature)
-    for k, (i, j) in enumerate(zip(acc_r, acc_c, strict=True)):
-        x, y = read_accessor(doc_r, bin_r, i), read_accessor(doc_c, bin_c, j)
-        if x.shape != y.shape:
-            raise ValueError("the regular and caricature rigs differ in vertices")
-        blended = x + strength * (y - x)
-        if k == 1:  # normals
-            length = np.linalg.norm(blended, axis=1, keepdims=True)
-            blended = np.where(length > 0, blended / np.maximum(length, 1e-20), y)
-        builder.overwrite_accessor(j, blended)
+    for (extras_r, acc_r), (extras_c, acc_c) in zip(meshes_r, meshes_c, strict=True):
+        if extras_r.get("targetNames") != extras_c.get("targetNames") or \
+                extras_r.get("sourceVertex") != extras_c.get("sourceVertex") or len(acc_r) != len(acc_c):
+            raise ValueError("the regular and caricature rigs differ in targets or vertices")
+        for k, (i, j) in enumerate(zip(acc_r, acc_c, strict=True)):
+            x, y = read_accessor(doc_r, bin_r, i), read_accessor(doc_c, bin_c, j)
+            if x.shape != y.shape:
+                raise ValueError("the regular and caricature rigs differ in vertices")
+            blended = x + strength * (y - x)
+            if k == 1:  # normals
+                length = np.linalg.norm(blended, axis=1, keepdims=True)
+                blended = np.where(length > 0, blended / np.maximum(length, 1e-20), y)
+            builder.overwrite_accessor(j, blended)
     return builder.to_glb()
 
 
 def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: Sequence[str],
                     rotations: np.ndarray | None = None, name: str = "take") -> bytes:
-    """A rig .glb (formats.glb: one mesh node, morph targets named in extras.targetNames) plus one
-    LINEAR animation of its morph weights and, given rotations, of the node's rotation.
+    """A rig .glb (formats.glb: a mesh node with morph targets named in extras.targetNames, and
+    for a whole head its parts as child nodes) plus one LINEAR animation of the morph weights (each
+    part's by target name) and, given rotations, of the root node's rotation.
 
     times (F,) s strictly increasing; weights (F, len(names)) for `names` (targets left out stay 0;
     a name the rig lacks is a ValueError); rotations (F, 3, 3) head rotations model -> OpenCV camera
@@ -144,6 +150,17 @@ def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: S
     keys = builder.add_accessor(times, min_max=True)
     samplers = [{"input": keys, "output": builder.add_accessor(full.reshape(-1)), "interpolation": "LINEAR"}]
     channels = [{"sampler": 0, "target": {"node": node, "path": "weights"}}]
+    for part in doc["nodes"][node].get("children", []):  # a whole head's parts: their own targets
+        part_targets = doc["meshes"][doc["nodes"][part]["mesh"]].get("extras", {}).get("targetNames") \
+            if "mesh" in doc["nodes"][part] else None
+        if part_targets:
+            cols = np.zeros((len(times), len(part_targets)), np.float32)
+            for c, target in enumerate(part_targets):
+                if target in column:
+                    cols[:, c] = full[:, column[target]]
+            samplers.append({"input": keys, "output": builder.add_accessor(cols.reshape(-1)),
+                             "interpolation": "LINEAR"})
+            channels.append({"sampler": len(samplers) - 1, "target": {"node": part, "path": "weights"}})
     if rotations is not None:
         rotations = np.asarray(rotations, np.float64)
         if rotations.shape != (len(times), 3, 3):
@@ -153,7 +170,7 @@ def animate_rig_glb(glb: bytes, times: np.ndarray, weights: np.ndarray, names: S
         flips = np.cumprod(np.where(np.sum(quat[1:] * quat[:-1], axis=1) < 0, -1.0, 1.0))
         quat[1:] *= flips[:, None]
         samplers.append({"input": keys, "output": builder.add_accessor(quat), "interpolation": "LINEAR"})
-        channels.append({"sampler": 1, "target": {"node": node, "path": "rotation"}})
+        channels.append({"sampler": len(samplers) - 1, "target": {"node": node, "path": "rotation"}})
     builder.add("animations", {"name": name, "samplers": samplers, "channels": channels})
     return builder.to_glb()
 

@@ -51,3 +51,27 @@ def test_follow_maps_rebuild_the_parts_from_the_face(rig):
         weight = np.asarray(extras["followWeight"]).reshape(-1, k)
         moved = rest + np.einsum("nkd,nk->nd", (face - model.neutral)[index], weight)
         np.testing.assert_allclose(moved, want[extras["sourceVertex"]], atol=2e-3)
+
+
+def test_takes_animate_every_part_and_blending_covers_every_part(rig):
+    from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
+
+    model, assets = rig
+    regular = parts_glb(glb_parts(assets, model.neutral, model.expression_modes, model.expression_names))
+    shifted = model.neutral + np.array([0.0, 0.5, 0.0], np.float32)
+    caricature = parts_glb(glb_parts(assets, shifted, model.expression_modes, model.expression_names))
+    take = animate_rig_glb(regular, np.array([0.0, 0.1]), np.array([[0.0], [1.0]]), ["jawOpen"])
+    doc, binary = parse_glb(take)
+    animated = {doc["nodes"][c["target"]["node"]]["name"] for c in doc["animations"][0]["channels"]}
+    assert animated == {"head", "eye_L", "eye_R", "teeth", "tongue"}
+    teeth = next(c for c in doc["animations"][0]["channels"] if doc["nodes"][c["target"]["node"]]["name"] == "teeth")
+    names = doc["meshes"][doc["nodes"][teeth["target"]["node"]]["mesh"]]["extras"]["targetNames"]
+    out = read_accessor(doc, binary, doc["animations"][0]["samplers"][teeth["sampler"]]["output"])
+    assert out.reshape(2, len(names))[1, names.index("jawOpen")] == 1.0
+    doc_half, bin_half = parse_glb(blend_rig_glbs(regular, caricature, 0.5))
+    for mesh in doc_half["meshes"]:  # every part half way between the two rigs
+        index = mesh["primitives"][0]["attributes"]["POSITION"]
+        pos = read_accessor(doc_half, bin_half, index)
+        base, far = read_accessor(*parse_glb(regular), index), read_accessor(*parse_glb(caricature), index)
+        assert np.abs(far - base).max() > 1e-3
+        np.testing.assert_allclose(pos, 0.5 * (base + far), atol=1e-6)
