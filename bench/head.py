@@ -6,7 +6,9 @@ the build time of 5 views.
     python -m bench.head [--sets facegeo_S3_man_phone facegeo_S1_lab] [--size 256]
 
 Closed: rendered masks of all parts; a background pixel inside the head's outline is one inside
-the outline's filled outer contour that no triangle covers. Silhouette IoU: rendered head vs the
+the outline's filled outer contour that the raster leaves uncovered ("worst_view"); "worst_view_exact"
+counts those that no projected triangle covers in exact arithmetic either (the raster's cracks along
+shared edges are not holes in the surface). Silhouette IoU: rendered head vs the
 person-segmentation mask, both above the chin's cut (reconstruction.head_silhouette.head_mask).
 Writes bench/results/head.json.
 """
@@ -32,6 +34,7 @@ MULTIVIEW = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/multivi
 YAWS = np.arange(36) * 10.0
 PITCHES = (-30.0, 0.0, 30.0)
 STRENGTHS = (0.0, 1.0, 2.0)
+MATCH_LAB = 10.0  # OpenCV 8-bit Lab units (L scaled to 0..255)
 VIDEOS = MULTIVIEW.parent / "videos"
 GAZE_VIDEOS = ("liveportrait/d3.mp4", "liveportrait/d18.mp4")
 
@@ -42,6 +45,22 @@ def holes_inside_outline(mask: np.ndarray) -> np.ndarray:
     filled = np.zeros(mask.shape, np.uint8)
     cv2.drawContours(filled, contours, -1, 1, thickness=cv2.FILLED)
     return (filled > 0) & ~mask
+
+
+def _side(u: np.ndarray, v: np.ndarray, p: np.ndarray) -> np.ndarray:
+    return (v[:, 0] - u[:, 0]) * (p[1] - u[:, 1]) - (v[:, 1] - u[:, 1]) * (p[0] - u[:, 0])
+
+
+def _uncovered(pixels: np.ndarray, corners: np.ndarray) -> int:
+    """How many pixel centres (m, 2) no projected triangle (f, 3, 2) covers in exact float64
+    arithmetic (edges included): the raster's one-pixel cracks along shared edges are not holes."""
+    a, b, c = corners[:, 0], corners[:, 1], corners[:, 2]
+    count = 0
+    for p in pixels:
+        s1, s2, s3 = _side(a, b, p), _side(b, c, p), _side(c, a, p)
+        inside = ((s1 >= 0) & (s2 >= 0) & (s3 >= 0)) | ((s1 <= 0) & (s2 <= 0) & (s3 <= 0))
+        count += int(not inside.any())
+    return count
 
 
 def closedness(parts_vertices: list[np.ndarray], parts_triangles: list[np.ndarray], size: int,
@@ -55,7 +74,7 @@ def closedness(parts_vertices: list[np.ndarray], parts_triangles: list[np.ndarra
     offsets = np.cumsum([0] + [len(v) for v in parts_vertices[:-1]])
     triangles = np.concatenate([t + o for t, o in zip(parts_triangles, offsets, strict=True)])
     part_of = np.concatenate([np.full(len(t), i) for i, t in enumerate(parts_triangles)])
-    worst, total, views, around = 0, 0, 0, set()
+    worst, total, views, around, true_worst = 0, 0, 0, set(), 0
     for pitch in PITCHES:
         for yaw in YAWS:
             cam = orbit_camera(vertices, float(yaw), size, float(pitch))
@@ -65,9 +84,11 @@ def closedness(parts_vertices: list[np.ndarray], parts_triangles: list[np.ndarra
             holes = holes_inside_outline(raster.mask)
             near = cv2.dilate(holes.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
             around |= set(part_of[front[raster.triangle[near & raster.mask]]].tolist())
+            uncovered = _uncovered(np.argwhere(holes)[:, ::-1] + 0.5, pix[triangles[front]])
             worst, total, views = max(worst, int(holes.sum())), total + int(holes.sum()), views + 1
+            true_worst = max(true_worst, uncovered)
     return {"views": views, "background_pixels_inside_total": total, "worst_view": worst,
-            "parts_around": [names[i] for i in sorted(around)]}
+            "parts_around": [names[i] for i in sorted(around)], "worst_view_exact": true_worst}
 
 
 def eye_rotation_deg(assets) -> float:
@@ -82,21 +103,23 @@ def eye_rotation_deg(assets) -> float:
 
 
 def back_colours(assets, images, cameras) -> dict:
-    """Head-texture fill and whether the back half's Lab colours lie within the range (1st-99th
-    percentile per channel) of the hair and skin the photos saw."""
+    """Head-texture fill, and the share of the back half's texels whose Lab colour lies within
+    MATCH_LAB of a colour the photos saw on the head or face (the seen head texels and the face
+    texture): "within the range of the hair and skin the photos saw"."""
+    from scipy.spatial import cKDTree
+
     from magicmirror.texture.head_fill import texel_points
 
     tex = assets.head_texture
     points, _, t = texel_points(assets.head.grid, tex.texture.shape[0])
     lab = cv2.cvtColor(tex.texture, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
     back = (points[..., 2] < assets.head.shape.centre[2]).ravel() & (t.ravel() > 0)
-    seen_lab = np.concatenate([lab[tex.seen.ravel()],
-                               cv2.cvtColor(assets.atlas[:, :assets.atlas.shape[0]], cv2.COLOR_RGB2LAB)
-                               .reshape(-1, 3).astype(float)[::7]])
-    lo, hi = np.percentile(seen_lab, 1, axis=0), np.percentile(seen_lab, 99, axis=0)
-    inside = ((lab[back] >= lo) & (lab[back] <= hi)).all(axis=1)
+    face = cv2.cvtColor(assets.atlas[:, :assets.atlas.shape[0]], cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
+    seen = np.concatenate([lab[tex.seen.ravel()], face[::5]])
+    distance, _ = cKDTree(seen).query(lab[back])
     return {"filled_fraction": tex.filled_fraction, "seen_fraction": round(float(tex.seen.mean()), 4),
-            "back_half_within_seen_range": round(float(inside.mean()), 4),
+            "back_half_within_seen_colours": round(float((distance <= MATCH_LAB).mean()), 4),
+            "back_half_lab_distance_p95": round(float(np.percentile(distance, 95)), 2),
             "hair_rgb": [int(c) for c in tex.hair_rgb], "skin_rgb": [int(c) for c in tex.skin_rgb]}
 
 

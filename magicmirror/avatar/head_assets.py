@@ -118,9 +118,12 @@ def fit_to_silhouettes(head: Head, cameras, probabilities) -> tuple[Head, Silhou
     part = head.part("head")
     masks = [None if p is None else head_mask(p, cam, cut_points(head))
              for p, cam in zip(probabilities, cameras, strict=True)]
-    # Below the cut no view votes; the smoothness term carries the fit down to the still neck cut.
+    # Only the skull above the ears' lower half votes: lower down, a three-quarter view's outline
+    # behind the head is the neck and collar. The smoothness term carries the fit down to the
+    # still neck cut.
+    voters = part.vertices[:, 1] > head.shape.ear_centre[1] - 0.5 * head.shape.ear_axes[1]
     fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
-                               laplacian(len(part.vertices), part.triangles), cameras, masks)
+                               laplacian(len(part.vertices), part.triangles), cameras, masks, voters)
     return head.with_head_vertices(fit.vertices), fit
 
 

@@ -25,11 +25,11 @@ from magicmirror.texture.raster import rasterize
 
 FIT_SIZE = 320           # silhouettes are compared at this longest side (pixels)
 ITERATIONS = 6
-SMOOTHNESS = 80.0        # weight of |L e|^2 against the outline data term
-MAX_OFFSET_CM = 3.0
+SMOOTHNESS = 250.0       # weight of |L e|^2 against the outline data term
+MAX_OFFSET_CM = 2.0
 MIN_VIEW_IOU = 0.55      # a mask that overlaps the template's outline less than this is not the head
 CONTOUR_COSINE = 0.35    # a vertex is on a view's outline when |n . view| is below this
-MAX_TOP_CUT = 0.25       # a view whose mask fills more of the image's top rows than this has lost the head's top
+MAX_TOP_CUT = 0.95       # a view whose mask fills more of the image's top rows than this has lost the head's top
 CUT_MARGIN_PX = 6        # nor are those this near the cut (its straight edge is not the head's outline)
 BORDER_PX = 3            # outline points this near the image border are not fitted (the frame cut them)
 
@@ -92,7 +92,7 @@ def _lookup(image: np.ndarray, pix: np.ndarray) -> np.ndarray:
     return image[y, x]
 
 
-def _offset_votes(vertices, triangles, movable, cameras, targets):
+def _offset_votes(vertices, triangles, voters, cameras, targets):
     """Per vertex: the mean wanted normal offset (cm) over the views whose outline it is on, and
     how many views voted."""
     normals = vertex_normals(vertices, triangles)
@@ -109,7 +109,7 @@ def _offset_votes(vertices, triangles, movable, cameras, targets):
         h, w = target.shape
         inside = ((pix[:, 0] > BORDER_PX) & (pix[:, 0] < w - BORDER_PX) & (pix[:, 1] > BORDER_PX)
                   & (pix[:, 1] < h - BORDER_PX))
-        on_outline = (movable & inside & _lookup(fitted_region, pix) & (np.abs(cosine) < CONTOUR_COSINE)
+        on_outline = (voters & inside & _lookup(fitted_region, pix) & (np.abs(cosine) < CONTOUR_COSINE)
                       & (_lookup(to_outline, pix) < 2.0))
         sideways = np.sqrt(np.maximum(1.0 - cosine ** 2, 0.05))
         cm_per_px = z / (camera.K[0, 0] * scale)
@@ -151,10 +151,11 @@ def usable_views(vertices, triangles, cameras, masks) -> tuple[list[int], dict[i
 
 def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray,
                          laplacian: sp.csr_matrix, cameras: Sequence[ViewCamera],
-                         masks: Sequence[np.ndarray | None]) -> SilhouetteFit:
+                         masks: Sequence[np.ndarray | None], voters: np.ndarray | None = None) -> SilhouetteFit:
     """Fit the movable (n,) bool vertices of a closed head mesh (n, 3) cm to the views' head masks
     ((mask, region) pairs from head_mask, or None where segmentation failed); IoUs are taken
-    inside each view's region (above the cut)."""
+    inside each view's region (above the cut). voters (n,) bool: the movable vertices whose outline
+    distances count (default all movable); the others follow through the smoothness term."""
     vertices = np.asarray(vertices, np.float64)
     used, rejected = usable_views(vertices, triangles, cameras, masks)
     cams, targets = [cameras[i] for i in used], [masks[i] for i in used]
@@ -163,7 +164,8 @@ def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: n
         return SilhouetteFit(vertices, [], rejected, [], [])
     fitted = vertices.copy()
     for _ in range(ITERATIONS):
-        want, votes, normals = _offset_votes(fitted, triangles, movable, cams, targets)
+        want, votes, normals = _offset_votes(fitted, triangles, movable if voters is None else voters & movable,
+                                             cams, targets)
         if not votes.any():
             break
         fitted = fitted + _smooth_offsets(laplacian, movable, want, votes)[:, None] * normals
