@@ -28,7 +28,7 @@ SOCKET_AZIMUTHS, SOCKET_RINGS = 32, 6
 SHEET_V0 = 0.06  # head-texture rows below this hold the cavity colour (sockets, mouth)
 CAVITY_UV = (0.5, 0.02)
 HEAD_PAD = 0.008  # of the head texture's side: its border in the atlas (8 texels of 1024)
-NOSE_TIP, CHIN, FOREHEAD_TOP, GLABELLA, TEMPLE_L = 1, 152, 10, 168, 454
+CHIN, GLABELLA, TEMPLE_L = 152, 168, 454  # MediaPipe landmark numbers
 
 
 @dataclass(frozen=True)
@@ -287,7 +287,7 @@ def build_head(face_vertices: np.ndarray, face_triangles: np.ndarray, landmarks:
     loops = face_loops(v, t)
     iod = iod_of(v, loops)
     s = iod / 6.3
-    shape = head_shape_for_face(lm[GLABELLA], lm[CHIN], lm[FOREHEAD_TOP], lm[TEMPLE_L], iod)
+    shape = head_shape_for_face(lm[GLABELLA], lm[CHIN], lm[TEMPLE_L], iod)
     chin = int(np.argmin(np.linalg.norm(v - lm[CHIN], axis=1)))
     eye_centres, eye_r = eye_spheres(v, loops, s)
     vertices, triangles, sheet_uv, grid, still = _head_mesh(v, t, loops, shape, s, eye_centres, eye_r)

@@ -43,10 +43,9 @@ class HeadShape:
         return float(np.abs(self.cranium_axes_up).max() * 2.0 + abs(self.neck_cut_y - self.centre[1]) + 5.0)
 
 
-def head_shape_for_face(glabella: np.ndarray, chin: np.ndarray, forehead_top: np.ndarray,
-                        temple_l: np.ndarray, iod_cm: float) -> HeadShape:
-    """The template head for a face given four of its landmarks (3,) cm and its inter-ocular
-    distance; everything scales with iod_cm / 6.3."""
+def head_shape_for_face(glabella: np.ndarray, chin: np.ndarray, temple_l: np.ndarray, iod_cm: float) -> HeadShape:
+    """The template head for a face given three of its landmarks (3,) cm (glabella, chin, the
+    subject's left temple) and its inter-ocular distance; everything scales with iod_cm / 6.3."""
     s = float(iod_cm) / REFERENCE_IOD_CM
     back_z = glabella[2] - 18.5 * s
     top_y = chin[1] + 22.5 * s
