@@ -12,7 +12,7 @@ import sys
 import time
 
 BENCHMARKS = (
-    "perception", "perception_accuracy", "static_modeling", "texture", "tracking",
+    "perception", "perception_accuracy", "static_modeling", "texture", "head", "tracking",
     "translation", "live", "burst", "soak", "browser",
 )
 
