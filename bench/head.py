@@ -104,8 +104,9 @@ def eye_rotation_deg(assets) -> float:
 
 def back_colours(assets, images, cameras) -> dict:
     """Head-texture fill, and the share of the back half's texels whose Lab colour lies within
-    MATCH_LAB of a colour the photos saw on the head or face (the seen head texels and the face
-    texture): "within the range of the hair and skin the photos saw"."""
+    MATCH_LAB of a colour the photos saw on the head or face (the photos' colours at the seen head
+    texels, before any fill, and the face texture): "within the range of the hair and skin the
+    photos saw"."""
     from scipy.spatial import cKDTree
 
     from magicmirror.texture.head_fill import texel_points
@@ -115,7 +116,8 @@ def back_colours(assets, images, cameras) -> dict:
     lab = cv2.cvtColor(tex.texture, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
     back = (points[..., 2] < assets.head.shape.centre[2]).ravel() & (t.ravel() > 0)
     face = cv2.cvtColor(assets.atlas[:, :assets.atlas.shape[0]], cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
-    seen = np.concatenate([lab[tex.seen.ravel()], face[::5]])
+    photo = cv2.cvtColor(np.clip(tex.seen_rgb, 0, 255).astype(np.uint8)[None], cv2.COLOR_RGB2LAB)[0].astype(float)
+    seen = np.concatenate([photo, face[::5]])
     distance, _ = cKDTree(seen).query(lab[back])
     return {"filled_fraction": tex.filled_fraction, "seen_fraction": round(float(tex.seen.mean()), 4),
             "back_half_within_seen_colours": round(float((distance <= MATCH_LAB).mean()), 4),

@@ -42,6 +42,7 @@ class HeadTexture:
     hair_rgb: np.ndarray
     skin_rgb: np.ndarray
     filled_fraction: float
+    seen_rgb: np.ndarray  # (m, 3) float: the photos' colours at the seen texels (before any fill)
 
     def summary(self) -> dict:
         return {"seen_fraction": round(float(self.seen.mean()), 4), "filled_fraction": round(self.filled_fraction, 5),
@@ -139,7 +140,7 @@ def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], he
     out[v < SHEET_V0] = CAVITY_RGB
     filled = float(np.isfinite(out).all(axis=-1).mean())
     return HeadTexture(np.clip(np.nan_to_num(out) + 0.5, 0, 255).astype(np.uint8), seen, hair_w, hair_rgb,
-                       np.asarray(skin_rgb, np.float64), filled)
+                       np.asarray(skin_rgb, np.float64), filled, photo[seen])
 
 
 def template_head_texture(head: Head, hair_rgb, skin_rgb, size: int = HEAD_TEXTURE_SIZE) -> np.ndarray:
