@@ -12,7 +12,8 @@ import sys
 import time
 
 BENCHMARKS = (
-    "perception", "perception_accuracy", "landmarks_cli", "static_modeling", "texture", "tracking", "vmc",
+    "perception", "perception_accuracy", "landmarks_cli", "static_modeling", "texture", "head", "tracking",
+    "vmc",
     "translation", "live", "burst", "soak", "browser",
 )
 

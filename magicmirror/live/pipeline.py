@@ -125,10 +125,11 @@ class TrackingPipeline:
             self.failures.failed(str(exc))
             return "out", error_message(pb.Error.BAD_IMAGE, str(exc), seq=frame.seq)
         t1 = time.perf_counter()
-        landmarks = steps.find_landmarks(self.face_tracker, rgb)
+        face = steps.find_face(self.face_tracker, rgb)
         t2 = time.perf_counter()
         driver = self._driver(default_camera(frame.width, frame.height))
-        frame_result, _ = driver.track(entry.received_ts_ms / 1000.0, landmarks)
+        frame_result, _ = driver.track(entry.received_ts_ms / 1000.0, face.landmarks if face else None,
+                                       face.iris_offsets if face else None)
         t3 = time.perf_counter()
         vertices = None if frame_result.lost else steps.regular_vertices(
             self.model, rig_weights(driver.model.names, self.model.names, frame_result.weights))

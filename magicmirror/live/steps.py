@@ -43,13 +43,12 @@ def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
     return rgb
 
 
-def find_landmarks(face_tracker, rgb: np.ndarray) -> np.ndarray | None:
-    """Video-mode landmarks: (468, 3) float32 image px (docs/conventions.md), None if no face.
-
-    face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous frame's
-    ROI and detects only when it lost the face."""
+def find_face(face_tracker, rgb: np.ndarray):
+    """Video-mode face (perception.Face: landmarks (468, 3) float32 image px, iris offsets), None
+    if no face. face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous
+    frame's ROI and detects only when it lost the face."""
     faces = face_tracker.process(rgb)
-    return faces[0].landmarks if faces else None
+    return faces[0] if faces else None
 
 
 def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:

@@ -12,12 +12,14 @@ go on being tracked with the previous model; the new one takes over at the next 
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 
 import numpy as np
 
 from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.offline.track import MIN_CALIBRATION_FRAMES, calibrate_driver
 from magicmirror.tracking import FrameResult, Tracker, TrackerSettings
+from magicmirror.tracking.gaze import with_gaze
 
 
 class CalibratingTracker:
@@ -62,7 +64,10 @@ class CalibratingTracker:
             self._fit(self._collected)
             self._collecting, self._collected = False, []
 
-    def track(self, time_s: float, landmarks: np.ndarray | None) -> tuple[FrameResult, np.ndarray | None]:
+    def track(self, time_s: float, landmarks: np.ndarray | None, iris_offsets: dict | None = None
+              ) -> tuple[FrameResult, np.ndarray | None]:
+        """iris_offsets: the iris model's (perception.Face.iris_offsets); with them the eyeLook*
+        weights are the gaze (tracking.gaze), which the landmarks alone cannot see."""
         if self._fitting is not None and not self._fitting[0].is_alive():
             model = self._fitting[1].get("model")
             self._fitting = None
@@ -72,4 +77,6 @@ class CalibratingTracker:
         if self._collecting and landmarks is not None and self._fitting is None:
             self._collect(time_s, landmarks)
         result, self.state = self.tracker.track(self.state, landmarks, None, self.K)
+        if iris_offsets and not result.lost:
+            result = replace(result, weights=with_gaze(result.weights, self.model.names, iris_offsets))
         return result, None if result.lost else self.arkit.weights_to_apple(result.weights)
