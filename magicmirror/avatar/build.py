@@ -74,12 +74,28 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
         from magicmirror.texture.face_region import FACE_OVAL, frontal_face_triangles
     except ImportError:
         return None, "texture stage not available in this install; wrote an untextured avatar"
-    oval = model.landmark_vertices(result.b0)[list(FACE_OVAL)]
+    landmarks = model.landmark_vertices(result.b0)
+    masks, warning = person_masks(images)
     texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
                             style=options.style, seed=options.seed, size=options.texture_size,
                             progress=lambda f: report("texture", f),
-                            face_triangles=frontal_face_triangles(result.b0, model.triangles, oval))
-    return texture, None
+                            face_triangles=frontal_face_triangles(result.b0, model.triangles,
+                                                                  landmarks[list(FACE_OVAL)]),
+                            person_masks=masks, landmarks=landmarks)
+    return texture, warning
+
+
+def person_masks(images: list[np.ndarray]) -> tuple[list[np.ndarray] | None, str | None]:
+    """(per photo (h, w) float32 person probability, None) or (None, warning) when the segmentation
+    model is not fetched (the texture then trusts every pixel, background included)."""
+    from magicmirror.errors import ModelFilesMissing
+    from magicmirror.perception import create_segmenter
+
+    try:
+        segmenter = create_segmenter(threads=1)
+    except ModelFilesMissing as exc:
+        return None, f"person segmentation unavailable ({exc}); the background may reach the texture"
+    return [segmenter(image) for image in images], None
 
 
 def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,

@@ -1,10 +1,12 @@
 """Writes the texture stage's files into an avatar folder (the file edge of magicmirror.texture):
-texture.png, labels.png (view per texel, seams in cyan as in the paper's Fig. 2), renders of the
+texture.png, labels.png (view per texel, seams in cyan as in the paper's Fig. 2), labels.npy (the
+same as uint8 for programs: view index, 254 filled, 255 none; TextureResult.labels_u8), renders of the
 textured mesh from the front, left and right, and regular.glb (mesh, texture, morph targets)
 with magicmirror.formats' GLB writer."""
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import cv2
@@ -81,6 +83,9 @@ def write_texture_assets(out_dir: Path, result: TextureResult, vertices: np.ndar
              "labels.png": _png(labels_image(result.labels, result.texture))}
     for name, image in renders(result, vertices, triangles).items():
         files[f"render_{name}.png"] = _png(image)
+    buf = io.BytesIO()
+    np.save(buf, result.labels_u8(), allow_pickle=False)
+    files["labels.npy"] = buf.getvalue()
     for name, data in files.items():
         _write(out_dir / name, data)
     vertex_of, uv, tri = split_uv_seams(np.asarray(triangles), result.uv, result.triangle_uv)

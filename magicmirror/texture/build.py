@@ -1,5 +1,7 @@
-"""The texture stage (paper Sec. 4.2-4.3): stylize every view, project it into UV space, choose a
-view per texel by graph cut and Poisson-integrate the result into one complete texture map."""
+"""The texture stage (paper Sec. 4.2-4.3): project every photo into UV space (person pixels only),
+harmonize the views' exposure and colour, reject samples the other views contradict, choose a view
+per texel by graph cut, Poisson-integrate one photo texture and stylize it once (stylizing after
+fusion means the views' labels can never show as patches of different style)."""
 
 from __future__ import annotations
 
@@ -13,16 +15,26 @@ import numpy as np
 from magicmirror.errors import InputError
 from magicmirror.reconstruction.camera import ViewCamera
 from magicmirror.texture.face_region import frontal_face_triangles
+from magicmirror.texture.harmonize import (
+    apply_gains,
+    consensus_outliers,
+    gain_images,
+    overlap_delta_e,
+    reference_view,
+    solve_gains,
+)
 from magicmirror.texture.labeling import best_view_labels, graph_cut_labels, seam_energy
+from magicmirror.texture.lineart import TextureGuides, texture_guides
 from magicmirror.texture.poisson import poisson_fuse
-from magicmirror.texture.projection import TexelSurface, ViewSample, sample_view, texel_surface
+from magicmirror.texture.projection import TexelSurface, sample_view, texel_surface
 from magicmirror.texture.style_spec import stylizer_from_spec
 from magicmirror.texture.stylize import Stylizer
 from magicmirror.texture.uv_layout import choose_layout
 
 LABEL_GRID = 256        # the labeling is solved on this grid, then upsampled (time budget)
-CROP_MARGIN = 0.12      # stylize only the face's bounding box plus this share of its size
 MIN_VIEW_SHARE = 0.005  # a view counts as used when it gives this share of the face texels
+FIT_GRID = 128          # gains and occluders are found on this grid of area-averaged texels
+LABEL_FILLED, LABEL_NONE = 254, 255  # labels_u8: texels no view sees (Poisson-filled), outside the layout
 
 
 @dataclass
@@ -33,7 +45,13 @@ class TextureResult:
     and triangles are unchanged); uv_source "pack" | "xatlas"; views_used: view indices giving at
     least MIN_VIEW_SHARE of the face texels; fill_fraction: share of face-region texels some view
     sees (before Poisson fills the rest); seam_energy / seam_energy_best_view: Eq. 4 summed over
-    the seams of the graph-cut / best-view labeling, at full texture resolution."""
+    the seams of the graph-cut / best-view labeling, at full texture resolution; photo_texture
+    (S, S, 3) uint8, the fused texture before stylization; covered (S, S) bool, texels of the
+    layout; gains (v, 3, g, g) the views' log-gain lattices over UV (harmonize.py); overlap_delta_e: mean
+    Lab distance between overlapping views (on the FIT_GRID grid) before / after harmonization;
+    rejected: samples left out per reason; source_pixel (S, S, 2) float32 (x, y) pixel of the
+    winning view each texel's colour came from, NaN where none; guides: the line-art maps the
+    stylizer used (restyle() draws another style from the same photo texture)."""
 
     texture: np.ndarray
     labels: np.ndarray
@@ -48,6 +66,22 @@ class TextureResult:
     face_mask: np.ndarray
     style: str = ""
     timings: dict[str, float] = field(default_factory=dict)
+    photo_texture: np.ndarray | None = None
+    covered: np.ndarray | None = None
+    gains: np.ndarray | None = None
+    overlap_delta_e: tuple[float, float] = (0.0, 0.0)
+    rejected: dict[str, int] = field(default_factory=dict)
+    source_pixel: np.ndarray | None = None
+    guides: TextureGuides | None = None
+
+    def labels_u8(self) -> np.ndarray:
+        """(S, S) uint8 for labels.npy: the winning view, LABEL_FILLED where no view sees the texel
+        (Poisson-filled), LABEL_NONE outside the layout."""
+        out = np.full(self.labels.shape, LABEL_NONE, np.uint8)
+        out[self.covered if self.covered is not None else self.labels >= 0] = LABEL_FILLED
+        seen = self.labels >= 0
+        out[seen] = self.labels[seen].astype(np.uint8)
+        return out
 
     def summary(self) -> dict:
         """JSON-ready figures for avatar.json and benchmarks."""
@@ -55,34 +89,13 @@ class TextureResult:
                 "fill_fraction": round(self.fill_fraction, 5), "style": self.style,
                 "seam_energy": round(self.seam_energy, 3),
                 "seam_energy_best_view": round(self.seam_energy_best_view, 3),
+                "overlap_delta_e_before_after": [round(x, 3) for x in self.overlap_delta_e],
+                "rejected_samples": self.rejected,
                 "size": int(self.texture.shape[0]),
                 "timings_s": {k: round(v, 3) for k, v in self.timings.items()}}
 
 
-def stylize_view(stylizer: Stylizer, image: np.ndarray, camera: ViewCamera,
-                 vertices: np.ndarray) -> np.ndarray:
-    """The image with the face's bounding box (plus margin) stylized; the rest is untouched."""
-    pix, z = camera.project(vertices)
-    pix = pix[z > 0]
-    h, w = image.shape[:2]
-    if pix.size == 0:
-        return image
-    lo, hi = pix.min(axis=0), pix.max(axis=0)
-    pad = CROP_MARGIN * (hi - lo)
-    x0, y0 = np.clip(np.floor(lo - pad).astype(int), 0, [w, h])
-    x1, y1 = np.clip(np.ceil(hi + pad).astype(int), 0, [w, h])
-    if x1 - x0 < 2 or y1 - y0 < 2:
-        return image
-    out = image.copy()
-    crop = np.ascontiguousarray(image[y0:y1, x0:x1])
-    styled = stylizer.stylize(crop)
-    if styled.shape != crop.shape or styled.dtype != np.uint8:
-        raise InputError(f"stylizer returned {styled.shape} {styled.dtype} for a {crop.shape} uint8 image")
-    out[y0:y1, x0:x1] = styled
-    return out
-
-
-def _check_inputs(images, cameras, vertices, triangles, size):
+def _check_inputs(images, cameras, vertices, triangles, size, person_masks):
     if len(images) != len(cameras) or not images:
         raise InputError(f"texture: {len(images)} images for {len(cameras)} cameras")
     for i, (img, cam) in enumerate(zip(images, cameras, strict=True)):
@@ -95,17 +108,150 @@ def _check_inputs(images, cameras, vertices, triangles, size):
         raise InputError("texture: vertices must be (n, 3) and triangles (f, 3)")
     if size < 64 or size > 8192:
         raise InputError(f"texture: size {size} outside 64..8192")
+    if person_masks is not None and len(person_masks) != len(images):
+        raise InputError(f"texture: {len(person_masks)} person masks for {len(images)} images")
 
 
-def _to_grid(surface: TexelSurface, samples: Sequence[ViewSample], grid: int):
+def build_texture(images: list[np.ndarray], cameras: list[ViewCamera], vertices: np.ndarray,
+                  triangles: np.ndarray, uv: np.ndarray | None = None,
+                  triangle_uv: np.ndarray | None = None, style: str | Stylizer = "none",
+                  seed: int = 0, size: int = 1024,
+                  progress: Callable[[float], None] | None = None,
+                  face_triangles: np.ndarray | None = None,
+                  person_masks: Sequence[np.ndarray] | None = None,
+                  landmarks: np.ndarray | None = None) -> TextureResult:
+    """The caricature texture of a mesh from posed views.
+
+    images: (h, w, 3) uint8 RGB, one per camera; cameras: ViewCamera (model frame -> OpenCV);
+    vertices (n, 3) float cm model frame; triangles (f, 3) int counter-clockwise from outside;
+    uv (n_uv, 2) in [0, 1] v up with triangle_uv (f, 3), or None for xatlas; style: a `--style`
+    value (style_spec.py) or a Stylizer; size: texture side in texels; progress: called with 0..1;
+    face_triangles (f,) bool: the face region for fill_fraction (default: the triangles seen from
+    straight ahead, face_region.frontal_face_triangles; pass the face-oval version when landmarks
+    are at hand); person_masks: per view (h, w) float person probability (perception.segmentation),
+    None to trust every pixel; landmarks (468, 3) cm on the mesh (FaceModel.landmark_vertices) for
+    the line art, None to draw image edges only.
+    """
+    report = progress or (lambda _f: None)
+    vertices = np.asarray(vertices, np.float64)
+    triangles = np.asarray(triangles, np.int64)
+    _check_inputs(images, cameras, vertices, triangles, size, person_masks)
+    stylizer = stylizer_from_spec(style, seed) if isinstance(style, str) else style
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    layout = choose_layout(vertices, triangles, uv, triangle_uv)
+    if face_triangles is None:
+        face_triangles = frontal_face_triangles(vertices, triangles)
+    surface = texel_surface(vertices, triangles, layout, size, face_triangles)
+    timings["uv"] = time.perf_counter() - t
+    report(0.1)
+    t = time.perf_counter()
+    colour, visible, score, clipped, pixel = _project(surface, images, cameras, vertices, triangles, person_masks,
+                                                      report)
+    timings["project"] = time.perf_counter() - t
+    t = time.perf_counter()
+    grid = min(LABEL_GRID, size)
+    colour, visible, gains, delta_e, rejected = _harmonize(surface, colour, visible, score, clipped)
+    score = np.where(visible, score, 0.0).astype(np.float32)
+    timings["harmonize"] = time.perf_counter() - t
+    report(0.6)
+    t = time.perf_counter()
+    colour_full = np.stack([surface.to_image(c) for c in colour])
+    visible_full = np.stack([surface.mask(v) for v in visible])
+    best = best_view_labels(np.stack([surface.to_image(s) for s in score]), visible_full)
+    coarse = graph_cut_labels(*_to_grid(surface, colour, visible, score, grid))
+    labels = _upsample_labels(coarse, best, visible_full)
+    timings["labeling"] = time.perf_counter() - t
+    report(0.75)
+    t = time.perf_counter()
+    covered, face = surface.mask(), surface.mask(surface.face)
+    seen_face = face & (labels >= 0)
+    template = np.median(colour_full[labels[seen_face], seen_face], axis=0) if seen_face.any() \
+        else np.full(3, 0.75)
+    photo = (poisson_fuse(colour_full, labels, covered, template) * 255.0 + 0.5).astype(np.uint8)
+    timings["poisson"] = time.perf_counter() - t
+    report(0.85)
+    t = time.perf_counter()
+    guides = texture_guides(surface, vertices, triangles, layout, landmarks) if hasattr(stylizer, "stylize_texture") \
+        else None
+    texture = _stylize(stylizer, photo, guides)
+    timings["stylize"] = time.perf_counter() - t
+    report(1.0)
+    counts = np.bincount(labels[seen_face], minlength=len(images))
+    n_face = max(int(face.sum()), 1)
+    return TextureResult(
+        texture=texture, labels=labels, best_view_labels=best,
+        uv=layout.uv, triangle_uv=layout.triangle_uv, uv_source=layout.source,
+        views_used=[int(i) for i in np.flatnonzero(counts >= MIN_VIEW_SHARE * n_face)],
+        fill_fraction=float(seen_face.sum() / n_face),
+        seam_energy=seam_energy(labels, colour_full), seam_energy_best_view=seam_energy(best, colour_full),
+        face_mask=face, style=style if isinstance(style, str) else type(style).__name__, timings=timings,
+        photo_texture=photo, covered=covered, gains=gains, overlap_delta_e=delta_e, rejected=rejected,
+        source_pixel=_source_pixel(surface, labels, pixel), guides=guides)
+
+
+def restyle(result: TextureResult, style: str | Stylizer, seed: int = 0) -> np.ndarray:
+    """(S, S, 3) uint8: the result's fused photo texture drawn in another style (same guides; the
+    result must come from a drawn style, or guides are None and only plain stylize() runs)."""
+    stylizer = stylizer_from_spec(style, seed) if isinstance(style, str) else style
+    return _stylize(stylizer, result.photo_texture, result.guides)
+
+
+def _source_pixel(surface: TexelSurface, labels: np.ndarray, pixel: np.ndarray) -> np.ndarray:
+    """(S, S, 2) float32: the winning view's pixel per texel, NaN where no view won."""
+    lab = labels.reshape(-1)[surface.index].astype(np.int64)
+    chosen = pixel[np.maximum(lab, 0), np.arange(len(lab))]
+    chosen[lab < 0] = np.nan
+    return surface.to_image(chosen.astype(np.float32), fill=np.nan)
+
+
+def _project(surface, images, cameras, vertices, triangles, person_masks, report):
+    """Every view on the texels: colour (v, m, 3), visible (v, m), score (v, m), clipped (v, m), pixel (v, m, 2)."""
+    out = []
+    for i, (image, camera) in enumerate(zip(images, cameras, strict=True)):
+        person = None if person_masks is None else np.asarray(person_masks[i], np.float32)
+        out.append(sample_view(surface, image, camera, vertices, triangles, person))
+        report(0.1 + 0.4 * (i + 1) / len(images))
+    return (np.stack([s.colour for s in out]), np.stack([s.visible for s in out]),
+            np.stack([s.score for s in out]), np.stack([s.clipped for s in out]), np.stack([s.pixel for s in out]))
+
+
+def _harmonize(surface: TexelSurface, colour, visible, score, clipped):
+    """Gains solved on the overlaps (low-passed on the FIT_GRID grid, so misregistration and skin
+    texture do not count) and applied; clipped samples and consensus outliers dropped where another
+    view sees the texel. Returns (colour, visible, gains, (dE before, after), rejected)."""
+    usable = visible & ~clipped
+    n = colour.shape[0]
+    g_colour, _, g_usable = _to_grid(surface, colour, usable, score, FIT_GRID)
+    g_colour, g_usable = g_colour.reshape(n, -1, 3), g_usable.reshape(n, -1)
+    g_row, g_col = np.divmod(np.arange(FIT_GRID * FIT_GRID), FIT_GRID)
+    g_uv = np.stack([(g_col + 0.5) / FIT_GRID, (g_row + 0.5) / FIT_GRID], axis=1)
+    gains = solve_gains(g_colour, g_usable, g_uv, reference_view(visible, score))
+    g_after = apply_gains(g_colour, g_uv, gains)
+    delta_e = (overlap_delta_e(g_colour, g_usable), overlap_delta_e(g_after, g_usable))
+    log_gain = gain_images(gains, surface.size).reshape(n, -1, 3)[:, surface.index]
+    colour = np.clip(colour * np.exp(-log_gain), 0.0, 1.0).astype(np.float32)
+    drop_clipped = visible & clipped & ((usable.sum(axis=0)[None] - usable) > 0)
+    outlier = consensus_outliers(g_after, g_usable)[:, _grid_cell(surface, FIT_GRID)] & visible & ~drop_clipped
+    rejected = {"clipped": int(drop_clipped.sum()), "occluder": int(outlier.sum())}
+    return colour, visible & ~drop_clipped & ~outlier, gains, delta_e, rejected
+
+
+def _to_grid(surface: TexelSurface, colour: np.ndarray, visible: np.ndarray, score: np.ndarray, grid: int):
     """Views on the labeling grid: colour (v, g, g, 3), score (v, g, g), visible (v, g, g)."""
     def down(a):
         return cv2.resize(a, (grid, grid), interpolation=cv2.INTER_AREA)
-    colour = np.stack([down(surface.to_image(s.colour)) for s in samples])
-    vis = np.stack([down(surface.to_image(s.visible.astype(np.float32))) for s in samples])
-    score = np.stack([down(surface.to_image(s.score)) for s in samples])
-    visible = vis >= 0.5
-    return colour, np.where(visible, score / np.maximum(vis, 1e-6), 0.0), visible
+    g_colour = np.stack([down(surface.to_image(c)) for c in colour])
+    vis = np.stack([down(surface.to_image(v.astype(np.float32))) for v in visible])
+    g_score = np.stack([down(surface.to_image(s)) for s in score])
+    g_visible = vis >= 0.5
+    return g_colour, np.where(g_visible, g_score / np.maximum(vis, 1e-6), 0.0), g_visible
+
+
+def _grid_cell(surface: TexelSurface, grid: int) -> np.ndarray:
+    """(m,) flat index of each texel's cell on the grid x grid labeling grid."""
+    row, col = np.divmod(surface.index, surface.size)
+    return (row * grid // surface.size) * grid + col * grid // surface.size
 
 
 def _upsample_labels(coarse: np.ndarray, fine_best: np.ndarray, visible: np.ndarray) -> np.ndarray:
@@ -117,68 +263,12 @@ def _upsample_labels(coarse: np.ndarray, fine_best: np.ndarray, visible: np.ndar
     return np.where(ok, labels, fine_best).astype(np.int16)
 
 
-def build_texture(images: list[np.ndarray], cameras: list[ViewCamera], vertices: np.ndarray,
-                  triangles: np.ndarray, uv: np.ndarray | None = None,
-                  triangle_uv: np.ndarray | None = None, style: str | Stylizer = "none",
-                  seed: int = 0, size: int = 1024,
-                  progress: Callable[[float], None] | None = None,
-                  face_triangles: np.ndarray | None = None) -> TextureResult:
-    """The caricature texture of a mesh from posed views.
-
-    images: (h, w, 3) uint8 RGB, one per camera; cameras: ViewCamera (model frame -> OpenCV);
-    vertices (n, 3) float cm model frame; triangles (f, 3) int counter-clockwise from outside;
-    uv (n_uv, 2) in [0, 1] v up with triangle_uv (f, 3), or None for xatlas; style: a `--style`
-    value (style_spec.py) or a Stylizer; size: texture side in texels; progress: called with 0..1;
-    face_triangles (f,) bool: the face region for fill_fraction (default: the triangles seen from
-    straight ahead, face_region.frontal_face_triangles; pass the face-oval version when landmarks
-    are at hand).
-    """
-    report = progress or (lambda _f: None)
-    vertices = np.asarray(vertices, np.float64)
-    triangles = np.asarray(triangles, np.int64)
-    _check_inputs(images, cameras, vertices, triangles, size)
-    stylizer = stylizer_from_spec(style, seed) if isinstance(style, str) else style
-    timings: dict[str, float] = {}
-    t = time.perf_counter()
-    layout = choose_layout(vertices, triangles, uv, triangle_uv)
-    if face_triangles is None:
-        face_triangles = frontal_face_triangles(vertices, triangles)
-    surface = texel_surface(vertices, triangles, layout, size, face_triangles)
-    timings["uv"] = time.perf_counter() - t
-    report(0.1)
-    samples, t_style = [], 0.0
-    for i, (image, camera) in enumerate(zip(images, cameras, strict=True)):
-        t0 = time.perf_counter()
-        styled = stylize_view(stylizer, image, camera, vertices)
-        t_style += time.perf_counter() - t0
-        samples.append(sample_view(surface, styled, camera, vertices, triangles))
-        report(0.1 + 0.5 * (i + 1) / len(images))
-    timings["stylize"] = t_style
-    timings["project"] = time.perf_counter() - t - timings["uv"] - t_style
-    t = time.perf_counter()
-    colour_full = np.stack([surface.to_image(s.colour) for s in samples])
-    visible_full = np.stack([surface.mask(s.visible) for s in samples])
-    score_full = np.stack([surface.to_image(s.score) for s in samples])
-    best = best_view_labels(score_full, visible_full)
-    grid = min(LABEL_GRID, size)
-    coarse = graph_cut_labels(*_to_grid(surface, samples, grid))
-    labels = _upsample_labels(coarse, best, visible_full)
-    timings["labeling"] = time.perf_counter() - t
-    report(0.8)
-    t = time.perf_counter()
-    face = surface.mask(surface.face)
-    seen_face = face & (labels >= 0)
-    template = np.median(colour_full[labels[seen_face], seen_face], axis=0) if seen_face.any() \
-        else np.full(3, 0.75)
-    texture = poisson_fuse(colour_full, labels, surface.mask(), template)
-    timings["poisson"] = time.perf_counter() - t
-    report(1.0)
-    counts = np.bincount(labels[face & (labels >= 0)], minlength=len(images))
-    n_face = max(int(face.sum()), 1)
-    return TextureResult(
-        texture=(texture * 255.0 + 0.5).astype(np.uint8), labels=labels, best_view_labels=best,
-        uv=layout.uv, triangle_uv=layout.triangle_uv, uv_source=layout.source,
-        views_used=[int(i) for i in np.flatnonzero(counts >= MIN_VIEW_SHARE * n_face)],
-        fill_fraction=float(seen_face.sum() / n_face),
-        seam_energy=seam_energy(labels, colour_full), seam_energy_best_view=seam_energy(best, colour_full),
-        face_mask=face, style=style if isinstance(style, str) else type(style).__name__, timings=timings)
+def _stylize(stylizer: Stylizer, photo: np.ndarray, guides: TextureGuides | None) -> np.ndarray:
+    """The fused (S, S, 3) uint8 photo texture stylized once, in UV space."""
+    if hasattr(stylizer, "stylize_texture") and guides is not None:
+        styled = stylizer.stylize_texture(photo, guides)
+    else:
+        styled = stylizer.stylize(photo)
+    if styled.shape != photo.shape or styled.dtype != np.uint8:
+        raise InputError(f"stylizer returned {styled.shape} {styled.dtype} for a {photo.shape} uint8 texture")
+    return styled

@@ -11,13 +11,22 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from magicmirror.errors import InputError
 from magicmirror.reconstruction.camera import ViewCamera
 from magicmirror.texture.raster import rasterize
 from magicmirror.texture.uv_layout import UVLayout, uv_to_pixels
 
 ZBUFFER_SIZE = 512       # longest side of the visibility z-buffer, pixels
 DEPTH_TOLERANCE = 0.012  # share of the mesh's bounding-box diagonal
-MIN_COSINE = 0.08        # texels seen more grazing than ~85 degrees count as unseen
+MIN_COSINE = 0.2         # texels seen more grazing than ~78 degrees count as unseen: the photo
+                         # squeezes them into a few pixels, smeared with whatever lies beside
+DEPTH_EDGE_JUMP = 0.03   # a z-buffer step above this share of the diagonal is a depth edge ...
+DEPTH_EDGE_PX = 3        # ... and texels within this many buffer pixels of it (or of the mesh's
+                         # outline) count as unseen: registration errors put the background there
+PERSON_LEVEL = 0.5       # person probability above which a pixel is the person
+PERSON_MARGIN = 0.008    # and pixels within this share of the image's longest side of the
+                         # mask's edge are left out (the mask is soft and a few pixels off)
+CLIPPED = 250 / 255      # a channel at or above this is clipped (over-exposed)
 
 
 @dataclass(frozen=True)
@@ -50,11 +59,14 @@ class TexelSurface:
 @dataclass(frozen=True)
 class ViewSample:
     """One view in UV space: colour (m, 3) float32 RGB in [0, 1] sampled whether or not visible
-    (0 outside the image); visible (m,) bool; score (m,) float32, Eq. 5's 2 - |n - d| in [0, 2]."""
+    (0 outside the image); visible (m,) bool; score (m,) float32, Eq. 5's 2 - |n - d| in [0, 2];
+    clipped (m,) bool, a channel over-exposed; pixel (m, 2) float32, the source pixel (x, y)."""
 
     colour: np.ndarray
     visible: np.ndarray
     score: np.ndarray
+    clipped: np.ndarray | None = None
+    pixel: np.ndarray | None = None
 
 
 def vertex_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
@@ -99,9 +111,34 @@ def depth_buffer(vertices: np.ndarray, triangles: np.ndarray, camera: ViewCamera
     return rasterize(pix * scale, triangles[keep], w, h, depth=z).depth, scale
 
 
+def depth_edges(zbuf: np.ndarray, diag: float) -> np.ndarray:
+    """(h', w') bool: z-buffer pixels near a depth step or the mesh's outline (zbuf float32 cm)."""
+    finite = np.isfinite(zbuf)
+    z = np.where(finite, zbuf, 0.0).astype(np.float32)
+    kernel = np.ones((3, 3), np.uint8)
+    far = cv2.dilate(np.where(finite, z, -np.inf).astype(np.float32), kernel)
+    near = cv2.erode(np.where(finite, z, np.inf).astype(np.float32), kernel)
+    with np.errstate(over="ignore", invalid="ignore"):  # +-inf beside empty pixels: not a step there
+        step = finite & (far - near > DEPTH_EDGE_JUMP * diag)
+    outline = finite & (cv2.erode(finite.astype(np.uint8), kernel) == 0)
+    grow = np.ones((2 * DEPTH_EDGE_PX + 1,) * 2, np.uint8)
+    return cv2.dilate((step | outline).astype(np.uint8), grow) > 0
+
+
+def person_support(person: np.ndarray) -> np.ndarray:
+    """(h, w) bool: pixels safely inside the person, the (h, w) probability map eroded by the margin."""
+    r = max(1, int(round(PERSON_MARGIN * max(person.shape))))
+    inside = (np.asarray(person, np.float32) >= PERSON_LEVEL).astype(np.uint8)
+    return cv2.erode(inside, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))) > 0
+
+
 def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
-                vertices: np.ndarray, triangles: np.ndarray) -> ViewSample:
-    """Project one (h, w, 3) uint8 RGB view onto the texels: colour, z-buffer visibility, Eq. 5."""
+                vertices: np.ndarray, triangles: np.ndarray, person: np.ndarray | None = None) -> ViewSample:
+    """Project one (h, w, 3) uint8 RGB view onto the texels: colour, visibility, Eq. 5.
+
+    Visible: in the image, in front of the z-buffer, facing the camera by more than MIN_COSINE,
+    away from depth edges, and (with person, the view's (h, w) person probability) inside the person.
+    """
     vertices = np.asarray(vertices, np.float64)
     pix, z = camera.project(surface.points)
     zbuf, scale = depth_buffer(vertices, triangles, camera)
@@ -110,13 +147,20 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
     bx = np.clip((pix[:, 0] * scale).astype(np.int64), 0, zbuf.shape[1] - 1)
     by = np.clip((pix[:, 1] * scale).astype(np.int64), 0, zbuf.shape[0] - 1)
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    unoccluded = z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag
+    unoccluded = (z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag) & ~depth_edges(zbuf, diag)[by, bx]
     d = camera.view_direction(surface.points)
     facing = np.einsum("md,md->m", surface.normals, d) > MIN_COSINE
     visible = inside & unoccluded & facing
+    if person is not None:
+        if person.shape != (h, w):
+            raise InputError(f"texture: person mask {person.shape} does not match its {w}x{h} view")
+        px = np.clip(pix[:, 0].astype(np.int64), 0, w - 1)
+        py = np.clip(pix[:, 1].astype(np.int64), 0, h - 1)
+        visible &= person_support(person)[py, px]
     score = (2.0 - np.linalg.norm(surface.normals - d, axis=1)).astype(np.float32)
     colour = _remap(image, pix, surface)
-    return ViewSample(colour, visible, np.where(visible, score, 0.0).astype(np.float32))
+    return ViewSample(colour, visible, np.where(visible, score, 0.0).astype(np.float32),
+                      clipped=(colour >= CLIPPED).any(axis=1), pixel=pix.astype(np.float32))
 
 
 def _remap(image: np.ndarray, pix: np.ndarray, surface: TexelSurface) -> np.ndarray:

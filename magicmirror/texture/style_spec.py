@@ -60,9 +60,9 @@ def stylizer_from_spec(spec: str, seed: int = 0) -> Stylizer:
     if spec in ("", "none"):
         return IdentityStylizer()
     if spec in NAMED_STYLES:
-        return BuiltinStylizer(NAMED_STYLES[spec])
+        return BuiltinStylizer(NAMED_STYLES[spec], seed)
     if spec == "random":
-        return BuiltinStylizer(random_params(seed))
+        return BuiltinStylizer(random_params(seed), seed)
     if spec.startswith("reference:"):
         return BuiltinStylizer(reference_params(read_reference(Path(spec[len("reference:"):]))))
     if spec.startswith("onnx:"):

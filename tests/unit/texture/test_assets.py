@@ -14,10 +14,17 @@ def test_assets_are_written_and_renders_show_a_textured_face(tmp_path, face_mesh
     images, cameras = synthetic_views
     results = {s: build_texture(images, cameras, v, t, uv, tuv, style=s, size=256) for s in ("comic", "ink")}
     names = write_texture_assets(tmp_path, results["comic"], v, t, np.zeros((1,) + v.shape), ["jawOpen"])
-    assert set(names) == {"texture.png", "labels.png", "render_front.png", "render_left.png",
+    assert set(names) == {"texture.png", "labels.png", "labels.npy", "render_front.png", "render_left.png",
                           "render_right.png", "regular.glb"}
     for n in names:
         assert (tmp_path / n).stat().st_size > 0
+    labels = np.load(tmp_path / "labels.npy")
+    r = results["comic"]
+    assert labels.dtype == np.uint8 and labels.shape == r.labels.shape
+    np.testing.assert_array_equal(labels[r.labels >= 0], r.labels[r.labels >= 0])
+    assert set(np.unique(labels[(r.labels < 0) & r.covered])) <= {254}
+    assert set(np.unique(labels[~r.covered])) == {255}
+    assert set(np.unique(labels)) <= {0, 1, 2, 254, 255}
     front = cv2.cvtColor(cv2.imread(str(tmp_path / "render_front.png")), cv2.COLOR_BGR2RGB)
     mask = render(v, t, uv, tuv, results["comic"].texture, orbit_camera(v, 0.0, 512))[1]
     face = front[mask].astype(int)

@@ -1,0 +1,159 @@
+"""The drawing operations the built-in styles are made of, on float images in [0, 1] or Lab.
+
+- flatten_lighting: the photo's low-frequency light removed (a drawing's tones come from the
+  drawn shading, not from the lamp that lit the photo);
+- palette: k-means colours of the skin, hair and lips, each texel snapped to its nearest (cel
+  painting's flat areas), with soft edges;
+- cel_shading: bands of a fixed key light on the surface normals;
+- xdog: difference-of-Gaussians edges with a soft threshold (Winnemöller's XDoG), the image lines;
+- halftone, hatching, paper, pigment edges: the finishes of comic, pencil and watercolour.
+Lengths are in pixels at 1024 and scale with the image (the `scale` argument).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+KEY_LIGHT = np.array([-0.35, 0.45, 0.82])  # model frame: from the subject's right, above, in front
+# Lab weights of the palette's distances: chroma over lightness, so the areas follow what things are
+# (skin, hair, lips) rather than how the photo's light fell on them (the cel shading redraws that).
+REGION_WEIGHT = np.array([0.3, 2.0, 2.0], np.float32)
+
+
+def masked_blur(image: np.ndarray, mask: np.ndarray, sigma: float) -> np.ndarray:
+    """Gaussian blur of image (h, w[, c]) float32 using only the mask's (h, w) texels (normalised)."""
+    m = mask.astype(np.float32)
+    num = cv2.GaussianBlur(image * (m[..., None] if image.ndim == 3 else m), (0, 0), sigma)
+    den = cv2.GaussianBlur(m, (0, 0), sigma)
+    den = np.maximum(den, 1e-4)
+    return num / (den[..., None] if image.ndim == 3 else den)
+
+
+def abstract(rgb: np.ndarray, passes: int, scale: float) -> np.ndarray:
+    """(h, w, 3) uint8 -> uint8: bilateral passes that flatten skin texture and keep edges."""
+    out = rgb
+    d = max(5, int(round(9 * scale)) | 1)
+    for _ in range(passes):
+        out = cv2.bilateralFilter(out, d, 30.0, 4.0 * scale)
+    return out
+
+
+def flatten_lighting(lab: np.ndarray, mask: np.ndarray, amount: float, scale: float) -> np.ndarray:
+    """Lab with `amount` of the lightness's low-frequency variation (sigma 60 px) over the mask removed."""
+    if amount <= 0:
+        return lab
+    L = lab[..., 0]
+    low = masked_blur(L, mask, 60.0 * scale)
+    level = float(np.median(L[mask])) if mask.any() else float(L.mean())
+    out = lab.copy()
+    out[..., 0] = L - amount * (low - level)
+    return out
+
+
+def auto_tone(lab: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Lightness 2nd-98th percentile over the mask to [30, 245] (OpenCV 8-bit Lab scale); the median
+    chroma of the mask's brighter half moved to a warm skin tone (no grey or green casts)."""
+    sel = lab[mask] if mask.any() else lab.reshape(-1, 3)
+    lo, hi = np.percentile(sel[:, 0], [2, 98])
+    out = lab.copy()
+    out[..., 0] = (lab[..., 0] - lo) * (215.0 / max(hi - lo, 1.0)) + 30.0
+    bright = sel[sel[:, 0] >= np.median(sel[:, 0])]
+    out[..., 1:] -= np.median(bright[:, 1:], axis=0) - np.array([140.0, 146.0], np.float32)
+    return out
+
+
+def palette(lab: np.ndarray, mask: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
+    """(k, 3) Lab palette: k-means of the mask's texels (a fixed subsample and seed: deterministic)."""
+    sel = lab[mask] if mask.any() else lab.reshape(-1, 3)
+    rng = np.random.default_rng(seed)
+    sample = sel[rng.choice(len(sel), size=min(len(sel), 20000), replace=False)].astype(np.float32)
+    cv2.setRNGSeed(seed)
+    criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
+    _, _, centres = cv2.kmeans(sample * REGION_WEIGHT, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+    return centres / REGION_WEIGHT
+
+
+def snap_to_palette(lab: np.ndarray, colours: np.ndarray, softness: float, scale: float,
+                    regions_px: int = 256) -> np.ndarray:
+    """Each pixel's colour moved to its palette entry: regions are chosen on a smoothed copy at
+    regions_px resolution (chroma weighted 1.5x) and median-filtered, so the flat areas have the
+    clean outlines of a painting rather than the speckle of a posterized photo (REGION_WEIGHT); the result is
+    blended with the continuous colour by softness and anti-aliased."""
+    h, w = lab.shape[:2]
+    small = cv2.resize(lab, (regions_px, regions_px), interpolation=cv2.INTER_AREA)
+    small = cv2.GaussianBlur(small, (0, 0), 1.2)
+    d = (((small[..., None, :] - colours[None, None]) * REGION_WEIGHT) ** 2).sum(-1)
+    region = cv2.medianBlur(np.argmin(d, axis=-1).astype(np.uint8), 9)
+    region = cv2.resize(region, (w, h), interpolation=cv2.INTER_NEAREST)
+    flat = cv2.GaussianBlur(colours[region].astype(np.float32), (0, 0), 1.5 * scale)
+    return (1.0 - softness) * flat + softness * lab
+
+
+def cel_shading(normals: np.ndarray, bands: int, softness: float) -> np.ndarray:
+    """(h, w) float32 in [0, 1]: the key light on the (h, w, 3) normals, in `bands` steps (0: smooth)."""
+    lam = np.clip(normals @ KEY_LIGHT / np.linalg.norm(KEY_LIGHT), 0.0, 1.0)
+    if bands <= 0:
+        return lam.astype(np.float32)
+    x = lam * bands
+    step = np.floor(x)
+    frac = x - step
+    edge = np.clip((frac - 0.5) / max(softness, 1e-3) + 0.5, 0.0, 1.0)
+    return np.clip((step + edge) / bands, 0.0, 1.0).astype(np.float32)
+
+
+def xdog(grey: np.ndarray, scale: float, sigma: float = 1.6, k: float = 1.6, threshold: float = 0.02,
+         softness: float = 0.03) -> np.ndarray:
+    """(h, w) float32 ink in [0, 1] where grey (h, w, float in [0, 1]) is darker than its surround."""
+    s = sigma * scale
+    dog = cv2.GaussianBlur(grey, (0, 0), s) - cv2.GaussianBlur(grey, (0, 0), k * s)
+    return np.clip((-dog - threshold) / softness, 0.0, 1.0).astype(np.float32)
+
+
+def halftone(tone: np.ndarray, scale: float, period: float = 11.0) -> np.ndarray:
+    """(h, w) float32 ink in [0, 1]: round dots on a 45-degree grid, larger where tone (0 light, 1 dark) is."""
+    h, w = tone.shape
+    y, x = np.mgrid[0:h, 0:w].astype(np.float32)
+    p = period * scale
+    u, v = (x + y) / (p * np.sqrt(2)), (x - y) / (p * np.sqrt(2))
+    dist = np.hypot(u - np.round(u), v - np.round(v))  # 0 at a dot's centre, ~0.7 at most
+    radius = 0.55 * np.sqrt(np.clip(tone, 0.0, 1.0))
+    return np.clip((radius - dist) * (p * 1.2) + 0.5, 0.0, 1.0).astype(np.float32)
+
+
+def hatching(tone: np.ndarray, scale: float, seed: int) -> np.ndarray:
+    """(h, w) float32 graphite in [0, 1]: diagonal strokes where tone > 0.25, crossed where > 0.55."""
+    rng = np.random.default_rng(seed)
+    h, w = tone.shape
+    out = np.zeros((h, w), np.float32)
+    length = max(5, int(round(15 * scale)))
+    for angle, start in ((45.0, 0.25), (-45.0, 0.55)):
+        noise = rng.random((h, w), dtype=np.float32)
+        kernel = np.zeros((length, length), np.float32)
+        kernel[length // 2, :] = 1.0 / length
+        rot = cv2.getRotationMatrix2D((length / 2 - 0.5, length / 2 - 0.5), angle, 1.0)
+        kernel = cv2.warpAffine(kernel, rot, (length, length))
+        strokes = cv2.filter2D(noise, -1, kernel / max(kernel.sum(), 1e-6))
+        strokes = (strokes - strokes.mean()) / max(float(strokes.std()), 1e-6)
+        amount = np.clip((tone - start) / (1.0 - start), 0.0, 1.0)
+        out = np.maximum(out, np.clip(strokes * 0.6 + amount * 2.2 - 1.6, 0.0, 1.0) * (amount > 0))
+    return out
+
+
+def paper(shape: tuple[int, int], scale: float, seed: int) -> np.ndarray:
+    """(h, w) float32 around 1: a paper grain (two octaves of smoothed noise), +-4 %."""
+    rng = np.random.default_rng(seed + 7)
+    grain = np.zeros(shape, np.float32)
+    for sigma, amp in ((1.0, 0.5), (5.0, 1.0)):
+        n = cv2.GaussianBlur(rng.standard_normal(shape).astype(np.float32), (0, 0), sigma * scale)
+        grain += amp * n / max(float(n.std()), 1e-6)
+    return 1.0 + 0.027 * grain
+
+
+def pigment_edges(rgb: np.ndarray, scale: float) -> np.ndarray:
+    """(h, w) float32 in [0, 1]: where a watercolour wash pools, the borders of its colour areas."""
+    grey = cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY)
+    blur = cv2.GaussianBlur(grey, (0, 0), 2.0 * scale)
+    gx, gy = cv2.Sobel(blur, cv2.CV_32F, 1, 0), cv2.Sobel(blur, cv2.CV_32F, 0, 1)
+    mag = np.hypot(gx, gy)
+    return np.clip(mag / (0.08 + float(np.percentile(mag, 99)) * 0.5), 0.0, 1.0)
