@@ -217,22 +217,29 @@ def _project(surface, images, cameras, vertices, triangles, person_masks, report
 
 
 def _harmonize(surface: TexelSurface, colour, visible, score, clipped):
-    """Gains solved on the overlaps (low-passed on the FIT_GRID grid, so misregistration and skin
-    texture do not count) and applied; clipped samples and consensus outliers dropped where another
-    view sees the texel. Returns (colour, visible, gains, (dE before, after), rejected)."""
+    """Views made to agree, then samples the others contradict dropped. On the FIT_GRID grid of
+    area-averaged texels (misregistration and skin texture do not count): a coarse gain per view
+    first, so that consensus outliers (an occluder in one view) can be found and kept out of the fine
+    gain fields, which are then solved and applied. Clipped samples are dropped where another view
+    sees the texel. Returns (colour, visible, gains, (dE before, after), rejected)."""
     usable = visible & ~clipped
     n = colour.shape[0]
     g_colour, _, g_usable = _to_grid(surface, colour, usable, score, FIT_GRID)
     g_colour, g_usable = g_colour.reshape(n, -1, 3), g_usable.reshape(n, -1)
     g_row, g_col = np.divmod(np.arange(FIT_GRID * FIT_GRID), FIT_GRID)
     g_uv = np.stack([(g_col + 0.5) / FIT_GRID, (g_row + 0.5) / FIT_GRID], axis=1)
-    gains = solve_gains(g_colour, g_usable, g_uv, reference_view(visible, score))
+    ref = reference_view(visible, score)
+    coarse = apply_gains(g_colour, g_uv, solve_gains(g_colour, g_usable, g_uv, ref, grid=2))
+    g_outlier = consensus_outliers(coarse, g_usable)
+    gains = solve_gains(g_colour, g_usable & ~g_outlier, g_uv, ref)
     g_after = apply_gains(g_colour, g_uv, gains)
-    delta_e = (overlap_delta_e(g_colour, g_usable), overlap_delta_e(g_after, g_usable))
+    kept = g_usable & ~g_outlier
+    delta_e = (overlap_delta_e(g_colour, kept), overlap_delta_e(g_after, kept))
     log_gain = gain_images(gains, surface.size).reshape(n, -1, 3)[:, surface.index]
     colour = np.clip(colour * np.exp(-log_gain), 0.0, 1.0).astype(np.float32)
     drop_clipped = visible & clipped & ((usable.sum(axis=0)[None] - usable) > 0)
-    outlier = consensus_outliers(g_after, g_usable)[:, _grid_cell(surface, FIT_GRID)] & visible & ~drop_clipped
+    outlier = (g_outlier | consensus_outliers(g_after, g_usable))[:, _grid_cell(surface, FIT_GRID)]
+    outlier &= visible & ~drop_clipped
     rejected = {"clipped": int(drop_clipped.sum()), "occluder": int(outlier.sum())}
     return colour, visible & ~drop_clipped & ~outlier, gains, delta_e, rejected
 

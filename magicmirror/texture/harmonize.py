@@ -24,7 +24,7 @@ DARK = 0.03            # colours below this carry no usable ratio
 HUBER = 0.1            # log-ratio scale above which a pair counts as an outlier
 SMOOTH = 0.1           # membrane weight, relative to the mean samples per lattice node
 MAX_LOG_GAIN = 1.0     # gains beyond e (2.7x) either way are clipped: not a gain any more
-OUTLIER_DE = 18.0      # Lab distance to the other views' median above which a sample is rejected ...
+OUTLIER_DE = 12.0      # Lab distance to the other views' median above which a sample is rejected ...
 OUTLIER_RATIO = 3.0    # ... when it is also this many times the typical distance of the views
 MIN_SAMPLES = 200      # pairs overlapping on fewer samples are ignored
 
