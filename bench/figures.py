@@ -2,7 +2,8 @@
 builtin pack (our own data only: no fixture photo or anything made from one is drawn).
 
 Writes docs/figures/static_stages.png (per-stage time bars), live_latency.png (latency
-percentiles per live scenario) and caricatures.png (builtin faces at strength 0, 1, 2)."""
+percentiles per live scenario), caricatures.png (builtin faces at strength 0, 1, 2) and
+texture_styles.png (every texture style on a generated builtin face)."""
 
 from __future__ import annotations
 
@@ -81,6 +82,42 @@ def caricatures() -> Path:
     return _save(fig, "caricatures.png")
 
 
+def texture_styles() -> Path:
+    """Every style on a generated builtin person: a painted face photographed from 5 views under a
+    side light over a wall, fused once (person masks, landmarks) and drawn in each style."""
+    from magicmirror.facemodel.library import load_builtin
+    from magicmirror.texture import build_texture
+    from magicmirror.texture import synthetic as synth
+    from magicmirror.texture.build import restyle
+    from magicmirror.texture.render import orbit_camera, render
+    from magicmirror.texture.stylize import NAMED_STYLES
+    from magicmirror.texture.uv_layout import choose_layout
+
+    model = load_builtin()
+    person = model.shape(identity=np.random.default_rng(5).standard_normal(len(model.identity_modes)))
+    person = person.astype(np.float64)
+    layout = choose_layout(person, model.triangles, model.uv, model.triangle_uv)
+    landmarks = model.landmark_vertices(person)
+    painted = synth.painted_face(person, model.triangles, layout, landmarks, 512, seed=2)
+    lit = synth.lit_texture(painted, person, model.triangles, layout, np.array([0.6, 0.4, 0.7]), ambient=0.45)
+    images, cameras, masks = synth.photograph(person, model.triangles, layout, lit, (0, 25, -25, 50, -50), 512)
+    result = build_texture(images, cameras, person, model.triangles, layout.uv, layout.triangle_uv, style="cel",
+                           size=512, person_masks=masks, landmarks=landmarks)
+    styles = ["none", *NAMED_STYLES, "random"]
+    tiles = []
+    for style in styles:
+        texture = result.photo_texture if style == "none" else restyle(result, style)
+        views = [render(person, model.triangles, result.uv, result.triangle_uv, texture,
+                        orbit_camera(person, yaw, size=256), background=(250, 250, 250))[0] for yaw in (0.0, 35.0)]
+        tiles.append(np.concatenate(views, axis=0))
+    fig, ax = plt.subplots(figsize=(1.3 * len(styles), 3.0))
+    ax.imshow(np.concatenate(tiles, axis=1))
+    ax.set_xticks([128 + 256 * i for i in range(len(styles))], styles)
+    ax.set_yticks([])
+    ax.set_title("Texture styles on a generated builtin face (photographed in 5 views, fused once, drawn once)")
+    return _save(fig, "texture_styles.png")
+
+
 def _save(fig, name: str) -> Path:
     FIGURES.mkdir(parents=True, exist_ok=True)
     path = FIGURES / name
@@ -90,9 +127,16 @@ def _save(fig, name: str) -> Path:
     return path
 
 
-def main() -> int:
-    for make in (static_stages, live_latency, caricatures):
-        print(make())
+FIGURES_BY_NAME = {f.__name__: f for f in (static_stages, live_latency, caricatures, texture_styles)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m bench.figures [NAME ...]`: the named figures (default: all)."""
+    import sys
+
+    names = (sys.argv[1:] if argv is None else argv) or list(FIGURES_BY_NAME)
+    for name in names:
+        print(FIGURES_BY_NAME[name]())
     return 0
 
 

@@ -41,7 +41,7 @@ class BuildOptions:
     style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels."""
 
     face_model: str | None = None
-    style: str = "comic"
+    style: str = "cel"
     seed: int = 0
     texture_size: int = 1024
 

@@ -15,8 +15,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--out", required=True, help="avatar folder to write (replaced atomically)")
     build.add_argument("--face-model", default=None,
                        help="builtin | ict | path to a pack .npz (default: ict when present, else builtin)")
-    build.add_argument("--style", default="comic",
-                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | none (photo texture); default comic")
+    build.add_argument("--style", default="cel",
+                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | none (photo texture); default cel")
     build.add_argument("--seed", type=int, default=0, help="seed for the random style")
     build.add_argument("--texture-size", type=int, choices=(1024, 2048), default=1024)
     build.add_argument("--quiet", action="store_true", help="no progress on stderr")

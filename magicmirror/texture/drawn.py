@@ -44,7 +44,12 @@ def flatten_lighting(lab: np.ndarray, mask: np.ndarray, amount: float, scale: fl
     if amount <= 0:
         return lab
     L = lab[..., 0]
-    low = masked_blur(L, mask, 60.0 * scale)
+    h, w = L.shape
+    small = (max(8, w // 8), max(8, h // 8))  # a 60-px blur loses nothing at 1/8 resolution (time)
+    low = masked_blur(cv2.resize(L, small, interpolation=cv2.INTER_AREA),
+                      cv2.resize(mask.astype(np.float32), small, interpolation=cv2.INTER_AREA) > 0.5,
+                      60.0 * scale * small[0] / w)
+    low = cv2.resize(low, (w, h), interpolation=cv2.INTER_LINEAR)
     level = float(np.median(L[mask])) if mask.any() else float(L.mean())
     out = lab.copy()
     out[..., 0] = L - amount * (low - level)

@@ -84,42 +84,49 @@ def solve_gains(colour: np.ndarray, usable: np.ndarray, uv: np.ndarray, referenc
     picks = [(i, j, np.flatnonzero(ok[i] & ok[j])) for i, j in pairs]
     bases = [(basis[0][both], basis[1][both]) for _, _, both in picks]
     membrane = _membrane(grid)
-    smooth = (membrane.T @ membrane).toarray()
+    smooth = membrane.T @ membrane
     lam = SMOOTH * sum(len(b) for _, _, b in picks) / (len(unknown) * n_nodes)
-    zero = np.zeros(n_nodes)
-    for ch in range(3):
-        resid = [log_c[i, both, ch] - log_c[j, both, ch] for i, j, both in picks]
-        weights = [np.ones(len(r)) for r in resid]
-        for _ in range(iterations):
-            x = _normal_solve(picks, bases, resid, weights, col, n_nodes, lam * smooth)
-            for n, ((i, j, _), b, r) in enumerate(zip(picks, bases, resid, strict=True)):
-                pred = _interpolate(*b, x.get(i, zero) - x.get(j, zero))
-                weights[n] = np.minimum(1.0, HUBER / np.maximum(np.abs(pred - r), 1e-9))
-        for v, k in x.items():
-            out[v, ch] = k
+    zero = np.zeros((n_nodes, 3))
+    resid = [log_c[i, both] - log_c[j, both] for i, j, both in picks]  # (k, 3) each
+    weights = [np.ones(len(r)) for r in resid]
+    for _ in range(iterations):  # one weight per sample for all three channels: one factorization
+        x = _normal_solve(picks, bases, resid, weights, col, n_nodes, lam * smooth)
+        for n, ((i, j, _), (nodes, vals), r) in enumerate(zip(picks, bases, resid, strict=True)):
+            diff = x.get(i, zero) - x.get(j, zero)
+            pred = np.einsum("mk,mkc->mc", vals, diff[nodes])
+            weights[n] = np.minimum(1.0, HUBER / np.maximum(np.abs(pred - r).mean(axis=1), 1e-9))
+    for v, lattice in x.items():
+        out[v] = lattice.T
     return np.clip(out, -MAX_LOG_GAIN, MAX_LOG_GAIN).reshape(n_views, 3, grid, grid)
 
 
 def _normal_solve(picks, bases, resid, weights, col, n_nodes, smooth) -> dict[int, np.ndarray]:
-    """Weighted normal equations of sum over pairs |B (x_i - x_j) - r|^2 plus the membrane, assembled
-    per pair block; returns {view: (n_nodes,) lattice} for the unknown views."""
+    """Weighted normal equations of sum over pairs |B (x_i - x_j) - r|^2 plus the membrane, as one
+    sparse matrix (each node couples with its 3 x 3 lattice neighbours); three right-hand sides, one
+    per channel. Returns {view: (n_nodes, 3) lattice} for the unknown views."""
     k = len(col)
-    lhs = np.kron(np.eye(k), smooth) + 1e-6 * np.eye(k * n_nodes)
-    rhs = np.zeros(k * n_nodes)
+    rows, cols, data = [], [], []
+    rhs = np.zeros((k * n_nodes, 3))
     for (i, j, _), (nodes, vals), r, w in zip(picks, bases, resid, weights, strict=True):
-        pair = (nodes[:, :, None] * n_nodes + nodes[:, None, :]).ravel()
-        gram = np.bincount(pair, (vals[:, :, None] * vals[:, None, :] * w[:, None, None]).ravel(),
-                           n_nodes * n_nodes).reshape(n_nodes, n_nodes)
-        proj = np.bincount(nodes.ravel(), (vals * (w * r)[:, None]).ravel(), n_nodes)
+        outer = (vals[:, :, None] * vals[:, None, :] * w[:, None, None]).ravel()
+        a_idx, b_idx = np.broadcast_to(nodes[:, :, None], (len(nodes), 4, 4)).ravel(), \
+            np.broadcast_to(nodes[:, None, :], (len(nodes), 4, 4)).ravel()
+        weighted = vals[:, :, None] * (w[:, None] * r)[:, None, :]  # (m, 4, 3)
         for a, sa in ((i, 1.0), (j, -1.0)):
             if a not in col:
                 continue
-            ia = slice(col[a] * n_nodes, (col[a] + 1) * n_nodes)
-            rhs[ia] += sa * proj
-            for c, sc in ((i, 1.0), (j, -1.0)):
-                if c in col:
-                    lhs[ia, col[c] * n_nodes:(col[c] + 1) * n_nodes] += sa * sc * gram
-    x = spla.spsolve(sp.csc_matrix(lhs), rhs)  # block-sparse; no BLAS threads (services share cores)
+            for c in range(3):
+                rhs[col[a] * n_nodes:(col[a] + 1) * n_nodes, c] += sa * np.bincount(
+                    nodes.ravel(), weighted[..., c].ravel(), n_nodes)
+            for b, sb in ((i, 1.0), (j, -1.0)):
+                if b in col:
+                    rows.append(col[a] * n_nodes + a_idx)
+                    cols.append(col[b] * n_nodes + b_idx)
+                    data.append(sa * sb * outer)
+    size = k * n_nodes
+    lhs = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(size, size))
+    lhs = (lhs + sp.kron(sp.eye(k), sp.csr_matrix(smooth)) + 1e-6 * sp.eye(size)).tocsc()
+    x = spla.splu(lhs).solve(rhs)  # sparse LU: no BLAS threads (services share cores)
     return {v: x[c * n_nodes:(c + 1) * n_nodes] for v, c in col.items()}
 
 

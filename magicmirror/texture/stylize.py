@@ -80,6 +80,12 @@ NAMED_STYLES: dict[str, StyleParams] = {
                           ink=(52, 50, 56)),
     "ink": StyleParams(medium="ink", flatten=0.8, colours=4, softness=0.0, bands=2, shade=0.45, saturation=0.9,
                        lines_image=0.8, lines_contour=1.0, lines_crease=0.9, brow=0.8, ink=(58, 30, 20)),
+    "pop": StyleParams(medium="comic", flatten=0.9, colours=4, softness=0.0, bands=2, shade=0.5, saturation=1.9,
+                       lines_image=0.8, lines_contour=1.0, lines_crease=0.8, brow=0.7, ink=(10, 10, 30)),
+    "pastel": StyleParams(medium="watercolor", smooth_passes=3, flatten=0.8, colours=5, softness=0.2, bands=3,
+                          shade=0.2, saturation=0.8, lines_image=0.25, lines_contour=0.45, lines_crease=0.2,
+                          brow=0.3, ink=(120, 96, 110), transfer=0.5, ref_mean=(190.0, 140.0, 140.0),
+                          ref_std=(25.0, 6.0, 8.0)),
 }
 MEDIA = ("cel", "comic", "ink", "watercolor", "sketch")
 
