@@ -19,6 +19,7 @@ KEY_LIGHT = np.array([-0.35, 0.45, 0.82])  # model frame: from the subject's rig
 # Lab weights of the palette's distances: chroma over lightness, so the areas follow what things are
 # (skin, hair, lips) rather than how the photo's light fell on them (the cel shading redraws that).
 REGION_WEIGHT = np.array([0.3, 2.0, 2.0], np.float32)
+MERGE_DISTANCE = 16.0  # palette entries closer than this (REGION_WEIGHT-scaled, 8-bit Lab) are one colour
 
 
 def masked_blur(image: np.ndarray, mask: np.ndarray, sigma: float) -> np.ndarray:
@@ -75,8 +76,28 @@ def palette(lab: np.ndarray, mask: np.ndarray, k: int, seed: int = 0) -> np.ndar
     sample = sel[rng.choice(len(sel), size=min(len(sel), 20000), replace=False)].astype(np.float32)
     cv2.setRNGSeed(seed)
     criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 20, 0.5)
-    _, _, centres = cv2.kmeans(sample * REGION_WEIGHT, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
-    return centres / REGION_WEIGHT
+    _, labels, centres = cv2.kmeans(sample * REGION_WEIGHT, k, None, criteria, 2, cv2.KMEANS_PP_CENTERS)
+    return _merge_close(centres / REGION_WEIGHT, np.bincount(labels.ravel(), minlength=k).astype(np.float64))
+
+
+def _merge_close(centres: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Palette entries closer than MERGE_DISTANCE (REGION_WEIGHT-scaled Lab) merged into their
+    count-weighted mean: k-means splits the skin into tones along the photo's shading, and one skin
+    tone under the cel shading is what a painter would use."""
+    centres, counts = [c for c in centres.astype(np.float64)], list(counts)
+    while len(centres) > 1:
+        pts = np.asarray(centres) * REGION_WEIGHT
+        d = np.linalg.norm(pts[:, None] - pts[None], axis=2) + np.eye(len(pts)) * 1e9
+        a, b = np.unravel_index(np.argmin(d), d.shape)
+        if d[a, b] >= MERGE_DISTANCE:
+            break
+        total = counts[a] + counts[b]
+        merged = (centres[a] * counts[a] + centres[b] * counts[b]) / max(total, 1.0)
+        for i in sorted((a, b), reverse=True):
+            del centres[i], counts[i]
+        centres.append(merged)
+        counts.append(total)
+    return np.asarray(centres, np.float32)
 
 
 def snap_to_palette(lab: np.ndarray, colours: np.ndarray, softness: float, scale: float,
