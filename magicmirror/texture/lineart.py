@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
-import scipy.ndimage as ndi
 import scipy.sparse as sp
 
 from magicmirror.texture.projection import TexelSurface, vertex_normals
@@ -43,7 +42,7 @@ SMOOTHING = 3  # umbrella steps on the mesh before and after measuring the conca
 @dataclass(frozen=True)
 class TextureGuides:
     """The drawn styles' maps, all (S, S): covered bool (texels of the layout); face bool (face
-    region); normals (S, S, 3) float32 unit, model frame, extended into the gutters; strokes float32
+    region); normals (S, S, 3) float32 unit, model frame, +Z in the gutters; strokes float32
     in [0, 1], ink of the landmark contours; brows float32 in [0, 1]; creases float32 in [0, 1]."""
 
     covered: np.ndarray
@@ -142,9 +141,9 @@ def texture_guides(surface: TexelSurface, vertices: np.ndarray, triangles: np.nd
     """The guides for a texture of the surface's size; landmarks (468, 3) cm on the mesh, or None."""
     size = surface.size
     covered = surface.mask()
-    _, (iy, ix) = ndi.distance_transform_edt(~covered, return_indices=True)
-    normals = surface.to_image(surface.normals.astype(np.float32))[iy, ix]
-    bary = _barycentric(surface, vertices, triangles)
+    normals = surface.to_image(surface.normals.astype(np.float32))
+    normals[~covered] = (0.0, 0.0, 1.0)  # gutters: facing the front (never rendered)
+    bary = surface.barycentric if surface.barycentric is not None else _barycentric(surface, vertices, triangles)
     concave = (bary * vertex_concavity(vertices, triangles)[triangles[surface.triangle]]).sum(1)
     creases = np.clip((concave - CREASE_LO) / (CREASE_HI - CREASE_LO), 0.0, 1.0).astype(np.float32)
     creases = surface.to_image(creases)

@@ -21,7 +21,7 @@ DEPTH_TOLERANCE = 0.012  # share of the mesh's bounding-box diagonal
 MIN_COSINE = 0.2         # texels seen more grazing than ~78 degrees count as unseen: the photo
                          # squeezes them into a few pixels, smeared with whatever lies beside
 DEPTH_EDGE_JUMP = 0.03   # a z-buffer step above this share of the diagonal is a depth edge ...
-DEPTH_EDGE_PX = 3        # ... and texels within this many buffer pixels of it (or of the mesh's
+DEPTH_EDGE_PX = 2        # ... and texels within this many buffer pixels of it (or of the mesh's
                          # outline) count as unseen: registration errors put the background there
 PERSON_LEVEL = 0.5       # person probability above which a pixel is the person
 PERSON_MARGIN = 0.008    # and pixels within this share of the image's longest side of the
@@ -35,7 +35,7 @@ class TexelSurface:
 
     index (m,) int64 flat texel index (row * size + col); triangle (m,) int32; points (m, 3)
     float64 cm, model frame; normals (m, 3) unit, interpolated vertex normals; face (m,) bool,
-    texel of the face region.
+    texel of the face region; barycentric (m, 3) float32, the texel's weights of its triangle's corners.
     """
 
     size: int
@@ -44,6 +44,7 @@ class TexelSurface:
     points: np.ndarray
     normals: np.ndarray
     face: np.ndarray
+    barycentric: np.ndarray | None = None
 
     def to_image(self, values: np.ndarray, fill=0) -> np.ndarray:
         """(m, ...) per-texel values -> (size, size, ...) map, `fill` elsewhere."""
@@ -97,7 +98,7 @@ def texel_surface(vertices: np.ndarray, triangles: np.ndarray, layout: UVLayout,
     normals = np.einsum("mc,mcd->md", bary, vertex_normals(vertices, triangles)[corners])
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
     face = np.ones(len(index), bool) if face_triangles is None else np.asarray(face_triangles, bool)[tri]
-    return TexelSurface(size, index, tri, points, normals, face)
+    return TexelSurface(size, index, tri, points, normals, face, bary.astype(np.float32))
 
 
 def depth_buffer(vertices: np.ndarray, triangles: np.ndarray, camera: ViewCamera,
