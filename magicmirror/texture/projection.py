@@ -112,8 +112,8 @@ def depth_buffer(vertices: np.ndarray, triangles: np.ndarray, camera: ViewCamera
     return rasterize(pix * scale, triangles[keep], w, h, depth=z).depth, scale
 
 
-def depth_edges(zbuf: np.ndarray, diag: float) -> np.ndarray:
-    """(h', w') bool: z-buffer pixels near a depth step or the mesh's outline (zbuf float32 cm)."""
+def depth_edges(zbuf: np.ndarray, diag: float, outline: bool = True) -> np.ndarray:
+    """(h', w') bool: z-buffer pixels near a depth step or (outline) the mesh's outline (zbuf float32 cm)."""
     finite = np.isfinite(zbuf)
     z = np.where(finite, zbuf, 0.0).astype(np.float32)
     kernel = np.ones((3, 3), np.uint8)
@@ -121,9 +121,10 @@ def depth_edges(zbuf: np.ndarray, diag: float) -> np.ndarray:
     near = cv2.erode(np.where(finite, z, np.inf).astype(np.float32), kernel)
     with np.errstate(over="ignore", invalid="ignore"):  # +-inf beside empty pixels: not a step there
         step = finite & (far - near > DEPTH_EDGE_JUMP * diag)
-    outline = finite & (cv2.erode(finite.astype(np.uint8), kernel) == 0)
+    if outline:
+        step |= finite & (cv2.erode(finite.astype(np.uint8), kernel) == 0)
     grow = np.ones((2 * DEPTH_EDGE_PX + 1,) * 2, np.uint8)
-    return cv2.dilate((step | outline).astype(np.uint8), grow) > 0
+    return cv2.dilate(step.astype(np.uint8), grow) > 0
 
 
 def person_support(person: np.ndarray) -> np.ndarray:
@@ -138,7 +139,8 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
     """Project one (h, w, 3) uint8 RGB view onto the texels: colour, visibility, Eq. 5.
 
     Visible: in the image, in front of the z-buffer, facing the camera by more than MIN_COSINE,
-    away from depth edges, and (with person, the view's (h, w) person probability) inside the person.
+    away from depth steps, and either (with person, the view's (h, w) person probability) inside the
+    person or (without) away from the mesh's outline.
     """
     vertices = np.asarray(vertices, np.float64)
     pix, z = camera.project(surface.points)
@@ -148,7 +150,10 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
     bx = np.clip((pix[:, 0] * scale).astype(np.int64), 0, zbuf.shape[1] - 1)
     by = np.clip((pix[:, 1] * scale).astype(np.int64), 0, zbuf.shape[0] - 1)
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
-    unoccluded = (z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag) & ~depth_edges(zbuf, diag)[by, bx]
+    # the mesh's outline is a depth edge only without a person mask: with one, the mask says whether
+    # what lies there is the person (a face-only mesh ends on the person's own skin and hair)
+    edges = depth_edges(zbuf, diag, outline=person is None)
+    unoccluded = (z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag) & ~edges[by, bx]
     d = camera.view_direction(surface.points)
     facing = np.einsum("md,md->m", surface.normals, d) > MIN_COSINE
     visible = inside & unoccluded & facing
