@@ -75,7 +75,7 @@ def test_a_hand_over_the_face_in_one_view_gives_no_more_than_2_percent_of_the_te
     v, t, layout, _, texture = person
     images, cameras, masks = synth.photograph(v, t, layout, texture, YAWS, 320)
     hand = np.zeros((320, 320), np.uint8)
-    cv2.ellipse(hand, (150, 120), (55, 80), 15, 0, 360, 1, -1)  # over the brow, eye and cheek: 3.3 % of the
+    cv2.ellipse(hand, (150, 120), (55, 80), 15, 0, 360, 1, -1)  # over the brow, eye and cheek: 3.8 % of the
     # texels would come from it without the consensus test
     hand = hand > 0
     rng = np.random.default_rng(3)
