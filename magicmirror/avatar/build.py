@@ -45,7 +45,7 @@ class BuildOptions:
     style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels."""
 
     face_model: str | None = None
-    style: str = "comic"
+    style: str = "cel"
     seed: int = 0
     texture_size: int = 1024
 
@@ -71,22 +71,30 @@ def detect_landmarks(images: list[np.ndarray], names: list[str], landmarker=None
     return out, warnings
 
 
-def _texture_stage(images, result: StaticResult, model: FaceModel, options: BuildOptions, report: Progress):
-    """The fused texture map (paper 4.2-4.3); style "none" fuses the photos unstylized."""
+def _texture_stage(images, result: StaticResult, model: FaceModel, options: BuildOptions, report: Progress,
+                   masks: list):
+    """The fused texture map (paper 4.2-4.3); style "none" fuses the photos unstylized. masks: each
+    photo's person probability or None (person_masks); a view without one trusts every pixel."""
     try:
         from magicmirror.texture import build_texture
         from magicmirror.texture.face_region import FACE_OVAL, frontal_face_triangles
     except ImportError:
         return None, "texture stage not available in this install; wrote an untextured avatar"
-    oval = model.landmark_vertices(result.b0)[list(FACE_OVAL)]
+    landmarks = model.landmark_vertices(result.b0)
+    if all(m is None for m in masks):
+        masks = None
+    else:
+        masks = [np.ones(im.shape[:2], np.float32) if m is None else m for im, m in zip(images, masks, strict=True)]
     texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
                             style=options.style, seed=options.seed, size=options.texture_size,
                             progress=lambda f: report("texture", f),
-                            face_triangles=frontal_face_triangles(result.b0, model.triangles, oval))
+                            face_triangles=frontal_face_triangles(result.b0, model.triangles,
+                                                                  landmarks[list(FACE_OVAL)]),
+                            person_masks=masks, landmarks=landmarks)
     return texture, None
 
 
-def _head_stage(images, result: StaticResult, model: FaceModel, texture, warnings: list[str]):
+def _head_stage(images, result: StaticResult, model: FaceModel, texture, masks: list, warnings: list[str]):
     """The whole head around b0 (facemodel.head), or None for a face mesh it cannot grow from."""
     from magicmirror.avatar.head_assets import build_head_assets, has_face_holes
 
@@ -94,18 +102,20 @@ def _head_stage(images, result: StaticResult, model: FaceModel, texture, warning
         warnings.append(f"face model {model.name}: no generated head for this topology; the avatar is the face only")
         return None
     return build_head_assets(images, result.cameras, result.b0, model.triangles, texture,
-                             model.landmark_vertices(result.b0), person_masks(images, warnings))
+                             model.landmark_vertices(result.b0), masks)
 
 
 def person_masks(images, warnings: list[str]) -> list:
-    """Each photo's person probability (perception.segmentation), None where it fails; all None
-    (with a warning) when the segmentation model is not installed: the head stays the template."""
+    """Each photo's (h, w) float32 person probability (perception.segmentation), None where it
+    fails; all None (with a warning) when the segmentation model is not installed: the head stays
+    the template and the texture trusts every pixel, background included."""
     from magicmirror.perception import create_segmenter
 
     try:
         segmenter = create_segmenter(threads=1)
     except Exception as exc:  # noqa: BLE001 - a missing or broken model file must not fail the build
-        warnings.append(f"person segmentation unavailable ({exc}); the head is the template")
+        warnings.append(f"person segmentation unavailable ({exc}); the head is the template and "
+                        "the background may reach the texture")
         return [None] * len(images)
     out = []
     for image in images:
@@ -240,13 +250,14 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
     warnings += result.warnings
 
     t0 = time.perf_counter()
-    texture, texture_warning = _texture_stage(images, result, model, options, report)
+    masks = person_masks(images, warnings)
+    texture, texture_warning = _texture_stage(images, result, model, options, report, masks)
     if texture_warning:
         warnings.append(texture_warning)
     if texture is not None:
         timings["texture"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    head = _head_stage(images, result, model, texture, warnings)
+    head = _head_stage(images, result, model, texture, masks, warnings)
     timings["head"] = time.perf_counter() - t0
 
     report("write", 0.0)
