@@ -88,7 +88,7 @@ def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None, cach
     import torch
 
     from magicmirror.translation.data import DataConfig
-    from magicmirror.translation.export import export_models
+    from magicmirror.translation.export import export_models, write_styles
     from magicmirror.translation.serving import PACKAGED
 
     if not checkpoint.is_file():
@@ -99,6 +99,7 @@ def export_checkpoint(checkpoint: Path, model: FaceModel, out: Path | None, cach
         "face_model": model.name, "mu_smo": 1e-3}
     data = cached_data(model, DataConfig(**meta["data"]) if "data" in meta else DataConfig(seed=seed), cache_dir)
     export_models(out, ck["vae_x"], ck["vae_y"], ck["id_y"], ck["g"], model.triangles, meta, data.caricature_expr)
+    write_styles(out, model)
     print(f"weights written to {out}")
     return 0
 
@@ -133,13 +134,17 @@ def retrain_cyclegan(checkpoint: Path, model: FaceModel, args: argparse.Namespac
 
 def run(args: argparse.Namespace) -> int:
     from magicmirror.translation.data import DataConfig, DomainSet, TranslationData
-    from magicmirror.translation.export import export_models
-    from magicmirror.translation.serving import PACKAGED
+    from magicmirror.translation.export import export_models, write_styles
+    from magicmirror.translation.serving import PACKAGED, weights_dir_for
     from magicmirror.translation.training import TrainConfig, train_all
 
     settings = get_settings()
     model = resolve_face_model(args.face_model)
     checkpoint = settings.cache_dir / "translation" / model.name / "checkpoint.pt"
+    if args.styles_only:
+        out = Path(args.out) if args.out else weights_dir_for(model.name, settings.cache_dir)
+        print(f"styles written to {write_styles(out, model)}")
+        return 0
     if args.export_only:
         return export_checkpoint(checkpoint, model, Path(args.out) if args.out else None, settings.cache_dir, args.seed)
     if args.gan_only:
@@ -175,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
                   {"face_model": model.name, "mu_smo": 1e-3, "data": asdict(dconf),
                    "final_losses": {k: trained.log[k][-1] for k in ("vae_x", "vae_y", "cyclegan")}},
                   data.caricature_expr)
+    write_styles(out, model)
     print(f"weights written to {out}")
     return 0
 
@@ -194,5 +200,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--quick", action="store_true", help="tiny data and epochs (smoke test)")
     p.add_argument("--export-only", action="store_true", help="re-export ONNX from the last checkpoint")
+    p.add_argument("--styles-only", action="store_true",
+                   help="rewrite only the shape styles (styles.npz) of the weights folder")
     p.add_argument("--gan-only", action="store_true", help="retrain only the CycleGAN on the checkpoint's VAEs")
     p.set_defaults(func=run)

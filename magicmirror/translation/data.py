@@ -233,6 +233,14 @@ def caricature_neutrals(model: FaceModel, count: int, rng: np.random.Generator,
                                           config.fold_backoff) for s in shapes])
 
 
+def regular_test_set(model: FaceModel, config: DataConfig = DataConfig()) -> DomainSet:
+    """The held-out X set alone: the same shapes as generate(model, config).regular_test, without
+    generating the other sets."""
+    rt = np.random.default_rng(np.random.SeedSequence(config.seed).spawn(4)[2])
+    return _with_expressions(_identity_shapes(model, config.test_identities, rt, config), model,
+                             config.test_expressions, rt)
+
+
 def generate(model: FaceModel, config: DataConfig = DataConfig()) -> TranslationData:
     """All four sets. Independent random streams per set keep identities disjoint and make a set
     reproducible on its own."""

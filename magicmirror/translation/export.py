@@ -6,6 +6,8 @@ A weights folder holds:
   decoder.onnx    code (1, latent_y) -> vertices (1, n, 3) float32 cm: D_Y
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
+  styles.npz      the shape styles' operators (magicmirror.translation.styles.style_arrays):
+                  mean, gain_<style>, common_<style> (n, 3) float32; written by write_styles
   serving.npz     expression_basis (latent_y, r) float32: orthonormal basis of Ȳ's expression
                   subspace, for the identity anchoring (magicmirror.translation.anchoring);
                   triangles (f, 3) int32, for the fold-safe strength (smoothing.apply_strength)
@@ -24,9 +26,10 @@ import torch
 from magicmirror.translation.anchoring import expression_basis
 from magicmirror.translation.data import DomainSet
 from magicmirror.translation.networks import Gather, IdentityHead, LatentMap, MeshVAE
+from magicmirror.translation.styles import model_style_arrays
 from magicmirror.translation.training import encode_all
 
-FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "serving.npz", "meta.json")
+FILES = ("encoder_g.onnx", "decoder.onnx", "identity.onnx", "serving.npz", "styles.npz", "meta.json")
 
 
 # Serving clips the regular code to ±3σ of its (whitened) training distribution. Measured on a
@@ -111,3 +114,13 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
             "latent_x": vae_x.latent, "latent_y": vae_y.latent, "expression_basis_rank": int(basis.shape[1])}
     (out_dir / "meta.json").write_text(json.dumps(full, indent=1) + "\n")
     return out_dir
+
+
+def write_styles(out_dir: Path, model) -> Path:
+    """out_dir/styles.npz for the FaceModel (no training needed: the styles are operators on the
+    pack's mean face; `magicmirror train --styles-only` rewrites it after a style change)."""
+    path = Path(out_dir) / "styles.npz"
+    with open(path.with_name("styles.npz.part"), "wb") as fh:
+        np.savez(fh, **model_style_arrays(model))
+    path.with_name("styles.npz.part").replace(path)
+    return path

@@ -64,3 +64,53 @@ def flipped(a: np.ndarray, b: np.ndarray, triangles: np.ndarray) -> np.ndarray:
         t = v[..., triangles, :]
         return np.cross(t[..., 1, :] - t[..., 0, :], t[..., 2, :] - t[..., 0, :])
     return (normals(a) * normals(b)).sum(-1) < 0
+
+
+def similarity_align(shapes: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(m, n, 3) shapes each moved onto reference (n, 3) by the best rotation, scale and translation
+    (Umeyama's least squares, no reflection). Returns (m, n, 3) float64."""
+    a = np.asarray(shapes, np.float64)
+    a0 = a - a.mean(1, keepdims=True)
+    r0 = np.asarray(reference, np.float64) - np.mean(reference, 0)
+    u, s, vt = np.linalg.svd(np.einsum("mni,nj->mij", a0, r0))
+    d = np.sign(np.linalg.det(u @ vt))
+    s = s.copy()
+    s[:, -1] *= d
+    u = u.copy()
+    u[:, :, -1] *= d[:, None]
+    scale = s.sum(1) / (a0**2).sum((1, 2))
+    return scale[:, None, None] * a0 @ (u @ vt) + np.mean(reference, 0)
+
+
+def identification_rank1(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray) -> float:
+    """Share of caricatures (p, n, 3) whose nearest regular face (p, n, 3), by cosine of the
+    similarity-aligned deviation from the mean face (n, 3), is their own (same index)."""
+    def descriptor(v: np.ndarray) -> np.ndarray:
+        d = (similarity_align(v, mean) - mean).reshape(len(v), -1)
+        return d / (np.linalg.norm(d, axis=1, keepdims=True) + 1e-12)
+    sim = descriptor(caricature) @ descriptor(regular).T
+    return float(np.mean(np.argmax(sim, 1) == np.arange(len(regular))))
+
+
+def distinctiveness(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray) -> dict[str, float]:
+    """How a caricature (p, n, 3) relates to its person's regular face (p, n, 3) and the mean (n, 3).
+
+    along: the caricature's deviation from the mean projected on the person's own, over the
+    regular's (1: unchanged, 2: doubled), per person -> mean, median, 5th percentile, share ≥ 1.5;
+    common_share: the norm of the mean change over people (what everyone gets) over the mean norm
+    of the changes."""
+    d = (regular - mean).reshape(len(regular), -1).astype(np.float64)
+    c = (caricature - mean).reshape(len(regular), -1).astype(np.float64)
+    along = (c * d).sum(1) / np.maximum((d * d).sum(1), 1e-12)
+    change = c - d
+    common = np.linalg.norm(change.mean(0)) / max(float(np.linalg.norm(change, axis=1).mean()), 1e-12)
+    return {"along_mean": float(along.mean()), "along_median": float(np.median(along)),
+            "along_p5": float(np.percentile(along, 5)), "share_along_ge_1_5": float(np.mean(along >= 1.5)),
+            "common_share": float(common)}
+
+
+def edge_ratio(a: np.ndarray, b: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(..., e) length of each edge (e, 2) in b (..., n, 3) over its length in a."""
+    la = np.linalg.norm(a[..., edges[:, 1], :] - a[..., edges[:, 0], :], axis=-1)
+    lb = np.linalg.norm(b[..., edges[:, 1], :] - b[..., edges[:, 0], :], axis=-1)
+    return lb / np.maximum(la, 1e-12)

@@ -3,7 +3,15 @@
 The caricature is D_Y(ȳ*) plus the input's residual outside the X VAE's linear shape space, so a
 real avatar keeps the personal detail the generated training space cannot represent (zero for
 faces inside that space). Given the session's neutral face b0 (`neutral=` / `set_neutral`), each
-code's identity part is anchored to b0's (magicmirror.translation.anchoring) before smoothing.
+code's identity part is anchored to b0's (magicmirror.translation.anchoring) before smoothing, and
+the caricature's identity is the session's shape style (magicmirror.translation.styles):
+
+    y_k = N(x_k) + (c(b0) − N(b0)),   N(x) = D_Y(ȳ*) + residual, c the style's operator,
+
+so the network brings the expression (what x_k adds to b0) and the style the person's caricature
+(c(b0) is what y is for the neutral face). The offset is computed once per session and style:
+every style costs the same per frame, one vector addition. Without a neutral face (the paper's
+per-frame codes) the output is the trained mapping's own, N(x).
 
 `Translator.create(name)` loads a weights folder (magicmirror.translation.export) once per process
 and returns a per-session object holding the Eq. 22 smoother's state; several sessions share the
@@ -21,7 +29,17 @@ import onnxruntime as ort
 
 from magicmirror.errors import InputError
 from magicmirror.translation.anchoring import anchor
-from magicmirror.translation.smoothing import LatentSmoother, apply_strength
+from magicmirror.translation.hierarchy import edges_from_triangles
+from magicmirror.translation.smoothing import FOLD_MARGIN, LatentSmoother, MeshGuard, apply_strength
+from magicmirror.translation.styles import (
+    DEFAULT_STYLE,
+    StyleOperator,
+    get_style,
+    operators_from_arrays,
+    safe_caricature,
+)
+
+STYLES_FILE = "styles.npz"
 
 PACKAGED = Path(__file__).resolve().parents[1] / "data" / "translation"
 
@@ -54,41 +72,87 @@ def _load(weights_dir: str, threads: int) -> tuple[dict, ort.InferenceSession, o
     meta = json.loads((d / "meta.json").read_text())
     with np.load(d / "serving.npz", allow_pickle=False) as z:
         extra = {k: z[k] for k in ("expression_basis", "triangles")}
+    extra["styles"] = {}
+    if (d / STYLES_FILE).is_file():
+        with np.load(d / STYLES_FILE, allow_pickle=False) as z:
+            extra["styles"] = operators_from_arrays({k: z[k] for k in z.files})
     return meta, _session(d / "encoder_g.onnx", threads), _session(d / "decoder.onnx", threads), extra
 
 
 class Translator:
     """One session's translator. translate() keeps the smoothing history; reset() clears it.
     With a neutral face set, every translated code is anchored to it (translate and
-    translate_batch alike); without one, codes are per frame as in the paper."""
+    translate_batch alike) and the caricature takes the shape style; without one, codes are per
+    frame as in the paper."""
 
     def __init__(self, meta: dict, encoder: ort.InferenceSession, decoder: ort.InferenceSession,
-                 expression_basis: np.ndarray, triangles: np.ndarray, mu_smo: float, strength: float):
+                 expression_basis: np.ndarray, triangles: np.ndarray, mu_smo: float, strength: float,
+                 styles: dict[str, StyleOperator] | None = None):
         self.meta = meta
         self._encoder, self._decoder = encoder, decoder
         self._basis = expression_basis.astype(np.float32)
         self._triangles = triangles
+        self._edges = edges_from_triangles(triangles)
+        self._guard = MeshGuard(triangles, self._edges, int(meta["n_vertices"]))
+        self._styles = styles or {}
+        self.shape_style: str | None = DEFAULT_STYLE if DEFAULT_STYLE in self._styles else None
+        self.style_share = 1.0  # the share of the style this person's face keeps (styles.safe_caricature)
         self._neutral_code: np.ndarray | None = None
+        self._neutral: tuple[np.ndarray, np.ndarray] | None = None  # b0 and N(b0)
+        self._offset: np.ndarray | None = None  # c(b0) − N(b0)
+        self._identity_change: np.ndarray | None = None  # c(b0) − b0
         self.smoother = LatentSmoother(mu_smo)
         self.strength = strength
 
     @classmethod
     def create(cls, face_model_name: str, weights_dir: Path | None = None, *, mu_smo: float | None = None,
-               strength: float = 1.0, threads: int = 1, neutral: np.ndarray | None = None) -> Translator:
-        """neutral: the session's neutral face b0 (n, 3) cm (the avatar's), for identity anchoring."""
+               strength: float = 1.0, threads: int = 1, neutral: np.ndarray | None = None,
+               shape_style: str | None = None) -> Translator:
+        """neutral: the session's neutral face b0 (n, 3) cm (the avatar's), for identity anchoring;
+        shape_style: a name of styles.STYLES (None: classic, or the trained mapping's own caricature
+        for a weights folder without styles.npz)."""
         d = Path(weights_dir) if weights_dir is not None else weights_dir_for(face_model_name)
         meta, enc, dec, extra = _load(str(d.resolve()), threads)
         if meta.get("face_model") != face_model_name:
             raise InputError(f"{d}: weights are for face model {meta.get('face_model')!r}, not {face_model_name!r}")
         apply_strength(np.zeros((1, 3)), np.zeros((1, 3)), strength)  # validates the range
         t = cls(meta, enc, dec, extra["expression_basis"], extra["triangles"],
-                float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength)
+                float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength, extra["styles"])
+        if shape_style is not None:
+            t.set_shape_style(shape_style)
         t.set_neutral(neutral)
         return t
 
+    def set_shape_style(self, name: str) -> None:
+        """Use this shape style from the next frame on (mid-session too); InputError for an unknown
+        name or a weights folder without styles (`magicmirror train --export-only` writes them)."""
+        get_style(name)
+        if name not in self._styles:
+            raise InputError(f"shape style {name!r}: the {self.meta['face_model']} weights have no styles.npz "
+                             "(run `magicmirror train --export-only`)")
+        self.shape_style = name
+        self._update_offset()
+
     def set_neutral(self, neutral: np.ndarray | None) -> None:
         """Anchor the codes to this neutral face (n, 3) cm from now on; None: no anchoring."""
-        self._neutral_code = None if neutral is None else self._encode(self._check(neutral)[None])[0][0]
+        if neutral is None:
+            self._neutral_code, self._neutral = None, None
+        else:
+            b0 = self._check(neutral)
+            code, residual = self._encode(b0[None])
+            self._neutral_code = code[0]
+            self._neutral = (b0, self.decode(code)[0] + residual[0])
+        self._update_offset()
+
+    def _update_offset(self) -> None:
+        """c(b0) − N(b0) for the current style and neutral face (None without either)."""
+        self._offset, self.style_share = None, 1.0
+        if self._neutral is None or self.shape_style is None:
+            return
+        b0, network_b0 = self._neutral
+        styled, self.style_share = safe_caricature(self._styles[self.shape_style], b0, self._triangles, self._edges)
+        self._offset = (styled - network_b0).astype(np.float32)
+        self._identity_change = (styled - b0).astype(np.float32)
 
     @property
     def n_vertices(self) -> int:
@@ -125,7 +189,41 @@ class Translator:
         x = self._check(vertices)
         code, residual = self._encode(x[None])
         y = self.decode(self.smoother(self._anchored(code)[0])[None])[0] + residual[0]
-        return apply_strength(x, y, self.strength if strength is None else strength, self._triangles)
+        return self._strengthened(x, y, self.strength if strength is None else strength)
+
+    def _strengthened(self, x: np.ndarray, y: np.ndarray, strength: float) -> np.ndarray:
+        """x + s (y − x), clean. With a style, y gets the style's offset; where that frame would fold
+        a triangle or grow an edge past 3× at s (an expression the network moves across a thin lip
+        triangle of the styled face: 16 of 240 held-out shapes), the frame keeps the styled identity
+        with its own expression and as much of the network's expression change as stays clean; only
+        where that base is not clean is the whole strength lowered (a frame drawn near the regular
+        face bends the expression changes most: one such frame took ΔΘ from 0.934 to 0.898).
+        Without a style, the trained mapping's own policy (apply_strength)."""
+        if self._offset is None:
+            return apply_strength(x, y, strength, self._triangles, self._edges)
+        apply_strength(x[:1], x[:1], strength)  # validates the range
+        if strength <= 0.0:
+            return x.copy()
+        y = y + self._offset
+        full = (x + strength * (y - x)).astype(np.float32)
+        if self._guard.clean_strength(x, y, strength) >= strength:
+            return full
+        base = x + strength * self._identity_change
+        if self._guard.clean_strength(x, base, 1.0) < 1.0:
+            return (x + self._guard.clean_strength(x, y, strength) * (y - x)).astype(np.float32)
+        return self._cleanest_blend(x, base, full).astype(np.float32)
+
+    def _cleanest_blend(self, x: np.ndarray, base: np.ndarray, full: np.ndarray, steps: int = 8) -> np.ndarray:
+        """base + β (full − base) with the largest β in [0, 1] found clean against x (base is):
+        FOLD_MARGIN of the way to base→full's first fold, else bisection below it."""
+        hi = min(1.0, FOLD_MARGIN * self._guard.fold_limit(base, full))
+        if self._guard.clean_strength(x, base + hi * (full - base), 1.0) >= 1.0:
+            return base + hi * (full - base)
+        lo = 0.0
+        for _ in range(steps):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if self._guard.clean_strength(x, base + mid * (full - base), 1.0) >= 1.0 else (lo, mid)
+        return base + lo * (full - base)
 
     def translate_batch(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
         """Independent shapes (m, n, 3) -> (m, n, 3), no temporal smoothing (e.g. blendshapes)."""
@@ -133,7 +231,7 @@ class Translator:
         code, residual = self._encode(x)
         y = self.decode(self._anchored(code)) + residual
         s = self.strength if strength is None else strength
-        return np.stack([apply_strength(a, b, s, self._triangles) for a, b in zip(x, y, strict=True)])
+        return np.stack([self._strengthened(a, b, s) for a, b in zip(x, y, strict=True)])
 
     def reset(self) -> None:
         self.smoother.reset()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from magicmirror.errors import InputError
 
@@ -36,12 +37,14 @@ class LatentSmoother:
         return out.astype(np.float32)
 
 
-# Above 1, the strength goes this share of the way to the first new fold.
+# Above 1, the strength goes this share of the way to the first new fold (or over-long edge).
 FOLD_MARGIN = 0.95
+# No edge of a caricature may grow past this many times its length on the regular face.
+MAX_EDGE_RATIO = 3.0
 
 
 def apply_strength(regular: np.ndarray, caricature: np.ndarray, strength: float,
-                   triangles: np.ndarray | None = None) -> np.ndarray:
+                   triangles: np.ndarray | None = None, edges: np.ndarray | None = None) -> np.ndarray:
     """Exaggeration control beyond the paper: x + s·(y − x), s in [0, 2].
 
     regular: (n, 3) the input face; caricature: (n, 3) the trained mapping's output (s = 1). The
@@ -55,13 +58,33 @@ def apply_strength(regular: np.ndarray, caricature: np.ndarray, strength: float,
     With the mesh's triangles (f, 3), a strength above 1 stops FOLD_MARGIN of the way from 1 to
     where extrapolating further would fold a triangle the trained mapping (s = 1) has unfolded, so
     s > 1 adds no fold to those of the mapping itself. Measured on a real tracked sequence without
-    it: 15% of the triangles folded at s = 1.5, 28% at s = 2."""
+    it: 15% of the triangles folded at s = 1.5, 28% at s = 2. With the mesh's edges (e, 2) too, it
+    also stops before any edge grows past MAX_EDGE_RATIO × its length on x (no spikes)."""
     if not 0.0 <= strength <= 2.0:
         raise InputError(f"strength {strength}: must be in [0, 2]")
     if triangles is not None and strength > 1.0:
         limit = fold_limit(regular, caricature, triangles, start=1.0)
+        if edges is not None:
+            limit = min(limit, max(1.0, edge_limit(regular, caricature, edges, MAX_EDGE_RATIO)))
         strength = min(strength, 1.0 + FOLD_MARGIN * (limit - 1.0))
     return (regular + strength * (caricature - regular)).astype(np.float32)
+
+
+def edge_limit(regular: np.ndarray, caricature: np.ndarray, edges: np.ndarray, ratio: float) -> float:
+    """The largest s ≥ 0 with every edge (e, 2) of x + s (y − x) at most `ratio` (> 1) × its length on
+    x (n, 3): per edge |e + s d|² = ratio² |e|², a quadratic with one positive root."""
+    x, y = np.asarray(regular, np.float64), np.asarray(caricature, np.float64)
+    e = x[edges[:, 1]] - x[edges[:, 0]]
+    return _edge_limit(e, (y[edges[:, 1]] - y[edges[:, 0]]) - e, ratio)
+
+
+def _edge_limit(e: np.ndarray, d: np.ndarray, ratio: float) -> float:
+    """edge_limit from the edge vectors on x and their changes, (e, 3) each."""
+    ee, ed, dd = (np.einsum("ij,ij->i", u, w) for u, w in ((e, e), (e, d), (d, d)))
+    moving = dd > 1e-18 * np.maximum(ee, 1e-30)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = (-ed + np.sqrt(ed**2 + (ratio**2 - 1) * ee * dd)) / dd
+    return float(np.min(np.where(moving, s, np.inf), initial=np.inf))
 
 
 def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarray, start: float = 0.0) -> float:
@@ -74,12 +97,21 @@ def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarra
     there is none). Triangles already folded at start are left out: they stay what they are."""
     x = np.asarray(regular, np.float64)[triangles]
     d = np.asarray(caricature, np.float64)[triangles] - x
-    e1, e2 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]
-    f1, f2 = d[:, 1] - d[:, 0], d[:, 2] - d[:, 0]
-    n0 = np.cross(e1, e2)
-    a = (n0 * n0).sum(-1)
-    b = ((np.cross(e1, f2) + np.cross(f1, e2)) * n0).sum(-1)
-    c = (np.cross(f1, f2) * n0).sum(-1)
+    return _fold_limit(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], d[:, 1] - d[:, 0], d[:, 2] - d[:, 0], start)
+
+
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (m, 3) arrays (np.cross's general path costs ~3× on small rows)."""
+    return np.stack([u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1], u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2],
+                     u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]], 1)
+
+
+def _fold_limit(e1: np.ndarray, e2: np.ndarray, f1: np.ndarray, f2: np.ndarray, start: float) -> float:
+    """fold_limit from the triangles' edge vectors on x (e1, e2) and their changes (f1, f2), (f, 3)."""
+    n0 = _cross(e1, e2)
+    a = np.einsum("ij,ij->i", n0, n0)
+    b = np.einsum("ij,ij->i", _cross(e1, f2) + _cross(f1, e2), n0)
+    c = np.einsum("ij,ij->i", _cross(f1, f2), n0)
     disc = b * b - 4 * a * c
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.maximum(disc, 0.0))
@@ -90,3 +122,32 @@ def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarra
     unfolded = (a + b * start + c * start * start > 0) & (a > 0)  # degenerate inputs have no orientation
     limits = np.where(unfolded, above, np.inf)
     return float(limits.min()) if len(limits) else float("inf")
+
+
+class MeshGuard:
+    """fold_limit and edge_limit for one mesh with its difference operators built once (sparse
+    (f, n) and (e, n) matrices: a frame's check is a few sparse products, not fancy indexing).
+
+    clean_strength(x, y, s): s when x + s'(y − x) neither folds a triangle of x nor grows an edge
+    past MAX_EDGE_RATIO × its length for any s' ≤ s, else FOLD_MARGIN of the way to the first."""
+
+    def __init__(self, triangles: np.ndarray, edges: np.ndarray, n_vertices: int):
+        def difference(a: np.ndarray, b: np.ndarray) -> sp.csr_matrix:
+            rows = np.arange(len(a))
+            return sp.csr_matrix((np.r_[np.ones(len(a)), -np.ones(len(a))], (np.r_[rows, rows], np.r_[b, a])),
+                                 shape=(len(a), n_vertices))
+        t = np.asarray(triangles)
+        self._e1, self._e2 = difference(t[:, 0], t[:, 1]), difference(t[:, 0], t[:, 2])
+        self._edge = difference(edges[:, 0], edges[:, 1])
+
+    def fold_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
+        x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular
+        return _fold_limit(self._e1 @ x, self._e2 @ x, self._e1 @ d, self._e2 @ d, 0.0)
+
+    def edge_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
+        x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular
+        return _edge_limit(self._edge @ x, self._edge @ d, MAX_EDGE_RATIO)
+
+    def clean_strength(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> float:
+        limit = min(self.fold_limit(regular, caricature), self.edge_limit(regular, caricature))
+        return float(strength if limit >= strength else FOLD_MARGIN * limit)

@@ -64,7 +64,8 @@ def test_anchoring_to_the_session_neutral(tiny_trained):
     assert np.abs(anchored[1:] - free[1:]).max() > 1e-3  # the identity drift is gone
     same = Translator.create("synthetic", weights, neutral=person[0])
     np.testing.assert_array_equal(same.translate_batch(person), anchored)
-    np.testing.assert_array_equal(same.translate(person[1]), anchored[1])  # live path, first frame
+    # live path, first frame (to rounding: the anchoring's matrix product runs on 1 row, not m)
+    np.testing.assert_allclose(same.translate(person[1]), anchored[1], atol=1e-5)
     t.set_neutral(None)
     np.testing.assert_array_equal(t.translate_batch(person), free)
 

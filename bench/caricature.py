@@ -1,0 +1,205 @@
+"""Caricatures that read as this person, in every shape style (issue 16).
+
+`python -m bench.caricature [--quick]` scores the builtin pack's translation, as served (each
+person's neutral face anchors the session; magicmirror.translation.serving), for every style of
+magicmirror.translation.styles on the multiview fixture people (b0 reconstructed from their photos,
+skipped without ../shared) plus 200 generated identities (the training data's identity law, a
+stream of its own):
+- identification: each caricature's nearest regular face among all the people, by cosine of the
+  similarity-aligned deviation from the mean face; rank-1 share;
+- distinctiveness: the caricature's deviation along the person's own over the regular's, and the
+  common part (the mean change over people) over the mean change;
+- styles differ: mean vertex distance between two styles' caricatures after similarity alignment;
+- expression transfer: Θ and ΔΘ correlations on held-out generated identities × expressions (as
+  bench.translation), with both baselines at the style's exaggeration;
+- clean: folded triangles and the longest edge over its regular length at strength 2, over the
+  people's neutral faces and the expression set;
+- time: the per-frame translation for every style, and without a style (the trained mapping).
+Writes bench/results/caricature.json.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench.common import median_ms, write_result
+from bench.translation import _identity_net, ours_and_baselines
+from magicmirror.facemodel import load_builtin
+from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
+from magicmirror.translation.hierarchy import edges_from_triangles
+from magicmirror.translation.metrics import (
+    distinctiveness,
+    edge_ratio,
+    flipped,
+    identification_rank1,
+    similarity_align,
+)
+from magicmirror.translation.serving import PACKAGED, Translator
+from magicmirror.translation.styles import STYLES
+
+MULTIVIEW = Path(os.environ.get("MM_SHARED", Path(__file__).resolve().parents[2] / "shared")) / \
+    "fixtures" / "faces" / "multiview"
+SUFFIXES = (".jpg", ".jpeg", ".png")
+GENERATED_SEED = 16
+
+
+def fixture_people(model) -> dict[str, np.ndarray]:
+    """{folder: b0 (n, 3) cm} reconstructed (builtin pack, no texture) from every multiview folder
+    with at least two photos; folders the reconstruction refuses are left out with the reason."""
+    from magicmirror.avatar.build import detect_landmarks
+    from magicmirror.errors import InputError
+    from magicmirror.media.images import read_image
+    from magicmirror.perception import create_landmarker
+    from magicmirror.reconstruction.static_modeling import reconstruct
+
+    if not MULTIVIEW.is_dir():
+        print(f"no fixture people: {MULTIVIEW} is absent")
+        return {}
+    landmarker = create_landmarker(threads=1)
+    people = {}
+    for folder in sorted({p.parent for p in MULTIVIEW.rglob("*") if p.suffix.lower() in SUFFIXES}):
+        photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in SUFFIXES)[:6]
+        if len(photos) < 2:
+            continue
+        name = str(folder.relative_to(MULTIVIEW))
+        try:
+            images = [read_image(p) for p in photos]
+            landmarks, _ = detect_landmarks(images, [p.name for p in photos], landmarker)
+            people[name] = reconstruct(images, landmarks, [p.name for p in photos], model).b0
+        except InputError as exc:
+            print(f"fixture {name} left out: {exc}")
+    return people
+
+
+def generated_people(model, count: int) -> np.ndarray:
+    """(count, n, 3) neutral faces drawn as the training identities are (DataConfig's law)."""
+    c = DataConfig()
+    coeffs = identity_coefficients(count, model.identity_modes.shape[0], np.random.default_rng(GENERATED_SEED),
+                                   c.identity_wide, c.identity_max_scale)
+    return (model.neutral + np.tensordot(coeffs, model.identity_modes, axes=1)).astype(np.float32)
+
+
+def caricatures_of(translator: Translator, people: np.ndarray, strength: float) -> tuple[np.ndarray, np.ndarray]:
+    """(p, n, 3) each person's neutral face translated in its own session; and (p,) style shares."""
+    out, shares = [], []
+    for b0 in people:
+        translator.set_neutral(b0)
+        out.append(translator.translate_batch(b0[None], strength)[0])
+        shares.append(translator.style_share)
+    translator.set_neutral(None)
+    return np.stack(out), np.array(shares)
+
+
+def clean_figures(translator: Translator, people: np.ndarray, test, model, edges: np.ndarray) -> dict:
+    """Folds and edge ratios at strength 2: the people's neutral faces and the expression set."""
+    from bench.translation import translate_people
+
+    neutral = caricatures_of(translator, people, 2.0)[0]
+    expressive = translate_people(translator, test, 2.0)
+    folds = np.concatenate([flipped(people, neutral, model.triangles).ravel(),
+                            flipped(test.vertices, expressive, model.triangles).ravel()])
+    ratio = max(float(edge_ratio(people, neutral, edges).max()), float(edge_ratio(test.vertices, expressive, edges).max()))
+    return {"folded_triangles": int(folds.sum()), "folded_share": float(folds.mean()),
+            "max_edge_ratio": ratio}
+
+
+def frame_ms(translator: Translator, test, runs: int) -> float:
+    """Median ms of one translate() call (encode, G, anchor, smooth, decode, style offset, strength)."""
+    translator.set_neutral(test.vertices[0])
+    frames = iter(np.resize(np.arange(min(len(test), 12)), runs + 20))
+    return median_ms(lambda: translator.translate(test.vertices[next(frames)]), runs)
+
+
+def style_row(name: str, translator: Translator, people: np.ndarray, test, model, ident, edges,
+              runs: int) -> tuple[dict, np.ndarray]:
+    caric, shares = caricatures_of(translator, people, 1.0)
+    rows, _ = ours_and_baselines(translator, model, test, ident)
+    ours, edfm_row, land_row = rows
+    r = {"style": name, "identification_rank1": identification_rank1(people, caric, model.neutral),
+         **distinctiveness(people, caric, model.neutral),
+         "style_share_mean": float(shares.mean()), "style_share_min": float(shares.min()),
+         "angle_correlation": ours["angle_correlation"],
+         "expression_change_correlation": ours["expression_change_correlation"],
+         "baseline_edfm_expression_change_correlation": edfm_row["expression_change_correlation"],
+         "baseline_landmark_expression_change_correlation": land_row["expression_change_correlation"],
+         "exaggeration": ours["exaggeration"], "identity_within_mean": ours["identity_within_mean"],
+         "clean_at_strength_2": clean_figures(translator, people, test, model, edges),
+         "translate_ms": frame_ms(translator, test, runs)}
+    print(f"{name:10s} rank-1 {r['identification_rank1']:.3f} along {r['along_mean']:.2f} (median "
+          f"{r['along_median']:.2f}) common {r['common_share']:.2f} share kept {r['style_share_mean']:.2f} | "
+          f"Θ {r['angle_correlation']:.3f} ΔΘ {r['expression_change_correlation']:.3f} vs "
+          f"{r['baseline_edfm_expression_change_correlation']:.3f} / "
+          f"{r['baseline_landmark_expression_change_correlation']:.3f} | s=2 folds "
+          f"{r['clean_at_strength_2']['folded_triangles']} edge {r['clean_at_strength_2']['max_edge_ratio']:.2f} | "
+          f"{r['translate_ms']:.2f} ms")
+    return r, caric
+
+
+def style_distances(caricatures: dict[str, np.ndarray]) -> dict[str, float]:
+    """{"a vs b": mean over people of the mean vertex distance (cm) of a's caricature aligned onto b's}."""
+    names = list(caricatures)
+    return {f"{a} vs {b}": float(np.mean([np.linalg.norm(similarity_align(x[None], y)[0] - y, axis=1).mean()
+                                          for x, y in zip(caricatures[a], caricatures[b], strict=True)]))
+            for i, a in enumerate(names) for b in names[i + 1:]}
+
+
+def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float) -> dict[str, bool]:
+    ok = {"identification_rank1_ge_0_95": all(r["identification_rank1"] >= 0.95 for r in rows),
+          "along_own_deviation_ge_1_5": all(r["along_mean"] >= 1.5 for r in rows),
+          "common_share_le_0_5": all(r["common_share"] <= 0.5 for r in rows),
+          "styles_differ_ge_0_3_cm": min(distances.values()) >= 0.3,
+          "theta_ge_0_9": all(r["angle_correlation"] >= 0.9 for r in rows),
+          "expression_change_beats_baselines": all(
+              r["expression_change_correlation"] > max(r["baseline_edfm_expression_change_correlation"],
+                                                       r["baseline_landmark_expression_change_correlation"])
+              for r in rows),
+          "no_folds_at_strength_2": all(r["clean_at_strength_2"]["folded_triangles"] == 0 for r in rows),
+          "edges_le_3x_at_strength_2": all(r["clean_at_strength_2"]["max_edge_ratio"] <= 3.0 for r in rows),
+          "translate_le_2_ms": all(r["translate_ms"] <= 2.0 for r in rows)}
+    print("acceptance:", ok, f"(trained mapping alone {trained_ms:.2f} ms)")
+    return ok
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--quick", action="store_true", help="40 generated people, no fixtures, fewer runs")
+    args = parser.parse_args(argv)
+    model = load_builtin()
+    load = os.getloadavg()[0]
+    fixtures = {} if args.quick else fixture_people(model)
+    generated = generated_people(model, 40 if args.quick else 200)
+    people = np.concatenate([np.stack(list(fixtures.values())), generated]) if fixtures else generated
+    test = regular_test_set(model, DataConfig())
+    ident = _identity_net(PACKAGED / "builtin")
+    edges = edges_from_triangles(model.triangles)
+    runs = 100 if args.quick else 400
+    rows, caricatures = [], {}
+    t0 = time.perf_counter()
+    for name in STYLES:
+        row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people, test,
+                                           model, ident, edges, runs)
+        rows.append(row)
+    trained = Translator.create("builtin")
+    trained.shape_style = None  # the network's own caricature, for the time comparison
+    trained_ms = frame_ms(trained, test, runs)
+    distances = style_distances(caricatures)
+    print("style distances (cm):", {k: round(v, 3) for k, v in distances.items()})
+    result = {"load_average_1m_at_start": load, "people": {"fixtures": sorted(fixtures), "generated": len(generated),
+                                                           "generated_seed": GENERATED_SEED},
+              "expression_set": {"identities": int(test.identity.max() + 1), "shapes": len(test)},
+              "styles": rows, "style_distances_cm": distances, "min_style_distance_cm": min(distances.values()),
+              "trained_mapping_translate_ms": trained_ms, "seconds": time.perf_counter() - t0,
+              "acceptance": acceptance(rows, distances, trained_ms)}
+    if not args.quick:
+        print(write_result("caricature", result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

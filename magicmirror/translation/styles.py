@@ -1,0 +1,246 @@
+"""Named shape styles of the caricature (issue 16): how a person's neutral face becomes theirs.
+
+A style is a per-vertex linear operator on the person's own deviation from the mean face plus a
+small change common to everyone:
+
+    c(b) = mean + A ⊙ (b − mean) + m,    A (n, 3) per-vertex, per-axis gains; m (n, 3) cm,
+
+so what makes a face distinctive (a big nose, a wide jaw) is what grows, and two people stay as
+different as they were, only more so. The gains and the common change of `classic` follow how
+artists exaggerate, measured on 2D caricatures (magicmirror/data/caricature/artist_statistics.json,
+docs/caricature-statistics.md): the regions whose lengths spread most across caricatures (eyes,
+mouth, cheeks) get the largest gains, and the shifts caricatures share (a shorter chin, a taller
+forehead) are the common change. The other styles re-weight the same operator (axis and region
+gains) and bring their own common change (a longer or wider face, a big head with a small chin).
+
+A style costs nothing per frame: Translator computes c(b0) once per session and adds a fixed
+offset to the network's output (magicmirror.translation.serving). Shapes are (n, 3) float32
+centimetres in the model frame (docs/conventions.md).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from magicmirror.errors import InputError
+from magicmirror.translation.smoothing import MAX_EDGE_RATIO, edge_limit, fold_limit
+
+ARTIST_STATISTICS = Path(__file__).resolve().parents[1] / "data" / "caricature" / "artist_statistics.json"
+AXES = {"x": 0, "y": 1}
+DEFAULT_STYLE = "classic"
+
+
+@dataclass(frozen=True)
+class ShapeStyle:
+    """gain: the deviation's exaggeration (1: none); axis_gains (x, y, z) and region_gains
+    {region: factor} scale gain − 1; common {measure: log-ratio} are length changes given to
+    everyone (a measure as in the artist statistics: a landmark pair along an axis); common_scale
+    multiplies the artists' measured shifts (classic: 1, others 0 or less)."""
+
+    name: str
+    description: str
+    gain: float = 2.0
+    axis_gains: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    region_gains: dict[str, float] = field(default_factory=dict)
+    artist_regions: bool = False
+    common: dict[str, float] = field(default_factory=dict)
+    common_scale: float = 0.0
+
+
+STYLES: dict[str, ShapeStyle] = {s.name: s for s in (
+    ShapeStyle("classic", "the artists' style: the person's own deviation doubled, most in the regions caricatures "
+               "spread most (eyes, mouth, cheeks), with the shifts caricatures share (shorter chin, taller forehead)",
+               gain=2.0, artist_regions=True, common_scale=1.0),
+    ShapeStyle("long_face", "vertical features exaggerated most, the face drawn out lengthwise",
+               gain=2.0, axis_gains=(0.3, 2.0, 1.0),
+               common={"face_height": 0.04, "forehead_height": 0.04, "chin_length": 0.04}),
+    ShapeStyle("wide_face", "horizontal features exaggerated most, a broader, squatter face",
+               gain=2.0, axis_gains=(2.0, 0.3, 1.0),
+               common={"face_width": 0.06, "jaw_width": 0.08, "mouth_width": 0.05, "face_height": -0.04}),
+    ShapeStyle("big_head", "big head, small chin: forehead, brows and eyes exaggerated, chin and jaw shrunk",
+               gain=2.0, region_gains={"forehead": 3.0, "brows": 2.0, "eyes": 2.0, "chin": 0.1, "jaw": 0.2,
+                                       "mouth": 0.4, "cheeks": 0.4, "nose": 0.6},
+               common={"forehead_height": 0.40, "chin_length": -0.45, "jaw_width": -0.18, "eye_height": 0.18,
+                       "eye_width": 0.10}),
+)}
+
+
+def style_names() -> tuple[str, ...]:
+    return tuple(STYLES)
+
+
+def get_style(name: str) -> ShapeStyle:
+    """The named preset; InputError naming the choices otherwise."""
+    try:
+        return STYLES[name]
+    except KeyError:
+        raise InputError(f"shape style {name!r}: must be one of {', '.join(STYLES)}") from None
+
+
+@lru_cache(maxsize=1)
+def artist_statistics() -> dict:
+    """The measured facts (bench/caricature_statistics.py): per measure its region, axis, landmark
+    pairs, common log-ratio shift, spread and pair slope."""
+    return json.loads(ARTIST_STATISTICS.read_text())
+
+
+def artist_region_gains(stats: dict) -> dict[str, float]:
+    """{region: factor} from the caricatures' per-measure spread × pair slope (geometric means per
+    region, normalised to a geometric mean of 1 over regions, clipped to [0.5, 1.6])."""
+    per_region: dict[str, list[float]] = {}
+    for m in stats["statistics"]["caricatures"].values():
+        per_region.setdefault(m["region"], []).append(0.5 * np.log(max(m["spread"] * m["pair_slope"], 1e-3)))
+    logs = {r: float(np.mean(v)) for r, v in per_region.items() if r != "face"}
+    centre = float(np.mean(list(logs.values())))
+    return {r: float(np.clip(np.exp(v - centre), 0.5, 1.6)) for r, v in logs.items()}
+
+
+def style_summary(name: str) -> dict:
+    """What `magicmirror styles --json` lists for a style."""
+    s = get_style(name)
+    return {"name": s.name, "description": s.description, "gain": s.gain, "axis_gains": list(s.axis_gains),
+            "region_gains": artist_region_gains(artist_statistics()) if s.artist_regions else s.region_gains,
+            "common": common_targets(s, artist_statistics()), "default": s.name == DEFAULT_STYLE}
+
+
+def common_targets(style: ShapeStyle, stats: dict) -> dict[str, float]:
+    """{measure: log-ratio} the style's common change aims at: the artists' shifts × common_scale,
+    plus the style's own."""
+    out = {k: style.common_scale * m["common"] for k, m in stats["statistics"]["caricatures"].items()
+           if style.common_scale}
+    for k, v in style.common.items():
+        out[k] = out.get(k, 0.0) + v
+    return out
+
+
+@dataclass(frozen=True)
+class StyleOperator:
+    """c(b) = mean + gain ⊙ (b − mean) + common for one style on one mesh: mean, gain and common
+    (n, 3) float32 (gain unitless, the others cm)."""
+
+    mean: np.ndarray
+    gain: np.ndarray
+    common: np.ndarray
+
+    def __call__(self, neutral: np.ndarray) -> np.ndarray:
+        """(n, 3) cm neutral face -> (n, 3) float32 its caricature at strength 1."""
+        return (self.mean + self.gain * (np.asarray(neutral, np.float32) - self.mean) + self.common).astype(np.float32)
+
+
+def _normalised(regions: np.ndarray) -> np.ndarray:
+    """Region memberships (r, n) scaled so that they sum to at most 1 at every vertex."""
+    return regions / np.maximum(regions.sum(0, keepdims=True), 1.0)
+
+
+def vertex_gains(style: ShapeStyle, names: tuple[str, ...], regions: np.ndarray, stats: dict) -> np.ndarray:
+    """(n, 3) float32: 1 + (gain − 1) · axis gain · (1 + Σ_r w_r (k_r − 1)), w the normalised
+    memberships (r, n) of `names`, k the style's region gains (the artists' for classic)."""
+    k = artist_region_gains(stats) if style.artist_regions else style.region_gains
+    factors = np.array([k.get(r, 1.0) for r in names], np.float64)
+    per_vertex = 1.0 + (factors - 1.0) @ _normalised(regions)
+    return (1.0 + (style.gain - 1.0) * per_vertex[:, None] * np.asarray(style.axis_gains)[None]).astype(np.float32)
+
+
+def measure_lengths(landmarks: np.ndarray, measures: list[dict]) -> np.ndarray:
+    """(..., 468, 3) landmarks -> (..., k) frontal (x, y) lengths of the measures (pairs averaged)."""
+    return np.stack([np.mean([np.linalg.norm(landmarks[..., a, :2] - landmarks[..., b, :2], axis=-1)
+                              for a, b in m["landmarks"]], axis=0) for m in measures], -1)
+
+
+def _scaling_fields(mean: np.ndarray, landmarks: np.ndarray, measures: list[dict]) -> np.ndarray:
+    """(k, n, 3) displacement per unit scale of each measure: the vertices near the measure's
+    landmark pairs (a Gaussian, σ = 0.75 × the pair's length) scaled along its axis about the pair's
+    midpoint (widths) or its first landmark (heights: a chin grows away from the lip)."""
+    fields = np.zeros((len(measures), *mean.shape))
+    for i, m in enumerate(measures):
+        axis = AXES[m["axis"]]
+        for a, b in m["landmarks"]:
+            pa, pb = landmarks[a], landmarks[b]
+            mid, length = 0.5 * (pa + pb), np.linalg.norm(pa[:2] - pb[:2])
+            centre = mid if m["axis"] == "x" else pa
+            w = np.exp(-((mean - mid) ** 2).sum(1) / (2 * (0.75 * length) ** 2))
+            fields[i, :, axis] += w * (mean[:, axis] - centre[axis]) / len(m["landmarks"])
+    return fields
+
+
+def common_change(mean: np.ndarray, landmark_vertices, targets: dict[str, float], stats: dict) -> np.ndarray:
+    """(n, 3) float32 cm: the smooth displacement of the mean face whose frontal measures' log-ratios
+    are `targets`: damped Gauss-Newton (4 steps from zero) on the amounts of the scaling fields. The
+    damping matters: measures share landmarks (eye width and spacing, chin and face height), and an
+    undamped solve meets them with fields that cancel out (2 cm rms for 5 % changes).
+    landmark_vertices maps (n, 3) vertices to (468, 3) landmarks."""
+    if not targets:
+        return np.zeros_like(mean, dtype=np.float32)
+    every = stats["statistics"]["caricatures"]
+    measures = [every[k] for k in targets]
+    goal = np.array(list(targets.values()))
+    fields = _scaling_fields(mean, landmark_vertices(mean), measures)
+    base = np.log(measure_lengths(landmark_vertices(mean), measures))
+    amounts = np.zeros_like(goal)
+    for _ in range(4):
+        def realised(a: np.ndarray) -> np.ndarray:
+            return np.log(measure_lengths(landmark_vertices(mean + np.tensordot(a, fields, 1)), measures)) - base
+        now = realised(amounts)
+        jac = np.stack([(realised(amounts + 1e-4 * e) - now) / 1e-4 for e in np.eye(len(amounts))], 1)
+        normal = jac.T @ jac
+        damping = 0.05 * np.trace(normal) / len(goal) * np.eye(len(goal))
+        amounts = amounts + np.linalg.solve(normal + damping, jac.T @ (goal - now))
+    return np.tensordot(amounts, fields, 1).astype(np.float32)
+
+
+def style_operator(style: ShapeStyle, mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray,
+                   landmark_vertices, stats: dict) -> StyleOperator:
+    """The style's operator on a mesh: mean (n, 3) cm, its soft regions (r, n) (data.region_weights)."""
+    mean = np.asarray(mean, np.float64)
+    return StyleOperator(mean.astype(np.float32), vertex_gains(style, region_names, regions, stats),
+                         common_change(mean, landmark_vertices, common_targets(style, stats), stats))
+
+
+def style_arrays(mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray, landmark_vertices,
+                 stats: dict) -> dict[str, np.ndarray]:
+    """Every style's operator as arrays (what a weights folder's styles.npz holds): mean (n, 3),
+    gain_<style> and common_<style> (n, 3) float32."""
+    out = {"mean": np.asarray(mean, np.float32)}
+    for name, style in STYLES.items():
+        op = style_operator(style, mean, region_names, regions, landmark_vertices, stats)
+        out[f"gain_{name}"], out[f"common_{name}"] = op.gain, op.common
+    return out
+
+
+def model_style_arrays(model) -> dict[str, np.ndarray]:
+    """style_arrays for a FaceModel (its mean face, soft regions and landmarks)."""
+    from magicmirror.translation.data import region_weights
+
+    names, regions = region_weights(model)
+    return style_arrays(model.neutral, names, regions,
+                        lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics())
+
+
+def operators_from_arrays(arrays: dict[str, np.ndarray]) -> dict[str, StyleOperator]:
+    """{style: StyleOperator} from style_arrays' arrays (the styles a folder has, in STYLES' order)."""
+    return {name: StyleOperator(arrays["mean"], arrays[f"gain_{name}"], arrays[f"common_{name}"])
+            for name in STYLES if f"gain_{name}" in arrays}
+
+
+# The per-person style is scaled back until strength 1 neither folds a triangle nor makes an edge
+# longer than MAX_EDGE_RATIO × its length on the regular face, with this margin (strengths above 1
+# stop before either: smoothing.apply_strength).
+SAFETY = 0.95
+
+
+def safe_caricature(operator: StyleOperator, neutral: np.ndarray, triangles: np.ndarray,
+                    edges: np.ndarray) -> tuple[np.ndarray, float]:
+    """(the person's styled neutral (n, 3) float32 cm, the share t in (0, 1] of the style kept):
+    b + t (c(b) − b) with t as large as keeps strength 1 clean (no fold, no edge over 3×). Faces far
+    out in the identity space have thin lip triangles that a doubled deviation folds (measured on
+    wide generated identities: half fold before 1.1–1.3× the style)."""
+    b = np.asarray(neutral, np.float32)
+    full = operator(b)
+    limit = min(fold_limit(b, full, triangles, start=0.0), edge_limit(b, full, edges, MAX_EDGE_RATIO))
+    t = min(1.0, SAFETY * limit)
+    return (b + t * (full - b)).astype(np.float32), float(t)
