@@ -38,12 +38,14 @@ TEXTURE_PNG = "texture.png"
 @dataclass(frozen=True)
 class BuildOptions:
     """face_model: "builtin" | "ict" | a pack path, None for the default (ict when present);
-    style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels."""
+    style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels;
+    shape_style: the caricature.glb's shape style (magicmirror.translation.styles; None: classic)."""
 
     face_model: str | None = None
     style: str = "comic"
     seed: int = 0
     texture_size: int = 1024
+    shape_style: str | None = None
 
 
 def _photo_name(path: Path) -> str:
@@ -83,18 +85,18 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
 
 
 def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,
-                     cache_dir: Path) -> None:
+                     cache_dir: Path, shape_style: str | None = None) -> None:
     """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
 
-    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=) with
-    texture the TextureResult or None; the build does not depend on it."""
+    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=,
+    shape_style=) with texture the TextureResult or None; the build does not depend on it."""
     try:
         from magicmirror.translation import caricature_avatar, weights_dir_for
     except ImportError:
         return
     caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
                       progress=lambda f: report("caricature", f),
-                      weights_dir=weights_dir_for(blendshapes.face_model, cache_dir))
+                      weights_dir=weights_dir_for(blendshapes.face_model, cache_dir), shape_style=shape_style)
 
 
 def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture) -> None:
@@ -150,6 +152,10 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
     from magicmirror.settings import get_settings
 
     options = options or BuildOptions()
+    if options.shape_style is not None:
+        from magicmirror.translation.styles import get_style
+
+        get_style(options.shape_style)  # an unknown name fails before the photos are read
     report = progress or (lambda stage, fraction: None)
     t_start = time.perf_counter()
     photos = [Path(p) for p in photos]
@@ -186,9 +192,10 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         _write_meshes(tmp, result, model, texture)
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir)
+        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, options.shape_style)
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture)
+        doc["shape_style"] = options.shape_style
         write_json(tmp / AVATAR_JSON, doc)
     report("write", 1.0)
     return doc

@@ -18,6 +18,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--style", default="comic",
                        help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | none (photo texture); default comic")
     build.add_argument("--seed", type=int, default=0, help="seed for the random style")
+    build.add_argument("--shape-style", default=None,
+                       help="caricature shape style of caricature.glb (`magicmirror styles`; default classic)")
     build.add_argument("--texture-size", type=int, choices=(1024, 2048), default=1024)
     build.add_argument("--quiet", action="store_true", help="no progress on stderr")
     build.set_defaults(func=_build)
@@ -31,7 +33,7 @@ def _build(args: argparse.Namespace) -> int:
             print(f"{stage:>18s} {fraction * 100:5.1f}%", file=sys.stderr)
 
     options = BuildOptions(face_model=args.face_model, style=args.style, seed=args.seed,
-                           texture_size=args.texture_size)
+                           texture_size=args.texture_size, shape_style=args.shape_style)
     doc = build_avatar(args.photos, args.out, options, progress)
     for w in doc["warnings"]:
         print(f"warning: {w}", file=sys.stderr)

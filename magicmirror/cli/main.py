@@ -9,7 +9,7 @@ import sys
 from magicmirror.errors import MagicMirrorError
 
 # Each module defines register(subparsers) and sets `func` on its parser.
-SUBCOMMANDS = ("models", "pack", "landmarks", "avatar", "track", "translate", "train", "serve")
+SUBCOMMANDS = ("models", "pack", "landmarks", "avatar", "track", "translate", "styles", "train", "serve")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,4 +1,4 @@
-"""`magicmirror translate --avatar DIR --weights weights.json --out OUT [--strength S]`: per-frame
+"""`magicmirror translate --avatar DIR --weights weights.json --out OUT [--strength S] [--shape-style NAME]`: per-frame
 caricature vertices (OUT/caricature_frames.npz) and an animated GLB (OUT/caricature.glb)."""
 
 from __future__ import annotations
@@ -15,7 +15,10 @@ def run(args: argparse.Namespace) -> int:
     from magicmirror.facemodel.blendshapes import load_blendshapes
     from magicmirror.translation.avatar import translate_avatar_sequence
     from magicmirror.translation.serving import weights_dir_for
+    from magicmirror.translation.styles import get_style
 
+    if args.shape_style is not None:
+        get_style(args.shape_style)  # InputError naming the choices
     avatar = Path(args.avatar)
     if not avatar.is_dir():
         raise InputError(f"--avatar {avatar}: not a folder")
@@ -24,7 +27,8 @@ def run(args: argparse.Namespace) -> int:
     rig = load_blendshapes(avatar / "blendshapes.npz")
     weights_dir = Path(args.model_weights) if args.model_weights else weights_dir_for(
         rig.face_model, get_settings().cache_dir)
-    summary = translate_avatar_sequence(avatar, Path(args.weights), Path(args.out), args.strength, weights_dir)
+    summary = translate_avatar_sequence(avatar, Path(args.weights), Path(args.out), args.strength, weights_dir,
+                                        args.shape_style)
     print(json.dumps(summary))
     return 0
 
@@ -35,5 +39,6 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--weights", required=True, help="tracking's weights.json")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--strength", type=float, default=1.0, help="exaggeration in [0, 2]; 1 = trained mapping")
+    p.add_argument("--shape-style", help="caricature shape style (`magicmirror styles`; default classic)")
     p.add_argument("--model-weights", help="translation weights folder (default: shipped / cache)")
     p.set_defaults(func=run)

@@ -102,7 +102,7 @@ def load_session(r: redis.Redis, sid: str) -> SessionInfo | None:
     return SessionInfo.from_redis(sid, r.hgetall(session_key(sid)))
 
 
-CHECKPOINT = ("last_index", "dropped", "mode", "strength")
+CHECKPOINT = ("last_index", "dropped", "mode", "strength", "shape_style")
 
 
 def load_checkpoint(r: redis.Redis, sid: str) -> dict[str, float]:

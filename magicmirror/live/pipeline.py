@@ -21,6 +21,7 @@ from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
 from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
+from magicmirror.translation.styles import style_names
 
 Output = tuple[str, bytes]  # (stream name: "out" or "tracked", payload)
 
@@ -29,15 +30,36 @@ class SessionFailed(Exception):
     """Too many consecutive failures: the session ends with this reason."""
 
 
+Translate = Callable[[np.ndarray, float, str], np.ndarray]  # (regular vertices, strength, shape style)
+
+
 @dataclass
 class Controls:
+    """The session's output settings; shape_style "" is the translator's default style."""
+
     mode: int = pb.MODE_CARICATURE
     strength: float = 1.0
+    shape_style: str = ""
 
     def apply(self, control: pb.LiveControl) -> None:
         if control.mode != pb.MODE_UNSPECIFIED:
             self.mode = control.mode
         self.strength = control.strength
+        if control.shape_style:
+            self.shape_style = control.shape_style
+
+    def checkpoint(self) -> dict[str, float]:
+        """mode, strength and the style as its index in styles.style_names() (−1: default): the
+        session checkpoint holds numbers."""
+        names = style_names()
+        return {"mode": self.mode, "strength": self.strength,
+                "shape_style": float(names.index(self.shape_style)) if self.shape_style in names else -1.0}
+
+    @classmethod
+    def from_checkpoint(cls, cp: dict[str, float]) -> Controls:
+        index, names = int(cp.get("shape_style", -1)), style_names()
+        return cls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0),
+                   names[index] if 0 <= index < len(names) else "")
 
 
 @dataclass
@@ -64,13 +86,13 @@ class TrackingPipeline:
     """decode -> landmarks -> track -> [translate] -> encode, for one session.
 
     model: the avatar's BlendshapeModel; face_tracker: perception.VideoFaceTracker; tracker:
-    tracking.Tracker; translate: callable (n, 3) regular vertices, strength -> (n, 3) caricature
-    vertices with the session's smoothing, or None when a translation service does it (split)
+    tracking.Tracker; translate: callable (n, 3) regular vertices, strength, shape style -> (n, 3)
+    caricature vertices with the session's smoothing, or None when a translation service does it (split)
     or no translator exists (results then say mode REGULAR); encoding: VertexEncoding.
     """
 
     def __init__(self, model: BlendshapeModel, face_tracker, tracker,
-                 translate: Callable[[np.ndarray, float], np.ndarray] | None, encoding: int,
+                 translate: Translate | None, encoding: int,
                  split: bool = False, max_age_ms: float = 250.0, max_pixels: int = 1920 * 1920,
                  checkpoint: dict[str, float] | None = None) -> None:
         self.model, self.face_tracker, self.tracker = model, face_tracker, tracker
@@ -78,7 +100,7 @@ class TrackingPipeline:
         self.max_age_ms, self.max_pixels = max_age_ms, max_pixels
         self.state = tracker.new_state()
         cp = checkpoint or {}
-        self.controls = Controls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0))
+        self.controls = Controls.from_checkpoint(cp)
         self.drops = DropCounter(int(cp.get("last_index", 0)), int(cp.get("dropped", 0)))
         self.failures = FailureCap()
         self.results = 0
@@ -92,8 +114,7 @@ class TrackingPipeline:
 
     def checkpoint(self) -> dict[str, float]:
         """What a new owner needs to continue the session's counts and controls."""
-        return {"last_index": self.drops.last_index, "dropped": self.drops.dropped,
-                "mode": self.controls.mode, "strength": self.controls.strength}
+        return {"last_index": self.drops.last_index, "dropped": self.drops.dropped, **self.controls.checkpoint()}
 
     def handle(self, payloads: list[bytes]) -> list[Output]:
         # After a takeover the new owner re-reads entries its predecessor already handled.
@@ -128,11 +149,12 @@ class TrackingPipeline:
         mode = pb.MODE_REGULAR
         if vertices is not None and not self.split and self.translate is not None \
                 and self.controls.mode == pb.MODE_CARICATURE:
-            vertices = self.translate(vertices, self.controls.strength)
+            vertices = self.translate(vertices, self.controls.strength, self.controls.shape_style)
             mode = pb.MODE_CARICATURE
         t4 = time.perf_counter()
         result = pb.LiveResult(seq=frame.seq, capture_ts_ms=frame.capture_ts_ms, mode=mode,
-                               strength=self.controls.strength, dropped=self.drops.dropped)
+                               strength=self.controls.strength, shape_style=self.controls.shape_style,
+                               dropped=self.drops.dropped)
         encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
         steps.fill_result(result, frame_result, vertices, encoding)
         tm = result.timings
@@ -144,7 +166,8 @@ class TrackingPipeline:
         self.results += 1
         if self.split:
             tracked = pb.BusTracked(result=result, received_ts_ms=entry.received_ts_ms,
-                                    mode=self.controls.mode, strength=self.controls.strength)
+                                    mode=self.controls.mode, strength=self.controls.strength,
+                                    shape_style=self.controls.shape_style)
             return "tracked", tracked.SerializeToString()
         return "out", pb.ServerMessage(result=result).SerializeToString()
 
@@ -155,7 +178,7 @@ class TranslationPipeline:
     Keeps only the newest tracked result of each read (the older ones are counted as dropped on
     top of what tracking dropped)."""
 
-    def __init__(self, translate: Callable[[np.ndarray, float], np.ndarray], encoding: int,
+    def __init__(self, translate: Translate, encoding: int,
                  max_age_ms: float = 250.0) -> None:
         self.translate, self.encoding, self.max_age_ms = translate, encoding, max_age_ms
         self.skipped = 0
@@ -172,7 +195,7 @@ class TranslationPipeline:
         if not result.lost:
             vertices = decode_vertices(result.vertices, result.vertex_encoding)
             if tracked.mode == pb.MODE_CARICATURE:
-                vertices = self.translate(vertices, tracked.strength)
+                vertices = self.translate(vertices, tracked.strength, tracked.shape_style)
                 result.mode = pb.MODE_CARICATURE
             result.vertices = encode_vertices(vertices, self.encoding)
             result.vertex_encoding = self.encoding

@@ -13,6 +13,7 @@ import numpy as np
 from google.protobuf.message import DecodeError
 
 from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.translation.styles import style_names
 
 ErrorCode = pb.Error.Code
 
@@ -94,6 +95,9 @@ def _check_control(control: pb.LiveControl, limits: Limits) -> None:
                         f"strength {control.strength} must be within 0..{limits.max_strength}")
     if control.mode not in pb.Mode.values():
         raise WireError(ErrorCode.BAD_MESSAGE, f"unknown mode {control.mode}")
+    if control.shape_style and control.shape_style not in style_names():
+        raise WireError(ErrorCode.BAD_MESSAGE,
+                        f"shape style {control.shape_style[:40]!r} must be one of {', '.join(style_names())}")
 
 
 def encode_vertices(vertices: np.ndarray, encoding: int) -> bytes:

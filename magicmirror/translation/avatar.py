@@ -99,19 +99,21 @@ def _texture_from_folder(avatar_dir: Path):
 def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = None,
                       blendshapes: BlendshapeModel | None = None, texture=None,
                       progress: Callable[[float], None] | None = None, strength: float = 1.0,
-                      weights_dir: Path | None = None) -> Path | None:
+                      weights_dir: Path | None = None, shape_style: str | None = None) -> Path | None:
     """Write DIR/caricature.glb: the caricature of b0 with ARKit-named morph targets that are the
     translated blendshapes, textured like the regular avatar when a texture is known.
 
-    Either avatar_dir (reads blendshapes.npz, texture.png + regular.obj UVs) or the avatar build's
-    out_dir / blendshapes / texture (a TextureResult). Returns the path, or None with a warning when
-    no translation weights exist for the rig's face model (the avatar stays usable without it)."""
+    Either avatar_dir (reads blendshapes.npz, texture.png + regular.obj UVs; writes there unless
+    out_dir is given) or the avatar build's out_dir / blendshapes / texture (a TextureResult); shape_style: a styles.STYLES name (None: the
+    default). Returns the path, or None with a warning when no translation weights exist for the
+    rig's face model (the avatar stays usable without it)."""
     from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_glb
 
     folder = Path(out_dir if out_dir is not None else avatar_dir)
-    rig = blendshapes if blendshapes is not None else load_blendshapes(folder / "blendshapes.npz")
+    source = Path(avatar_dir) if avatar_dir is not None else folder  # where the rig and texture are read
+    rig = blendshapes if blendshapes is not None else load_blendshapes(source / "blendshapes.npz")
     try:
-        translator = Translator.create(rig.face_model, weights_dir)
+        translator = Translator.create(rig.face_model, weights_dir, shape_style=shape_style)
     except InputError as exc:
         warnings.warn(f"no caricature.glb: {exc}", stacklevel=2)
         return None
@@ -119,7 +121,7 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
     if progress:
         progress(0.8)
     tex = ((texture.texture, texture.uv, texture.triangle_uv) if texture is not None
-           else _texture_from_folder(folder))
+           else _texture_from_folder(source))
     if tex is not None:
         vertex_of, uv, tris = split_uv_seams(rig.triangles, tex[1], tex[2])
         mesh = FaceMesh(b0[vertex_of], tris, deltas[:, vertex_of], rig.names, uv=uv, texture=tex[0],
@@ -134,7 +136,7 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
 
 
 def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Path, strength: float = 1.0,
-                              weights_dir: Path | None = None) -> dict:
+                              weights_dir: Path | None = None, shape_style: str | None = None) -> dict:
     """`magicmirror translate`: OUT/caricature_frames.npz (vertices (F, n, 3) cm) and an animated,
     textured (when the avatar is) OUT/caricature.glb. Returns a summary."""
     from magicmirror.formats.glb_animation import write_animated_glb
@@ -142,7 +144,7 @@ def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Pat
     avatar_dir, out_dir = Path(avatar_dir), Path(out_dir)
     rig = load_blendshapes(avatar_dir / "blendshapes.npz")
     weights, fps = read_weights_json(weights_json, rig.names)
-    translator = Translator.create(rig.face_model, weights_dir, strength=strength)
+    translator = Translator.create(rig.face_model, weights_dir, strength=strength, shape_style=shape_style)
     frames = translate_weights(translator, rig, weights, strength)
     out_dir.mkdir(parents=True, exist_ok=True)
     tmp = out_dir / (CARICATURE_FRAMES + ".part.npz")
@@ -152,4 +154,5 @@ def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Pat
     extra = {} if tex is None else {"texture": tex[0], "uv": tex[1], "triangle_uv": tex[2]}
     write_animated_glb(out_dir / CARICATURE_ANIMATED_GLB, frames, rig.triangles, fps, **extra)
     return {"frames": int(len(frames)), "fps": fps, "n_vertices": int(frames.shape[1]),
+            "shape_style": translator.shape_style,
             "textured": tex is not None, "out": str(out_dir)}

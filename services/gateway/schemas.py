@@ -95,6 +95,10 @@ class TakeIn(BaseModel):
     rig: Literal["caricature", "regular"] = Field(
         "caricature", description="which of the avatar's GLBs plays the take (caricature.glb falls "
                                   "back to regular.glb when the avatar has none)")
+    shape_style: str | None = Field(
+        None, pattern=r"^[a-z_]{1,40}$",
+        description="caricature shape style (`magicmirror styles`: classic, long_face, ...): the avatar's rig is "
+                    "translated again in it; omitted: caricature.glb as the avatar was built")
     strength: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
         1.0, description="caricature exaggeration, as the live slider's: regular + strength × "
                          "(caricature − regular) for the rig's shape and targets; 1 is caricature.glb")

@@ -66,8 +66,9 @@ class LandmarkerPool:
 
 
 def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
-    """A per-session callable (n, 3) regular vertices, strength -> caricature vertices, or None
-    where no trained translator is available (results then say mode REGULAR)."""
+    """A per-session callable (n, 3) regular vertices, strength, shape style ("": the default) ->
+    caricature vertices, or None where no trained translator is available (results then say mode
+    REGULAR). A style change takes effect on the next frame (the translator recomputes its offset)."""
     try:
         from magicmirror.translation import Translator
         from magicmirror.translation.serving import weights_dir_for
@@ -83,7 +84,19 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
         log.warning("translator for %s expects %d vertices, the avatar has %d; serving regular meshes",
                     model.face_model, translator.n_vertices, model.b0.shape[0])
         return None
-    return translator.translate
+    default, refused = translator.shape_style, set()
+
+    def translate(vertices: np.ndarray, strength: float, shape_style: str = "") -> np.ndarray:
+        wanted = shape_style or default
+        if wanted is not None and wanted != translator.shape_style and wanted not in refused:
+            try:
+                translator.set_shape_style(wanted)
+            except MagicMirrorError as exc:  # weights without styles.npz: keep the current caricature
+                refused.add(wanted)
+                log.warning("shape style %s refused: %s", wanted, exc)
+        return translator.translate(vertices, strength)
+
+    return translate
 
 
 def warm_up(landmarker) -> None:

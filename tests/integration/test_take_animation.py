@@ -12,6 +12,7 @@ import httpx
 import numpy as np
 import pytest
 
+from magicmirror.facemodel.blendshapes import save_blendshapes
 from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
@@ -33,6 +34,7 @@ def gateway_and_avatar(stack_factory, tmp_path):
     write_glb(staging / "regular.glb", FaceMesh(rig.b0, rig.triangles, rig.deltas, rig.names), "regular")
     wide = rig.b0 * np.array([1.3, 1.0, 1.0], np.float32)
     write_glb(staging / "caricature.glb", FaceMesh(wide, rig.triangles, rig.deltas * 1.5, rig.names), "caricature")
+    save_blendshapes(rig, staging / "blendshapes.npz")  # what a take in another shape style is translated from
     avatar.assets = sorted(p.name for p in staging.iterdir())
     stack.storage.publish_folder(staging, f"avatars/{avatar.avatar_id}")
     AvatarStore(stack.r).create(avatar)
@@ -95,6 +97,21 @@ def test_a_tracked_take_becomes_a_valid_animated_glb_of_the_rig(gateway_and_avat
             path.write_bytes(body)
             report = validate_gltf(path)
             assert report["issues"]["numErrors"] == 0, (name, report["issues"]["messages"])
+
+
+def test_a_take_in_another_shape_style_is_played_on_a_rig_translated_in_it(gateway_and_avatar):
+    stack, avatar, rig = gateway_and_avatar
+    one = {"names": ["jawOpen"], "frames": [{"weights": [0.5]}]}
+    meshes = {}
+    for style in ("long_face", "wide_face"):
+        reply = post(stack, avatar.avatar_id, {**one, "shape_style": style})
+        assert reply.status_code == 200 and reply.headers["x-mm-rig"] == f"caricature.glb in {style}", reply.text
+        d, b = parse_glb(reply.content)
+        meshes[style] = read_accessor(d, b, d["meshes"][0]["primitives"][0]["attributes"]["POSITION"])
+    height = {k: np.ptp(v[:, 1]) / np.ptp(v[:, 0]) for k, v in meshes.items()}
+    assert height["long_face"] > height["wide_face"]  # the styles' own shapes, not the stored rig
+    reply = post(stack, avatar.avatar_id, {**one, "shape_style": "cubist"})
+    assert reply.status_code == 422 and "shape_style" in reply.json()["detail"]
 
 
 def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):

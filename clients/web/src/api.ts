@@ -126,13 +126,14 @@ export class Api {
     });
   }
 
-  /** A recorded take (weights JSON) played on the avatar's rig (caricature at `strength`, or the
-   * regular face): the animated GLB. */
-  async takeAnimation(avatarId: string, take: object, rig: "caricature" | "regular", strength = 1): Promise<Blob> {
+  /** A recorded take (weights JSON) played on the avatar's rig (caricature at `strength`, in
+   * `shapeStyle` when one is given, or the regular face): the animated GLB. */
+  async takeAnimation(avatarId: string, take: object, rig: "caricature" | "regular", strength = 1,
+    shapeStyle = ""): Promise<Blob> {
     const res = await this.request(`/v1/avatars/${encodeURIComponent(avatarId)}/animation`, {
       method: "POST",
       headers: { "Content-Type": "application/json" },
-      body: JSON.stringify({ ...take, rig, strength }),
+      body: JSON.stringify({ ...take, rig, strength, ...(shapeStyle ? { shape_style: shapeStyle } : {}) }),
     });
     return res.blob();
   }

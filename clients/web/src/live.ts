@@ -50,9 +50,9 @@ export class LiveSession {
     this.ws = null;
   }
 
-  control(strength: number, caricature: boolean) {
+  control(strength: number, caricature: boolean, shapeStyle = "") {
     if (this.ws?.readyState === WebSocket.OPEN) {
-      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR));
+      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR, shapeStyle));
     }
   }
 

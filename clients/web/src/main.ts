@@ -208,6 +208,8 @@ let liveAvatar = "";
 let names: string[] = [];
 const strength = $<HTMLInputElement>("strength");
 const caricature = $<HTMLInputElement>("mode-caricature");
+const shapeStyle = $<HTMLSelectElement>("shape-style");
+const sendControl = () => live?.control(Number(strength.value), caricature.checked, shapeStyle.value);
 
 $<HTMLButtonElement>("live-start").onclick = async () => {
   const id = $<HTMLSelectElement>("live-avatar").value;
@@ -228,7 +230,7 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
   }
   liveAvatar = id;
   live = new LiveSession(api.liveUrl(id, location), webcam, {
-    onStart: (n) => { names = n; say("Live."); live?.control(Number(strength.value), caricature.checked); },
+    onStart: (n) => { names = n; say("Live."); sendControl(); },
     onResult: (r, verts) => {
       if (!r.lost) viewer?.update(verts, r.rotation);
       recorder.add(r);
@@ -260,9 +262,10 @@ function stopLive() {
 $<HTMLButtonElement>("live-stop").onclick = stopLive;
 strength.oninput = () => {
   $<HTMLOutputElement>("strength-value").value = Number(strength.value).toFixed(2);
-  live?.control(Number(strength.value), caricature.checked);
+  sendControl();
 };
-caricature.onchange = () => live?.control(Number(strength.value), caricature.checked);
+caricature.onchange = sendControl;
+shapeStyle.onchange = sendControl;
 
 $<HTMLButtonElement>("record").onclick = () => {
   const btn = $<HTMLButtonElement>("record");
@@ -273,15 +276,17 @@ $<HTMLButtonElement>("record").onclick = () => {
   }
   const take = recorder.end(names);
   btn.textContent = "Record take";
-  // The take plays on the rig the live view showed at its end: caricature or regular, the slider's strength.
+  // The take plays on the rig the live view showed at its end: caricature or regular, the slider's
+  // strength, the selected shape style.
   const avatarId = liveAvatar, rig = caricature.checked ? "caricature" : "regular", level = Number(strength.value);
+  const style = shapeStyle.value;
   const glb = document.createElement("button");
   glb.id = "take-glb";
   glb.textContent = `take animation (${take.frames.length} frames, GLB)`;
   glb.onclick = async () => {
     glb.disabled = true;
     try {
-      saveBlob(await api.takeAnimation(avatarId, take, rig, level), "take.glb");
+      saveBlob(await api.takeAnimation(avatarId, take, rig, level, style), "take.glb");
     } catch (e) {
       say(`Could not make the take's GLB: ${explain(e)}`, true);
     } finally {

@@ -35,8 +35,9 @@ export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, w
   ).finish();
 }
 
-export function encodeControl(strength: number, mode: number) {
-  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode } })).finish();
+/** A live control; shapeStyle "" keeps the session's caricature shape style. */
+export function encodeControl(strength: number, mode: number, shapeStyle = "") {
+  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode, shape_style: shapeStyle } })).finish();
 }
 
 export function decodeServer(data: ArrayBuffer): ServerEnvelope {

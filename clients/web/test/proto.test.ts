@@ -13,6 +13,8 @@ describe("live wire format", () => {
     const msg = ClientMessage.decode(encodeControl(1.5, 2)) as unknown as { control: { strength: number; mode: number } };
     expect(msg.control.strength).toBeCloseTo(1.5);
     expect(msg.control.mode).toBe(2);
+    const styled = ClientMessage.decode(encodeControl(1, 2, "big_head")) as unknown as { control: { shape_style: string } };
+    expect(styled.control.shape_style).toBe("big_head");
   });
   it("decodes float32 and float16 vertices", () => {
     const f = new Float32Array([1.5, -2.25, 3]);

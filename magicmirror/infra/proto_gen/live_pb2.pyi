@@ -42,12 +42,14 @@ class LiveFrame(_message.Message):
     def __init__(self, session_id: _Optional[str] = ..., seq: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., image: _Optional[bytes] = ..., width: _Optional[int] = ..., height: _Optional[int] = ...) -> None: ...
 
 class LiveControl(_message.Message):
-    __slots__ = ("strength", "mode")
+    __slots__ = ("strength", "mode", "shape_style")
     STRENGTH_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
+    SHAPE_STYLE_FIELD_NUMBER: _ClassVar[int]
     strength: float
     mode: Mode
-    def __init__(self, strength: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ...) -> None: ...
+    shape_style: str
+    def __init__(self, strength: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ..., shape_style: _Optional[str] = ...) -> None: ...
 
 class ClientMessage(_message.Message):
     __slots__ = ("frame", "control")
@@ -74,7 +76,7 @@ class Timings(_message.Message):
     def __init__(self, decode_ms: _Optional[float] = ..., track_ms: _Optional[float] = ..., translate_ms: _Optional[float] = ..., total_ms: _Optional[float] = ..., queue_ms: _Optional[float] = ..., landmarks_ms: _Optional[float] = ...) -> None: ...
 
 class LiveResult(_message.Message):
-    __slots__ = ("seq", "lost", "rotation", "translation", "weights", "vertices", "vertex_encoding", "timings", "dropped", "capture_ts_ms", "mode", "strength")
+    __slots__ = ("seq", "lost", "rotation", "translation", "weights", "vertices", "vertex_encoding", "timings", "dropped", "capture_ts_ms", "mode", "strength", "shape_style")
     SEQ_FIELD_NUMBER: _ClassVar[int]
     LOST_FIELD_NUMBER: _ClassVar[int]
     ROTATION_FIELD_NUMBER: _ClassVar[int]
@@ -87,6 +89,7 @@ class LiveResult(_message.Message):
     CAPTURE_TS_MS_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
     STRENGTH_FIELD_NUMBER: _ClassVar[int]
+    SHAPE_STYLE_FIELD_NUMBER: _ClassVar[int]
     seq: int
     lost: bool
     rotation: _containers.RepeatedScalarFieldContainer[float]
@@ -99,7 +102,8 @@ class LiveResult(_message.Message):
     capture_ts_ms: int
     mode: Mode
     strength: float
-    def __init__(self, seq: _Optional[int] = ..., lost: _Optional[bool] = ..., rotation: _Optional[_Iterable[float]] = ..., translation: _Optional[_Iterable[float]] = ..., weights: _Optional[_Iterable[float]] = ..., vertices: _Optional[bytes] = ..., vertex_encoding: _Optional[_Union[VertexEncoding, str]] = ..., timings: _Optional[_Union[Timings, _Mapping]] = ..., dropped: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ...) -> None: ...
+    shape_style: str
+    def __init__(self, seq: _Optional[int] = ..., lost: _Optional[bool] = ..., rotation: _Optional[_Iterable[float]] = ..., translation: _Optional[_Iterable[float]] = ..., weights: _Optional[_Iterable[float]] = ..., vertices: _Optional[bytes] = ..., vertex_encoding: _Optional[_Union[VertexEncoding, str]] = ..., timings: _Optional[_Union[Timings, _Mapping]] = ..., dropped: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ..., shape_style: _Optional[str] = ...) -> None: ...
 
 class SessionStart(_message.Message):
     __slots__ = ("session_id", "avatar_id", "blendshape_names", "n_vertices", "vertex_encoding", "max_message_bytes", "max_width", "max_height")
@@ -186,13 +190,15 @@ class BusInput(_message.Message):
     def __init__(self, index: _Optional[int] = ..., received_ts_ms: _Optional[float] = ..., message: _Optional[_Union[ClientMessage, _Mapping]] = ...) -> None: ...
 
 class BusTracked(_message.Message):
-    __slots__ = ("result", "received_ts_ms", "mode", "strength")
+    __slots__ = ("result", "received_ts_ms", "mode", "strength", "shape_style")
     RESULT_FIELD_NUMBER: _ClassVar[int]
     RECEIVED_TS_MS_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
     STRENGTH_FIELD_NUMBER: _ClassVar[int]
+    SHAPE_STYLE_FIELD_NUMBER: _ClassVar[int]
     result: LiveResult
     received_ts_ms: float
     mode: Mode
     strength: float
-    def __init__(self, result: _Optional[_Union[LiveResult, _Mapping]] = ..., received_ts_ms: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ...) -> None: ...
+    shape_style: str
+    def __init__(self, result: _Optional[_Union[LiveResult, _Mapping]] = ..., received_ts_ms: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ..., shape_style: _Optional[str] = ...) -> None: ...

@@ -4,6 +4,9 @@ targets keep their ARKit names."""
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 from fastapi import APIRouter
 from fastapi.concurrency import run_in_threadpool
@@ -73,21 +76,52 @@ def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
     return None if path is None else path.read_bytes()
 
 
-def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float) -> tuple[str, bytes]:
-    """(the GLB's name, the rig GLB the take plays on): caricature.glb (at `strength`, blended with
-    regular.glb), else regular.glb."""
+def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) -> bytes | None:
+    """The avatar's caricature.glb translated again in `shape_style` (None when the avatar has no
+    rig); Unprocessable for an unknown style, Conflict without translation weights."""
+    from magicmirror.errors import InputError
+    from magicmirror.settings import get_settings
+    from magicmirror.translation.avatar import caricature_avatar
+    from magicmirror.translation.serving import weights_dir_for
+    from magicmirror.translation.styles import get_style
+
+    try:
+        get_style(shape_style)
+    except InputError as exc:
+        raise Unprocessable(f"shape_style: {exc}") from None
+    rig = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/blendshapes.npz")
+    if rig is None:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            path = caricature_avatar(avatar_dir=rig.parent, out_dir=Path(tmp), shape_style=shape_style,
+                                     weights_dir=weights_dir_for(avatar.face_model, get_settings().cache_dir))
+        except InputError as exc:
+            raise Conflict(f"avatar {avatar.avatar_id}: {exc}") from None
+        if path is None:
+            raise Conflict(f"avatar {avatar.avatar_id}: no translation weights for face model {avatar.face_model}")
+        return path.read_bytes()
+
+
+def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float,
+            shape_style: str | None = None) -> tuple[str, bytes]:
+    """(the GLB's name, the rig GLB the take plays on): caricature.glb (in `shape_style` when given,
+    at `strength`, blended with regular.glb), else regular.glb."""
     for name in GLB[rig]:
-        glb = _asset(services, avatar, name)
+        glb = (styled_caricature_glb(services, avatar, shape_style) if name == "caricature.glb" and shape_style
+               else _asset(services, avatar, name))
         if glb is None:
             continue
-        if name != "caricature.glb" or strength == 1.0:
+        if name == "caricature.glb" and shape_style:
+            name = f"caricature.glb in {shape_style}"
+        if not name.startswith("caricature.glb") or strength == 1.0:
             return name, glb
         regular = _asset(services, avatar, "regular.glb")
         if regular is None:
             raise Conflict(f"avatar {avatar.avatar_id} has no regular.glb: strength {strength} needs it "
                            "(send strength 1 for caricature.glb as it is)")
         try:
-            return f"caricature.glb at strength {strength:g}", blend_rig_glbs(regular, glb, strength)
+            return f"{name} at strength {strength:g}", blend_rig_glbs(regular, glb, strength)
         except ValueError as exc:
             raise Conflict(f"avatar {avatar.avatar_id}: {exc}; send strength 1") from None
     raise Conflict(f"avatar {avatar.avatar_id} has no {' or '.join(GLB[rig])} to play the take on")
@@ -99,7 +133,8 @@ def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float) -> tu
     summary="A recorded take (weights JSON) as an animated GLB of the avatar",
     description="The body is the take's weights JSON (the format `magicmirror track --out` writes; "
                 "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
-                "(or regular.glb, `rig`; `strength` blends the two like the live slider) with one LINEAR "
+                "(or regular.glb, `rig`; `strength` blends the two like the live slider; `shape_style` "
+                "translates the rig again in another caricature shape style) with one LINEAR "
                 f"animation of its ARKit-named morph weights and of the head's rotation. At most {MAX_TAKE_FRAMES} frames and "
                 f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.")
 async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, tenant: TenantDep) -> Response:
@@ -113,7 +148,7 @@ async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, te
 
     def build() -> tuple[str, bytes]:
         times, weights, rotations = take_arrays(take)
-        name, glb = rig_glb(services, avatar, take.rig, take.strength)
+        name, glb = rig_glb(services, avatar, take.rig, take.strength, take.shape_style)
         try:
             return name, animate_rig_glb(glb, times, weights, take.names, rotations)
         except ValueError as exc:

@@ -48,6 +48,13 @@ def face_models() -> list[str]:
     return ["builtin"] + (["ict"] if ict_pack_path().is_file() or ict_source_path().is_file() else [])
 
 
+def _check_shape_style(shape_style: str) -> None:
+    from magicmirror.translation.styles import style_names as shape_style_names
+
+    if shape_style and shape_style not in shape_style_names():
+        raise Unprocessable(f"shape_style: {shape_style[:40]!r} is not one of {', '.join(shape_style_names())}")
+
+
 def _check_options(style: str, face_model: str, texture_size: int) -> None:
     if not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style) or style not in style_names():
         raise Unprocessable(f"style: {style[:40]!r} is not one of {', '.join(style_names())}")
@@ -107,13 +114,16 @@ async def create_avatar(
     seed: Annotated[int | None, Form(ge=0, le=2**31 - 1)] = None,
     face_model: Annotated[str, Form()] = "builtin",
     texture_size: Annotated[int, Form()] = 1024,
+    shape_style: Annotated[str, Form(description="caricature shape style of caricature.glb (`magicmirror "
+                                                 "styles`); empty: classic")] = "",
 ) -> AvatarCreated:
     _check_options(style, face_model, texture_size)
+    _check_shape_style(shape_style)
     validated = await run_in_threadpool(_validated_photos, services, photos)
     style_image = await run_in_threadpool(_validated_reference, services, style, reference)
     created = await run_in_threadpool(_enqueue_build, services, tenant, validated, style_image,
                                       {"style": style, "seed": seed, "face_model": face_model,
-                                       "texture_size": texture_size})
+                                       "texture_size": texture_size, "shape_style": shape_style or None})
     request.app.state.metrics.jobs_created.labels("avatar.build").inc()
     return created
 

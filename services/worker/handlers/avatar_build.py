@@ -58,7 +58,8 @@ class AvatarBuildHandler(Handler):
             style = f"reference:{reference}"
         options = BuildOptions(face_model=job.args.get("face_model") or None, style=style,
                                seed=int(job.args.get("seed") or 0),
-                               texture_size=int(job.args.get("texture_size") or 1024))
+                               texture_size=int(job.args.get("texture_size") or 1024),
+                               shape_style=job.args.get("shape_style") or None)
         out = ctx.staging() / "avatar"
         ctx.progress("landmarks", 0.0)
         reported = [0.0]

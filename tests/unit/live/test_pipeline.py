@@ -54,7 +54,8 @@ def test_newest_frame_is_tracked_and_older_ones_counted(pipeline_parts, astronau
     v = decode_vertices(result.vertices, result.vertex_encoding)
     model = pipeline_parts[0]
     assert np.allclose(v, model.evaluate(np.array(result.weights, np.float32)), atol=1e-4)
-    assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5}
+    assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5,
+                              "shape_style": -1.0}
 
 
 def test_stale_frames_are_dropped_not_processed(pipeline_parts, astronaut):
@@ -94,7 +95,10 @@ def test_failure_cap_ends_after_the_limit():
 def test_translation_pipeline_keeps_newest_and_reencodes():
     from magicmirror.live.pipeline import TranslationPipeline
 
-    def widen(v: np.ndarray, strength: float) -> np.ndarray:  # a known map, to check the plumbing
+    styles = []
+
+    def widen(v: np.ndarray, strength: float, shape_style: str) -> np.ndarray:  # a known map, to check the plumbing
+        styles.append(shape_style)
         return v * np.float32(1 + strength)
 
     regular = np.arange(12, dtype=np.float32).reshape(4, 3)
@@ -103,7 +107,7 @@ def test_translation_pipeline_keeps_newest_and_reencodes():
         result = pb.LiveResult(seq=seq, vertices=regular.astype("<f4").tobytes(),
                                vertex_encoding=pb.VERTEX_FLOAT32, dropped=2)
         return pb.BusTracked(result=result, received_ts_ms=time.time() * 1000 - age_ms, mode=mode,
-                             strength=0.5).SerializeToString()
+                             strength=0.5, shape_style="wide_face").SerializeToString()
 
     p = TranslationPipeline(widen, pb.VERTEX_FLOAT16)
     (stream_name, payload), = p.handle([tracked(1, pb.MODE_CARICATURE), tracked(2, pb.MODE_CARICATURE)])
@@ -111,7 +115,20 @@ def test_translation_pipeline_keeps_newest_and_reencodes():
     assert stream_name == "out" and result.seq == 2 and result.mode == pb.MODE_CARICATURE
     assert result.dropped == 3  # tracking's 2 plus the one translation skipped
     assert np.allclose(decode_vertices(result.vertices, result.vertex_encoding), regular * 1.5, atol=1e-2)
+    assert styles == ["wide_face"]
     regular_out = pb.ServerMessage.FromString(p.handle([tracked(3, pb.MODE_REGULAR)])[0][1]).result
     assert regular_out.mode != pb.MODE_CARICATURE
     assert np.allclose(decode_vertices(regular_out.vertices, regular_out.vertex_encoding), regular, atol=1e-2)
     assert p.handle([tracked(4, pb.MODE_CARICATURE, age_ms=1000)]) == []
+
+
+def test_shape_style_control_and_checkpoint():
+    from magicmirror.live.pipeline import Controls
+
+    c = Controls()
+    c.apply(pb.LiveControl(strength=1.5, shape_style="long_face"))
+    assert (c.shape_style, c.strength) == ("long_face", 1.5)
+    c.apply(pb.LiveControl(strength=1.0))  # "" keeps the style
+    assert c.shape_style == "long_face"
+    assert Controls.from_checkpoint(c.checkpoint()) == c  # a new owner continues in the same style
+    assert Controls.from_checkpoint({"strength": 1.0}).shape_style == ""

@@ -86,6 +86,13 @@ def test_unknown_mode_is_refused():
     assert code_of(data) == pb.Error.BAD_MESSAGE
 
 
+def test_shape_style_must_be_a_known_name():
+    bad = pb.ClientMessage(control=pb.LiveControl(strength=1.0, shape_style="cubist")).SerializeToString()
+    assert code_of(bad) == pb.Error.BAD_MESSAGE
+    good = pb.ClientMessage(control=pb.LiveControl(strength=1.0, shape_style="big_head")).SerializeToString()
+    assert parse_client_message(good, LIMITS).control.shape_style == "big_head"
+
+
 def test_vertex_encodings_sizes_and_errors():
     rng = np.random.default_rng(0)
     v = (rng.normal(size=(468, 3)) * 6).astype(np.float32)  # a face-sized cloud, cm

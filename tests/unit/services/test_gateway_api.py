@@ -37,7 +37,8 @@ def _leftovers(client) -> tuple[list[str], list[str]]:
 
 
 def test_create_avatar_enqueues_a_build_job_the_tenant_can_see(client, photos):
-    reply = client.post("/v1/avatars", files=photos, data={"style": "comic", "seed": "7"}, headers=auth())
+    reply = client.post("/v1/avatars", files=photos, data={"style": "comic", "seed": "7", "shape_style": "big_head"},
+                        headers=auth())
     assert reply.status_code == 202, reply.text
     assert 'mm_jobs_created_total{kind="avatar.build"} 1.0' in client.get("/metrics").text
     ids = reply.json()
@@ -51,6 +52,7 @@ def test_create_avatar_enqueues_a_build_job_the_tenant_can_see(client, photos):
     assert [s.rsplit("/", 1)[1] for s in stored] == ["photo_00.png", "photo_01.jpg"]
     queue = client.app.state.services.queue
     assert queue.depth()["lag"] == 1 and queue.jobs.get(ids["job_id"]).args["seed"] == 7
+    assert queue.jobs.get(ids["job_id"]).args["shape_style"] == "big_head"
 
 
 def test_other_tenants_ids_are_404_and_no_key_is_401(client, photos):
@@ -100,6 +102,7 @@ def test_photo_counts_and_options_are_checked(client, photos):
     _reject(client, photos, 422, ["texture_size"], texture_size="999")
     _reject(client, photos, 422, ["style"], style="../../etc")
     _reject(client, photos, 422, ["seed"], seed="-4")
+    _reject(client, photos, 422, ["shape_style", "classic"], shape_style="cubist")
 
 
 def test_byte_limits_per_photo_and_per_request(make_client, photos):
