@@ -21,6 +21,7 @@ Writes bench/results/caricature.json.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.common import median_ms, write_result
+from bench.common import RESULTS_DIR, median_ms, write_result
 from bench.translation import _identity_net, ours_and_baselines
 from magicmirror.facemodel import load_builtin
 from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
@@ -97,16 +98,18 @@ def caricatures_of(translator: Translator, people: np.ndarray, strength: float) 
 
 
 def clean_figures(translator: Translator, people: np.ndarray, test, model, edges: np.ndarray) -> dict:
-    """Folds and edge ratios at strength 2: the people's neutral faces and the expression set."""
+    """Folds and edge ratios at strength 2 over the people's neutral faces and the expression set,
+    and the neutral faces' exaggeration along their own deviation there (what the slider reaches)."""
     from bench.translation import translate_people
 
     neutral = caricatures_of(translator, people, 2.0)[0]
     expressive = translate_people(translator, test, 2.0)
+    along = distinctiveness(people, neutral, model.neutral)["along_mean"]
     folds = np.concatenate([flipped(people, neutral, model.triangles).ravel(),
                             flipped(test.vertices, expressive, model.triangles).ravel()])
     ratio = max(float(edge_ratio(people, neutral, edges).max()), float(edge_ratio(test.vertices, expressive, edges).max()))
     return {"folded_triangles": int(folds.sum()), "folded_share": float(folds.mean()),
-            "max_edge_ratio": ratio}
+            "max_edge_ratio": ratio, "along_mean": along}
 
 
 def frame_ms(translator: Translator, test, runs: int) -> float:
@@ -116,8 +119,8 @@ def frame_ms(translator: Translator, test, runs: int) -> float:
     return median_ms(lambda: translator.translate(test.vertices[next(frames)]), runs)
 
 
-def style_row(name: str, translator: Translator, people: np.ndarray, test, model, ident, edges,
-              runs: int) -> tuple[dict, np.ndarray]:
+def style_row(name: str, translator: Translator, people: np.ndarray, test, model, ident,
+              edges) -> tuple[dict, np.ndarray]:
     caric, shares = caricatures_of(translator, people, 1.0)
     rows, _ = ours_and_baselines(translator, model, test, ident)
     ours, edfm_row, land_row = rows
@@ -129,15 +132,14 @@ def style_row(name: str, translator: Translator, people: np.ndarray, test, model
          "baseline_edfm_expression_change_correlation": edfm_row["expression_change_correlation"],
          "baseline_landmark_expression_change_correlation": land_row["expression_change_correlation"],
          "exaggeration": ours["exaggeration"], "identity_within_mean": ours["identity_within_mean"],
-         "clean_at_strength_2": clean_figures(translator, people, test, model, edges),
-         "translate_ms": frame_ms(translator, test, runs)}
+         "clean_at_strength_2": clean_figures(translator, people, test, model, edges)}
     print(f"{name:10s} rank-1 {r['identification_rank1']:.3f} along {r['along_mean']:.2f} (median "
           f"{r['along_median']:.2f}) common {r['common_share']:.2f} share kept {r['style_share_mean']:.2f} | "
           f"Θ {r['angle_correlation']:.3f} ΔΘ {r['expression_change_correlation']:.3f} vs "
           f"{r['baseline_edfm_expression_change_correlation']:.3f} / "
           f"{r['baseline_landmark_expression_change_correlation']:.3f} | s=2 folds "
-          f"{r['clean_at_strength_2']['folded_triangles']} edge {r['clean_at_strength_2']['max_edge_ratio']:.2f} | "
-          f"{r['translate_ms']:.2f} ms")
+          f"{r['clean_at_strength_2']['folded_triangles']} edge {r['clean_at_strength_2']['max_edge_ratio']:.2f} "
+          f"along {r['clean_at_strength_2']['along_mean']:.2f}")
     return r, caric
 
 
@@ -166,12 +168,45 @@ def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float)
     return ok
 
 
+def timings(model, runs: int) -> tuple[dict[str, float], float]:
+    """({style: ms per frame}, the trained mapping's ms), interleaved so the load hits all alike."""
+    test = regular_test_set(model, DataConfig())
+    translators = {name: Translator.create("builtin", shape_style=name) for name in STYLES}
+    trained = Translator.create("builtin")
+    trained.shape_style = None  # the network's own caricature, for the time comparison
+    rounds = {name: [] for name in [*STYLES, ""]}
+    for _ in range(5):
+        for name, t in [*translators.items(), ("", trained)]:
+            rounds[name].append(frame_ms(t, test, runs // 5))
+    med = {name: float(np.median(v)) for name, v in rounds.items()}
+    return {name: med[name] for name in STYLES}, med[""]
+
+
+def retime(model, load: float) -> int:
+    path = RESULTS_DIR / "caricature.json"
+    result = json.loads(path.read_text())
+    per_style, trained_ms = timings(model, 1000)
+    for row in result["styles"]:
+        row["translate_ms"] = per_style[row["style"]]
+    result["trained_mapping_translate_ms"], result["load_average_1m_at_timing"] = trained_ms, load
+    result["acceptance"]["translate_le_2_ms"] = all(v <= 2.0 for v in per_style.values())
+    print(f"per frame (load {load:.1f}):", {k: round(v, 3) for k, v in per_style.items()},
+          f"trained mapping {trained_ms:.3f} ms")
+    result.pop("machine", None)
+    print(write_result("caricature", result))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--quick", action="store_true", help="40 generated people, no fixtures, fewer runs")
+    parser.add_argument("--timing-only", action="store_true",
+                        help="only re-time every style and the trained mapping into the existing JSON")
     args = parser.parse_args(argv)
     model = load_builtin()
     load = os.getloadavg()[0]
+    if args.timing_only:
+        return retime(model, load)
     fixtures = {} if args.quick else fixture_people(model)
     generated = generated_people(model, 40 if args.quick else 200)
     people = np.concatenate([np.stack(list(fixtures.values())), generated]) if fixtures else generated
@@ -183,11 +218,12 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for name in STYLES:
         row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people, test,
-                                           model, ident, edges, runs)
+                                           model, ident, edges)
         rows.append(row)
-    trained = Translator.create("builtin")
-    trained.shape_style = None  # the network's own caricature, for the time comparison
-    trained_ms = frame_ms(trained, test, runs)
+    per_style, trained_ms = timings(model, runs)
+    for row in rows:
+        row["translate_ms"] = per_style[row["style"]]
+    print("per frame:", {k: round(v, 3) for k, v in per_style.items()}, f"trained mapping {trained_ms:.3f} ms")
     distances = style_distances(caricatures)
     print("style distances (cm):", {k: round(v, 3) for k, v in distances.items()})
     result = {"load_average_1m_at_start": load, "people": {"fixtures": sorted(fixtures), "generated": len(generated),

@@ -42,7 +42,7 @@ def run(args) -> object:
             case ("avatars", "create"):
                 created = mm.create_avatar(args.photos, style=args.style, seed=args.seed,
                                            face_model=args.face_model, texture_size=args.texture_size,
-                                           reference=args.reference)
+                                           reference=args.reference, shape_style=args.shape_style)
                 if args.wait:
                     created["job"] = _wait_and_fetch(mm, args, created["job_id"], created["avatar_id"])
                 return created
@@ -93,6 +93,7 @@ def build_parser() -> argparse.ArgumentParser:
     create.add_argument("--seed", type=int)
     create.add_argument("--face-model", default="builtin")
     create.add_argument("--texture-size", type=int, default=1024)
+    create.add_argument("--shape-style", help="caricature shape style (classic, long_face, wide_face, big_head)")
     create.add_argument("--wait", action="store_true", help="follow the job until it finishes")
     create.add_argument("--out", help="with --wait: download the assets here")
     av.add_parser("list")

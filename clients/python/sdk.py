@@ -65,9 +65,11 @@ class MagicMirrorClient:
     # -- avatars --------------------------------------------------------------------------------
     def create_avatar(self, photos: Sequence[str | Path], style: str | None = None,
                       seed: int | None = None, face_model: str = "builtin",
-                      texture_size: int = 1024, reference: str | Path | None = None) -> dict:
+                      texture_size: int = 1024, reference: str | Path | None = None,
+                      shape_style: str | None = None) -> dict:
         """Upload photos → {avatar_id, job_id} (202); the build runs as a job. A `reference`
-        image (a caricature, a painting) sets style=reference: the texture takes on its look."""
+        image (a caricature, a painting) sets style=reference: the texture takes on its look;
+        shape_style: the caricature's shape style (`magicmirror styles`; None: classic)."""
         if reference is not None:
             style = "reference"
         form: dict[str, Any] = {"face_model": face_model, "texture_size": str(texture_size)}
@@ -75,6 +77,8 @@ class MagicMirrorClient:
             form["style"] = style
         if seed is not None:
             form["seed"] = str(seed)
+        if shape_style:
+            form["shape_style"] = shape_style
         with ExitStack() as stack:
             files = [("photos", (Path(p).name, stack.enter_context(open(p, "rb")), _mime(p)))
                      for p in photos]

@@ -1,0 +1,148 @@
+"""Shape styles (issue 16): the operators, their shipped arrays, serving with a style, cleanliness."""
+
+import numpy as np
+import pytest
+
+from magicmirror.errors import InputError
+from magicmirror.facemodel import load_builtin
+from magicmirror.translation import styles as st
+from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
+from magicmirror.translation.hierarchy import edges_from_triangles
+from magicmirror.translation.metrics import (
+    distinctiveness,
+    edge_ratio,
+    flipped,
+    identification_rank1,
+    similarity_align,
+)
+from magicmirror.translation.serving import PACKAGED, STYLES_FILE, Translator
+from magicmirror.translation.smoothing import MeshGuard, edge_limit, fold_limit
+
+
+@pytest.fixture(scope="module")
+def builtin():
+    return load_builtin()
+
+
+@pytest.fixture(scope="module")
+def people(builtin):
+    """(12, n, 3) neutral faces drawn as the training identities are, wide ones included."""
+    c = identity_coefficients(12, builtin.identity_modes.shape[0], np.random.default_rng(5))
+    return (builtin.neutral + np.tensordot(c, builtin.identity_modes, axes=1)).astype(np.float32)
+
+
+def test_shipped_styles_are_the_ones_the_code_makes(builtin):
+    """styles.npz is rebuilt by `magicmirror train --styles-only`; a style edit without it fails here."""
+    with np.load(PACKAGED / "builtin" / STYLES_FILE) as z:
+        shipped = {k: z[k] for k in z.files}
+    fresh = st.model_style_arrays(builtin)
+    assert sorted(shipped) == sorted(fresh)
+    for k, v in fresh.items():
+        np.testing.assert_allclose(shipped[k], v, atol=1e-5, err_msg=k)
+
+
+def test_at_least_four_named_styles_and_unknown_names_refused():
+    assert len(st.style_names()) >= 4 and st.DEFAULT_STYLE in st.style_names()
+    with pytest.raises(InputError, match="classic"):
+        st.get_style("cubist")
+    summary = st.style_summary("classic")
+    assert summary["default"] and summary["region_gains"]["cheeks"] > summary["region_gains"]["brows"]
+
+
+def test_operator_is_linear_in_the_deviation_with_a_common_change(builtin, people):
+    op = st.operators_from_arrays(st.model_style_arrays(builtin))["long_face"]
+    np.testing.assert_allclose(op(builtin.neutral), builtin.neutral + op.common, atol=1e-5)
+    np.testing.assert_allclose(op(people[0]) - op(people[1]), op.gain * (people[0] - people[1]), atol=1e-4)
+    assert op.gain[:, 1].mean() > op.gain[:, 0].mean()  # long face: vertical deviations grow most
+
+
+def test_common_change_meets_its_measured_targets(builtin):
+    stats = st.artist_statistics()
+    targets = st.common_targets(st.get_style("big_head"), stats)
+    lm = lambda v: builtin.landmark_vertices(np.asarray(v, np.float64))  # noqa: E731
+    change = st.common_change(builtin.neutral.astype(np.float64), lm, targets, stats)
+    measures = [stats["statistics"]["caricatures"][k] for k in targets]
+    got = np.log(st.measure_lengths(lm(builtin.neutral + change), measures)
+                 / st.measure_lengths(lm(builtin.neutral), measures))
+    np.testing.assert_allclose(got, list(targets.values()), atol=0.01)
+
+
+def test_safe_caricature_is_clean_at_strength_one(builtin, people):
+    edges = edges_from_triangles(builtin.triangles)
+    op = st.operators_from_arrays(st.model_style_arrays(builtin))["classic"]
+    shares = []
+    for b in people:
+        c, share = st.safe_caricature(op, b, builtin.triangles, edges)
+        shares.append(share)
+        assert not flipped(b, c, builtin.triangles).any()
+        assert edge_ratio(b, c, edges).max() <= 3.0
+        np.testing.assert_allclose(c, b + share * (op(b) - b), atol=1e-4)
+    assert max(shares) == 1.0 and 0.0 < min(shares)
+
+
+def test_mesh_guard_matches_the_reference_limits(builtin, people):
+    edges = edges_from_triangles(builtin.triangles)
+    guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
+    x, y = people[0], people[0] + 2.0 * (people[0] - builtin.neutral)
+    assert guard.fold_limit(x, y) == pytest.approx(fold_limit(x, y, builtin.triangles))
+    s = edge_limit(x, y, edges, 3.0)
+    assert guard.edge_limit(x, y) == pytest.approx(s)
+    ratios = edge_ratio(x, x + s * (y - x), edges)
+    assert ratios.max() == pytest.approx(3.0, abs=1e-6)  # the longest edge just reaches 3×
+
+
+def test_translator_serves_every_style_clean_up_to_strength_two(builtin):
+    test = regular_test_set(builtin, DataConfig(test_identities=3, test_expressions=6))
+    edges = edges_from_triangles(builtin.triangles)
+    outputs = {}
+    for name in st.style_names():
+        t = Translator.create("builtin", shape_style=name)
+        for pid in range(3):
+            rows = np.flatnonzero(test.identity == pid)
+            b0 = test.vertices[rows[0]]
+            t.set_neutral(b0)
+            styled, _ = st.safe_caricature(t._styles[name], b0, builtin.triangles, edges)
+            np.testing.assert_allclose(t.translate_batch(b0[None], 1.0)[0], styled, atol=1e-4)  # the style's face
+            np.testing.assert_allclose(t.translate_batch(b0[None], 0.0)[0], b0, atol=1e-6)
+            for s in (1.0, 2.0):
+                out = t.translate_batch(test.vertices[rows], s)
+                assert not flipped(test.vertices[rows], out, builtin.triangles).any()
+                assert edge_ratio(test.vertices[rows], out, edges).max() <= 3.0 + 1e-4
+        outputs[name] = t.translate_batch(b0[None], 1.0)[0]
+    assert np.abs(outputs["long_face"] - outputs["wide_face"]).max() > 0.2  # cm: the styles differ
+
+
+def test_style_changes_mid_session_and_bad_names(builtin):
+    b0 = builtin.neutral
+    t = Translator.create("builtin", neutral=b0)
+    assert t.shape_style == st.DEFAULT_STYLE
+    frame = b0 + 0.3 * builtin.expression_modes[builtin.expression_names.index("jawOpen")]
+    classic = t.translate(frame)
+    t.set_shape_style("big_head")
+    assert np.abs(t.translate(frame) - classic).max() > 0.2
+    with pytest.raises(InputError, match="must be one of"):
+        t.set_shape_style("cubist")
+
+
+def test_weights_without_styles_serve_the_trained_mapping(tiny_trained):
+    _, data, weights = tiny_trained
+    t = Translator.create("synthetic", weights, neutral=data.regular_test.vertices[0])
+    assert t.shape_style is None
+    with pytest.raises(InputError, match="styles-only|export-only"):
+        t.set_shape_style("classic")
+
+
+def test_metrics_on_exact_cases(builtin, people):
+    mean = builtin.neutral
+    rot = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    moved = 1.7 * people[:2] @ rot.T + np.array([3.0, -1.0, 2.0])
+    np.testing.assert_allclose(similarity_align(moved, people[0])[0], people[0], atol=1e-4)
+    doubled = mean + 2.0 * (people - mean)  # EDFM: every deviation doubled
+    d = distinctiveness(people, doubled, mean)
+    assert d["along_mean"] == pytest.approx(2.0) and d["share_along_ge_1_5"] == 1.0
+    mirrored = np.concatenate([people, 2 * mean - people])  # deviations ±d: no change in common
+    assert distinctiveness(mirrored, mean + 2.0 * (mirrored - mean), mean)["common_share"] < 1e-6
+    same_for_all = people + np.array([0.0, 1.0, 0.0], np.float32)
+    assert distinctiveness(people, same_for_all, mean)["common_share"] == pytest.approx(1.0)
+    assert identification_rank1(people, doubled, mean) == 1.0
+    assert identification_rank1(people, doubled[::-1], mean) < 0.2
