@@ -13,7 +13,7 @@ import time
 
 BENCHMARKS = (
     "perception", "perception_accuracy", "static_modeling", "texture", "tracking",
-    "translation", "live", "burst", "soak", "browser",
+    "translation", "caricature_statistics", "caricature", "live", "burst", "soak", "browser",
 )
 
 

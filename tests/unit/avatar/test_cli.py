@@ -25,3 +25,18 @@ def test_cli_builds_from_astronaut_copies(astronaut, tmp_path, capsys):
     assert "same angle" in captured.err  # two copies of one photo: coarse fit only, with a warning
     assert {p.name for p in (tmp_path / "out").iterdir()} >= {"avatar.json", "blendshapes.npz", "regular.glb",
                                                               "regular.mtl", "regular.obj"}
+
+
+def test_cli_refuses_an_unknown_shape_style_before_reading_photos(tmp_path, capsys):
+    code = main(["avatar", "build", str(tmp_path / "a.png"), str(tmp_path / "b.png"), "--out", str(tmp_path / "out"),
+                 "--shape-style", "cubist"])
+    assert code == 2
+    assert "classic, long_face" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_lists_the_shape_styles_as_json(capsys):
+    assert main(["styles", "--json"]) == 0
+    styles = json.loads(capsys.readouterr().out)["shape_styles"]
+    assert [s["name"] for s in styles][:1] == ["classic"] and len(styles) >= 4
+    assert all(s["description"] and s["gain"] > 1 for s in styles)
