@@ -129,7 +129,10 @@ class MeshGuard:
     (f, n) and (e, n) matrices: a frame's check is a few sparse products, not fancy indexing).
 
     clean_strength(x, y, s): s when x + s'(y − x) neither folds a triangle of x nor grows an edge
-    past MAX_EDGE_RATIO × its length for any s' ≤ s, else FOLD_MARGIN of the way to the first."""
+    past MAX_EDGE_RATIO × its length for any s' ≤ s, else FOLD_MARGIN of the way to the first.
+    The common case (clean) is decided without solving for the limits: an edge's squared length is
+    convex in s', so it is longest at an end; a triangle's q(s') (fold_limit) is positive on [0, s]
+    when it is at s and, for a convex q, at its vertex."""
 
     def __init__(self, triangles: np.ndarray, edges: np.ndarray, n_vertices: int):
         def difference(a: np.ndarray, b: np.ndarray) -> sp.csr_matrix:
@@ -140,6 +143,24 @@ class MeshGuard:
         self._e1, self._e2 = difference(t[:, 0], t[:, 1]), difference(t[:, 0], t[:, 2])
         self._edge = difference(edges[:, 0], edges[:, 1])
 
+    def is_clean(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> bool:
+        """Whether x + s'(y − x) is clean for every s' in [0, strength] (no root solving)."""
+        x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular
+        e, de = self._edge @ x, self._edge @ d
+        grown = e + strength * de
+        if np.any(np.einsum("ij,ij->i", grown, grown) > MAX_EDGE_RATIO**2 * np.einsum("ij,ij->i", e, e)):
+            return False
+        e1, e2, f1, f2 = self._e1 @ x, self._e2 @ x, self._e1 @ d, self._e2 @ d
+        n0 = _cross(e1, e2)
+        a = np.einsum("ij,ij->i", n0, n0)
+        b = np.einsum("ij,ij->i", _cross(e1, f2) + _cross(f1, e2), n0)
+        c = np.einsum("ij,ij->i", _cross(f1, f2), n0)
+        if np.any(a + strength * (b + strength * c) <= 0):
+            return False
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inside = (c > 0) & (-b > 0) & (-b < 2 * c * strength)  # the vertex of a convex q within (0, s)
+        return not np.any(inside & (4 * a * c - b * b <= 0))
+
     def fold_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
         x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular
         return _fold_limit(self._e1 @ x, self._e2 @ x, self._e1 @ d, self._e2 @ d, 0.0)
@@ -149,5 +170,7 @@ class MeshGuard:
         return _edge_limit(self._edge @ x, self._edge @ d, MAX_EDGE_RATIO)
 
     def clean_strength(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> float:
+        if self.is_clean(regular, caricature, strength):
+            return float(strength)
         limit = min(self.fold_limit(regular, caricature), self.edge_limit(regular, caricature))
         return float(strength if limit >= strength else FOLD_MARGIN * limit)

@@ -89,6 +89,9 @@ def test_mesh_guard_matches_the_reference_limits(builtin, people):
     assert guard.edge_limit(x, y) == pytest.approx(s)
     ratios = edge_ratio(x, x + s * (y - x), edges)
     assert ratios.max() == pytest.approx(3.0, abs=1e-6)  # the longest edge just reaches 3×
+    limit = min(guard.fold_limit(x, y), s)
+    assert guard.is_clean(x, y, 0.99 * limit) and not guard.is_clean(x, y, 1.01 * limit)
+    assert guard.clean_strength(x, y, 0.5 * limit) == 0.5 * limit
 
 
 def test_translator_serves_every_style_clean_up_to_strength_two(builtin):
