@@ -132,3 +132,18 @@ def test_shape_style_control_and_checkpoint():
     assert c.shape_style == "long_face"
     assert Controls.from_checkpoint(c.checkpoint()) == c  # a new owner continues in the same style
     assert Controls.from_checkpoint({"strength": 1.0}).shape_style == ""
+
+
+def test_the_live_translator_switches_shape_style_mid_session():
+    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from services.tracking.main import make_translator
+    from services.tracking.settings import LiveServiceSettings
+
+    model = builtin_blendshapes()
+    translate = make_translator(model, LiveServiceSettings(threads=1))
+    frame = model.evaluate(np.zeros(len(model.names), np.float32))
+    classic = translate(frame, 1.0, "")
+    np.testing.assert_allclose(translate(frame, 1.0, "classic"), classic, atol=1e-5)  # "" is the default
+    wide = translate(frame, 1.0, "wide_face")
+    assert np.ptp(wide[:, 0]) > np.ptp(classic[:, 0]) + 0.2  # cm: the next frame is in the new style
+    np.testing.assert_allclose(translate(frame, 0.0, "wide_face"), frame, atol=1e-5)
