@@ -58,7 +58,7 @@ STYLES: dict[str, ShapeStyle] = {s.name: s for s in (
                gain=2.0, artist_regions=True, common_scale=1.0),
     ShapeStyle("long_face", "vertical features exaggerated most, the face drawn out lengthwise",
                gain=2.0, axis_gains=(0.3, 2.0, 1.0),
-               common={"face_height": 0.04, "forehead_height": 0.04, "chin_length": 0.04}),
+               common={"face_height": 0.06, "forehead_height": 0.05, "chin_length": 0.05}),
     ShapeStyle("wide_face", "horizontal features exaggerated most, a broader, squatter face",
                gain=2.0, axis_gains=(2.0, 0.3, 1.0),
                common={"face_width": 0.06, "jaw_width": 0.08, "mouth_width": 0.05, "face_height": -0.04}),
