@@ -1,7 +1,8 @@
 """3D style translation (paper 5.2): regular face meshes to caricatures with a VAE-CycleGAN.
 
 Serving (ONNX Runtime, no torch): `Translator` (serving; codes anchored to the session's neutral
-face, anchoring), `LatentSmoother` / `apply_strength` (smoothing; fold-safe above strength 1),
+face, anchoring; the caricature's identity from a named shape style, styles), `LatentSmoother` /
+`apply_strength` (smoothing; fold-safe above strength 1),
 `caricature_avatar` / `translate_avatar_sequence` (avatar). Training (torch) lives in
 data, hierarchy, networks, losses, training, export; baselines and metrics serve the benchmark.
 
