@@ -42,7 +42,7 @@ from magicmirror.translation.metrics import (
     similarity_align,
 )
 from magicmirror.translation.serving import PACKAGED, Translator
-from magicmirror.translation.styles import STYLES
+from magicmirror.translation.styles import STYLES, artist_statistics
 
 MULTIVIEW = Path(os.environ.get("MM_SHARED", Path(__file__).resolve().parents[2] / "shared")) / \
     "fixtures" / "faces" / "multiview"
@@ -143,6 +143,31 @@ def style_row(name: str, translator: Translator, people: np.ndarray, test, model
     return r, caric
 
 
+def artist_agreement(regular: np.ndarray, caricature: np.ndarray, model) -> dict:
+    """The caricatures' frontal measures as bench.caricature_statistics takes them from drawings
+    (landmarks similarity-aligned in 2D to the mean face, 13 log length ratios): per measure the
+    common shift and the spread ratio over the regular faces', next to the artists' (caricatures
+    proper), and the correlation of the two sets of common shifts."""
+    from bench.caricature_statistics import MEASURES, frontal_mean_landmarks, measure, procrustes_2d
+
+    mean_lm = frontal_mean_landmarks()
+    ref = measure(mean_lm)
+
+    def log_ratios(shapes: np.ndarray) -> np.ndarray:
+        lm = model.landmark_vertices(shapes.astype(np.float64))
+        return np.stack([np.log(measure(procrustes_2d(np.c_[v[:, 0], -v[:, 1]], mean_lm)) / ref) for v in lm])
+    lr, lc = log_ratios(regular), log_ratios(caricature)
+    artists = artist_statistics()["statistics"]["caricatures"]
+    rows = {name: {"common": float(lc[:, i].mean() - lr[:, i].mean()),
+                   "spread": float(lc[:, i].std() / max(lr[:, i].std(), 1e-9)),
+                   "artists_common": artists[name]["common"], "artists_spread": artists[name]["spread"]}
+            for i, (name, _, _, _) in enumerate(MEASURES)}
+    ours = np.array([r["common"] for r in rows.values()])
+    theirs = np.array([r["artists_common"] for r in rows.values()])
+    return {"measures": rows, "common_correlation": float(np.corrcoef(ours, theirs)[0, 1]),
+            "median_spread": float(np.median([r["spread"] for r in rows.values()]))}
+
+
 def style_distances(caricatures: dict[str, np.ndarray]) -> dict[str, float]:
     """{"a vs b": mean over people of the mean vertex distance (cm) of a's caricature aligned onto b's}."""
     names = list(caricatures)
@@ -225,11 +250,15 @@ def main(argv: list[str] | None = None) -> int:
         row["translate_ms"] = per_style[row["style"]]
     print("per frame:", {k: round(v, 3) for k, v in per_style.items()}, f"trained mapping {trained_ms:.3f} ms")
     distances = style_distances(caricatures)
+    agreement = artist_agreement(people, caricatures["classic"], model)
+    print(f"classic vs the artists: common-shift correlation {agreement['common_correlation']:.2f}, "
+          f"median spread {agreement['median_spread']:.2f}×")
     print("style distances (cm):", {k: round(v, 3) for k, v in distances.items()})
     result = {"load_average_1m_at_start": load, "people": {"fixtures": sorted(fixtures), "generated": len(generated),
                                                            "generated_seed": GENERATED_SEED},
               "expression_set": {"identities": int(test.identity.max() + 1), "shapes": len(test)},
               "styles": rows, "style_distances_cm": distances, "min_style_distance_cm": min(distances.values()),
+              "classic_vs_artist_statistics": agreement,
               "trained_mapping_translate_ms": trained_ms, "seconds": time.perf_counter() - t0,
               "acceptance": acceptance(rows, distances, trained_ms)}
     if not args.quick:
