@@ -6,7 +6,8 @@ magicmirror.translation.styles on the multiview fixture people (b0 reconstructed
 skipped without ../shared) plus 200 generated identities (the training data's identity law, a
 stream of its own):
 - identification: each caricature's nearest regular face among all the people, by cosine of the
-  similarity-aligned deviation from the mean face; rank-1 share;
+  similarity-aligned deviation from the mean face, each set centred on its own mean over people
+  (metrics.identification_ranks); rank-1 share, also per group and uncentred;
 - distinctiveness: the caricature's deviation along the person's own over the regular's, and the
   common part (the mean change over people) over the mean change;
 - styles differ: mean vertex distance between two styles' caricatures after similarity alignment;
@@ -38,7 +39,7 @@ from magicmirror.translation.metrics import (
     distinctiveness,
     edge_ratio,
     flipped,
-    identification_rank1,
+    identification_ranks,
     similarity_align,
 )
 from magicmirror.translation.serving import PACKAGED, Translator
@@ -119,12 +120,17 @@ def frame_ms(translator: Translator, test, runs: int) -> float:
     return median_ms(lambda: translator.translate(test.vertices[next(frames)]), runs)
 
 
-def style_row(name: str, translator: Translator, people: np.ndarray, test, model, ident,
+def style_row(name: str, translator: Translator, people: np.ndarray, n_fixtures: int, test, model, ident,
               edges) -> tuple[dict, np.ndarray]:
     caric, shares = caricatures_of(translator, people, 1.0)
     rows, _ = ours_and_baselines(translator, model, test, ident)
     ours, edfm_row, land_row = rows
-    r = {"style": name, "identification_rank1": identification_rank1(people, caric, model.neutral),
+    ok, raw = (identification_ranks(people, caric, model.neutral, centred) for centred in (True, False))
+    fixtures = slice(0, n_fixtures)  # the fixture people come first
+    r = {"style": name, "identification_rank1": float(ok.mean()),
+         "identification_rank1_fixtures": float(ok[fixtures].mean()) if n_fixtures else None,
+         "identification_rank1_uncentred": float(raw.mean()),
+         "identification_rank1_uncentred_fixtures": float(raw[fixtures].mean()) if n_fixtures else None,
          **distinctiveness(people, caric, model.neutral),
          "style_share_mean": float(shares.mean()), "style_share_min": float(shares.min()),
          "angle_correlation": ours["angle_correlation"],
@@ -133,7 +139,8 @@ def style_row(name: str, translator: Translator, people: np.ndarray, test, model
          "baseline_landmark_expression_change_correlation": land_row["expression_change_correlation"],
          "exaggeration": ours["exaggeration"], "identity_within_mean": ours["identity_within_mean"],
          "clean_at_strength_2": clean_figures(translator, people, test, model, edges)}
-    print(f"{name:10s} rank-1 {r['identification_rank1']:.3f} along {r['along_mean']:.2f} (median "
+    print(f"{name:10s} rank-1 {r['identification_rank1']:.3f} (fixtures {r['identification_rank1_fixtures']}, "
+          f"uncentred {r['identification_rank1_uncentred']:.3f} / {r['identification_rank1_uncentred_fixtures']}) along {r['along_mean']:.2f} (median "
           f"{r['along_median']:.2f}) common {r['common_share']:.2f} share kept {r['style_share_mean']:.2f} | "
           f"Θ {r['angle_correlation']:.3f} ΔΘ {r['expression_change_correlation']:.3f} vs "
           f"{r['baseline_edfm_expression_change_correlation']:.3f} / "
@@ -178,6 +185,8 @@ def style_distances(caricatures: dict[str, np.ndarray]) -> dict[str, float]:
 
 def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float) -> dict[str, bool]:
     ok = {"identification_rank1_ge_0_95": all(r["identification_rank1"] >= 0.95 for r in rows),
+          "identification_rank1_fixtures_ge_0_95": all(r["identification_rank1_fixtures"] is None or
+                                                       r["identification_rank1_fixtures"] >= 0.95 for r in rows),
           "along_own_deviation_ge_1_5": all(r["along_mean"] >= 1.5 for r in rows),
           "common_share_le_0_5": all(r["common_share"] <= 0.5 for r in rows),
           "styles_differ_ge_0_3_cm": min(distances.values()) >= 0.3,
@@ -242,8 +251,8 @@ def main(argv: list[str] | None = None) -> int:
     rows, caricatures = [], {}
     t0 = time.perf_counter()
     for name in STYLES:
-        row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people, test,
-                                           model, ident, edges)
+        row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people,
+                                           len(fixtures), test, model, ident, edges)
         rows.append(row)
     per_style, trained_ms = timings(model, runs)
     for row in rows:

@@ -82,14 +82,27 @@ def similarity_align(shapes: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return scale[:, None, None] * a0 @ (u @ vt) + np.mean(reference, 0)
 
 
-def identification_rank1(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray) -> float:
-    """Share of caricatures (p, n, 3) whose nearest regular face (p, n, 3), by cosine of the
-    similarity-aligned deviation from the mean face (n, 3), is their own (same index)."""
+def identification_ranks(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray,
+                         centred: bool = True) -> np.ndarray:
+    """(p,) bool: whether each caricature's (p, n, 3) nearest regular face (p, n, 3), by cosine of
+    the similarity-aligned deviation from the mean face (n, 3), is its own (same index).
+
+    centred: each set's descriptors have their own mean over people removed first, so what every
+    caricature of a style shares (its common change) and what every regular face shares (e.g. the
+    offset of real reconstructions from the pack's mean) is not taken for identity."""
     def descriptor(v: np.ndarray) -> np.ndarray:
         d = (similarity_align(v, mean) - mean).reshape(len(v), -1)
+        if centred:
+            d = d - d.mean(0)
         return d / (np.linalg.norm(d, axis=1, keepdims=True) + 1e-12)
     sim = descriptor(caricature) @ descriptor(regular).T
-    return float(np.mean(np.argmax(sim, 1) == np.arange(len(regular))))
+    return np.argmax(sim, 1) == np.arange(len(regular))
+
+
+def identification_rank1(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray,
+                         centred: bool = True) -> float:
+    """Share of caricatures matched to their own regular face (identification_ranks)."""
+    return float(np.mean(identification_ranks(regular, caricature, mean, centred)))
 
 
 def distinctiveness(regular: np.ndarray, caricature: np.ndarray, mean: np.ndarray) -> dict[str, float]:

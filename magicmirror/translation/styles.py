@@ -3,10 +3,17 @@
 A style is a per-vertex linear operator on the person's own deviation from the mean face plus a
 small change common to everyone:
 
-    c(b) = mean + A ⊙ (b − mean) + m,    A (n, 3) per-vertex, per-axis gains; m (n, 3) cm,
+    c(b) = mean + d + (A − 1) ⊙ P d + m,   d = b − mean,
 
-so what makes a face distinctive (a big nose, a wide jaw) is what grows, and two people stay as
-different as they were, only more so. The gains and the common change of `classic` follow how
+A (n, 3) per-vertex, per-axis gains, m (n, 3) cm, P the least-squares projection onto the pack's
+identity modes. So what makes a face distinctive (a big nose, a wide jaw) is what grows, and two
+people stay as different as they were, only more so. What the identity space says about the
+person is exaggerated; the fine residual a reconstruction adds (about a tenth of a photo avatar's
+deviation) is kept as it is: on the 14 multiview fixture avatars, exaggerating the whole deviation
+folds a triangle sooner, and the clean back-off (safe_caricature) kept 60 % of the style on average
+(1.64× along the deviation), against 79 % (1.83×) with the projection.
+
+The gains and the common change of `classic` follow how
 artists exaggerate, measured on 2D caricatures (magicmirror/data/caricature/artist_statistics.json,
 docs/caricature-statistics.md): the regions whose lengths spread most across caricatures (eyes,
 mouth, cheeks) get the largest gains, and the shifts caricatures share (a shorter chin, a taller
@@ -120,16 +127,28 @@ def common_targets(style: ShapeStyle, stats: dict) -> dict[str, float]:
 
 @dataclass(frozen=True)
 class StyleOperator:
-    """c(b) = mean + gain ⊙ (b − mean) + common for one style on one mesh: mean, gain and common
-    (n, 3) float32 (gain unitless, the others cm)."""
+    """c(b) = mean + d + (gain − 1) ⊙ P d + common for one style on one mesh: mean, gain and
+    common (n, 3) float32 (gain unitless, the others cm); modes (k, n, 3) the identity modes P
+    projects onto (None: P = identity)."""
 
     mean: np.ndarray
     gain: np.ndarray
     common: np.ndarray
+    modes: np.ndarray | None = None
+
+    def identity_part(self, deviation: np.ndarray) -> np.ndarray:
+        """P d: (n, 3) deviation -> its least-squares fit by the identity modes, (n, 3) float64."""
+        d = np.asarray(deviation, np.float64)
+        if self.modes is None:
+            return d
+        basis = self.modes.reshape(len(self.modes), -1).T.astype(np.float64)
+        coefficients = np.linalg.lstsq(basis, d.ravel(), rcond=None)[0]
+        return (basis @ coefficients).reshape(d.shape)
 
     def __call__(self, neutral: np.ndarray) -> np.ndarray:
         """(n, 3) cm neutral face -> (n, 3) float32 its caricature at strength 1."""
-        return (self.mean + self.gain * (np.asarray(neutral, np.float32) - self.mean) + self.common).astype(np.float32)
+        d = np.asarray(neutral, np.float64) - self.mean
+        return (self.mean + d + (self.gain - 1.0) * self.identity_part(d) + self.common).astype(np.float32)
 
 
 def _normalised(regions: np.ndarray) -> np.ndarray:
@@ -202,10 +221,10 @@ def style_operator(style: ShapeStyle, mean: np.ndarray, region_names: tuple[str,
 
 
 def style_arrays(mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray, landmark_vertices,
-                 stats: dict) -> dict[str, np.ndarray]:
+                 stats: dict, identity_modes: np.ndarray) -> dict[str, np.ndarray]:
     """Every style's operator as arrays (what a weights folder's styles.npz holds): mean (n, 3),
-    gain_<style> and common_<style> (n, 3) float32."""
-    out = {"mean": np.asarray(mean, np.float32)}
+    identity_modes (k, n, 3), gain_<style> and common_<style> (n, 3) float32."""
+    out = {"mean": np.asarray(mean, np.float32), "identity_modes": np.asarray(identity_modes, np.float32)}
     for name, style in STYLES.items():
         op = style_operator(style, mean, region_names, regions, landmark_vertices, stats)
         out[f"gain_{name}"], out[f"common_{name}"] = op.gain, op.common
@@ -218,12 +237,14 @@ def model_style_arrays(model) -> dict[str, np.ndarray]:
 
     names, regions = region_weights(model)
     return style_arrays(model.neutral, names, regions,
-                        lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics())
+                        lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics(),
+                        model.identity_modes)
 
 
 def operators_from_arrays(arrays: dict[str, np.ndarray]) -> dict[str, StyleOperator]:
     """{style: StyleOperator} from style_arrays' arrays (the styles a folder has, in STYLES' order)."""
-    return {name: StyleOperator(arrays["mean"], arrays[f"gain_{name}"], arrays[f"common_{name}"])
+    return {name: StyleOperator(arrays["mean"], arrays[f"gain_{name}"], arrays[f"common_{name}"],
+                                arrays.get("identity_modes"))
             for name in STYLES if f"gain_{name}" in arrays}
 
 

@@ -54,6 +54,12 @@ def test_operator_is_linear_in_the_deviation_with_a_common_change(builtin, peopl
     np.testing.assert_allclose(op(builtin.neutral), builtin.neutral + op.common, atol=1e-5)
     np.testing.assert_allclose(op(people[0]) - op(people[1]), op.gain * (people[0] - people[1]), atol=1e-4)
     assert op.gain[:, 1].mean() > op.gain[:, 0].mean()  # long face: vertical deviations grow most
+    # detail outside the identity modes (what a reconstruction adds) is kept, not exaggerated
+    basis = builtin.identity_modes.reshape(len(builtin.identity_modes), -1).T.astype(np.float64)
+    detail = np.random.default_rng(2).normal(0.0, 0.05, basis.shape[0])
+    detail -= basis @ np.linalg.lstsq(basis, detail, rcond=None)[0]
+    detailed = people[0] + detail.reshape(-1, 3).astype(np.float32)
+    np.testing.assert_allclose(op(detailed) - op(people[0]), detailed - people[0], atol=1e-4)
 
 
 def test_common_change_meets_its_measured_targets(builtin):
@@ -149,3 +155,7 @@ def test_metrics_on_exact_cases(builtin, people):
     assert distinctiveness(people, same_for_all, mean)["common_share"] == pytest.approx(1.0)
     assert identification_rank1(people, doubled, mean) == 1.0
     assert identification_rank1(people, doubled[::-1], mean) < 0.2
+    # a change every caricature shares is not identity: centred, it does not hide the person
+    bulge = np.zeros_like(mean)
+    bulge[:, 2] = 3.0 * np.exp(-((mean[:, :2] - mean[:, :2].mean(0)) ** 2).sum(1) / 8.0)
+    assert identification_rank1(people, doubled + bulge, mean) == 1.0
