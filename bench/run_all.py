@@ -13,8 +13,7 @@ import time
 
 BENCHMARKS = (
     "perception", "perception_accuracy", "landmarks_cli", "static_modeling", "texture", "head", "tracking",
-    "vmc",
-    "translation", "live", "burst", "soak", "browser",
+    "vmc", "translation", "caricature_statistics", "caricature", "live", "burst", "soak", "browser",
 )
 
 

@@ -42,12 +42,14 @@ MAX_PHOTO_SIDE = 4096
 @dataclass(frozen=True)
 class BuildOptions:
     """face_model: "builtin" | "ict" | a pack path, None for the default (ict when present);
-    style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels."""
+    style: a --style value ("none": the photos fused unstylized); seed; texture_size in texels;
+    shape_style: the caricature.glb's shape style (magicmirror.translation.styles; None: classic)."""
 
     face_model: str | None = None
     style: str = "cel"
     seed: int = 0
     texture_size: int = 1024
+    shape_style: str | None = None
 
 
 def _photo_name(path: Path) -> str:
@@ -139,11 +141,11 @@ def _head_writer(out_dir: Path, head, names):
 
 
 def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,
-                     cache_dir: Path, head=None) -> None:
+                     cache_dir: Path, head=None, shape_style: str | None = None) -> None:
     """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
 
-    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=) with
-    texture the TextureResult or None; the build does not depend on it."""
+    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=,
+    shape_style=) with texture the TextureResult or None; the build does not depend on it."""
     try:
         from magicmirror.translation import caricature_avatar, weights_dir_for
     except ImportError:
@@ -151,7 +153,7 @@ def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, repor
     caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
                       progress=lambda f: report("caricature", f),
                       weights_dir=weights_dir_for(blendshapes.face_model, cache_dir),
-                      write_rig=_head_writer(out_dir, head, blendshapes.names))
+                      write_rig=_head_writer(out_dir, head, blendshapes.names), shape_style=shape_style)
 
 
 def write_vrms(folder: Path, label: str) -> list[Path]:
@@ -228,6 +230,10 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
     from magicmirror.settings import get_settings
 
     options = options or BuildOptions()
+    if options.shape_style is not None:
+        from magicmirror.translation.styles import get_style
+
+        get_style(options.shape_style)  # an unknown name fails before the photos are read
     report = progress or (lambda stage, fraction: None)
     t_start = time.perf_counter()
     photos = [Path(p) for p in photos]
@@ -268,12 +274,13 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         _write_meshes(tmp, result, model, texture, head)
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head)
+        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head, options.shape_style)
         write_vrms(tmp, "Magic Mirror avatar")
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture, head)
         if head is not None:
             doc["head"] = head.summary(names)
+        doc["shape_style"] = options.shape_style
         write_json(tmp / AVATAR_JSON, doc)
     report("write", 1.0)
     return doc

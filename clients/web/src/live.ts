@@ -50,10 +50,11 @@ export class LiveSession {
     this.ws = null;
   }
 
-  /** calibrate: the driver holds a neutral face; the service refits it over the next second */
-  control(strength: number, caricature: boolean, calibrate = false) {
+  /** calibrate: the driver holds a neutral face; the service refits it over the next second.
+   * shapeStyle "" keeps the session's caricature shape style. */
+  control(strength: number, caricature: boolean, calibrate = false, shapeStyle = "") {
     if (this.ws?.readyState === WebSocket.OPEN) {
-      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR, calibrate));
+      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR, calibrate, shapeStyle));
     }
   }
 

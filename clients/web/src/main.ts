@@ -208,6 +208,9 @@ let liveAvatar = "";
 let names: string[] = [];
 const strength = $<HTMLInputElement>("strength");
 const caricature = $<HTMLInputElement>("mode-caricature");
+const shapeStyle = $<HTMLSelectElement>("shape-style");
+const sendControl = (calibrate = false) =>
+  live?.control(Number(strength.value), caricature.checked, calibrate, shapeStyle.value);
 
 $<HTMLButtonElement>("live-start").onclick = async () => {
   const id = $<HTMLSelectElement>("live-avatar").value;
@@ -238,7 +241,7 @@ $<HTMLButtonElement>("live-start").onclick = async () => {
       names = n;
       viewer?.setNames(n);
       say("Live.");
-      live?.control(Number(strength.value), caricature.checked);
+      sendControl();
     },
     onResult: (r, verts) => {
       if (!r.lost) viewer?.update(verts, r.rotation, r.weights);
@@ -272,14 +275,15 @@ function stopLive() {
 
 $<HTMLButtonElement>("live-stop").onclick = stopLive;
 $<HTMLButtonElement>("calibrate").onclick = () => {
-  live?.control(Number(strength.value), caricature.checked, true);
+  sendControl(true);
   say("Calibrating: hold a neutral face for a second.");
 };
 strength.oninput = () => {
   $<HTMLOutputElement>("strength-value").value = Number(strength.value).toFixed(2);
-  live?.control(Number(strength.value), caricature.checked);
+  sendControl();
 };
-caricature.onchange = () => live?.control(Number(strength.value), caricature.checked);
+caricature.onchange = () => sendControl();
+shapeStyle.onchange = () => sendControl();
 
 $<HTMLButtonElement>("record").onclick = () => {
   const btn = $<HTMLButtonElement>("record");
@@ -290,15 +294,17 @@ $<HTMLButtonElement>("record").onclick = () => {
   }
   const take = recorder.end(names);
   btn.textContent = "Record take";
-  // The take plays on the rig the live view showed at its end: caricature or regular, the slider's strength.
+  // The take plays on the rig the live view showed at its end: caricature or regular, the slider's
+  // strength, the selected shape style.
   const avatarId = liveAvatar, rig = caricature.checked ? "caricature" : "regular", level = Number(strength.value);
+  const style = shapeStyle.value;
   const glb = document.createElement("button");
   glb.id = "take-glb";
   glb.textContent = `take animation (${take.frames.length} frames, GLB)`;
   glb.onclick = async () => {
     glb.disabled = true;
     try {
-      saveBlob(await api.takeAnimation(avatarId, take, rig, level), "take.glb");
+      saveBlob(await api.takeAnimation(avatarId, take, rig, level, style), "take.glb");
     } catch (e) {
       say(`Could not make the take's GLB: ${explain(e)}`, true);
     } finally {

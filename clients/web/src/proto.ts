@@ -35,8 +35,12 @@ export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, w
   ).finish();
 }
 
-export function encodeControl(strength: number, mode: number, calibrate = false) {
-  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode, calibrate } })).finish();
+/** A live control; calibrate: the driver holds a neutral face (the service refits it over the next
+ * second); shapeStyle "" keeps the session's caricature shape style. */
+export function encodeControl(strength: number, mode: number, calibrate = false, shapeStyle = "") {
+  return ClientMessage.encode(
+    ClientMessage.create({ control: { strength, mode, calibrate, shape_style: shapeStyle } }),
+  ).finish();
 }
 
 export function decodeServer(data: ArrayBuffer): ServerEnvelope {

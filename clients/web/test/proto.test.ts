@@ -15,6 +15,8 @@ describe("live wire format", () => {
     expect(msg.control.mode).toBe(2);
     const calibrate = ClientMessage.decode(encodeControl(1, 2, true)) as unknown as { control: { calibrate: boolean } };
     expect(calibrate.control.calibrate).toBe(true);
+    const styled = ClientMessage.decode(encodeControl(1, 2, false, "big_head")) as unknown as { control: { shape_style: string } };
+    expect(styled.control.shape_style).toBe("big_head");
   });
   it("decodes float32 and float16 vertices", () => {
     const f = new Float32Array([1.5, -2.25, 3]);

@@ -57,7 +57,8 @@ def test_newest_frame_is_tracked_and_older_ones_counted(pipeline_parts, astronau
     assert len(result.weights) == 52  # Apple's, whatever the rig's names; the split pairs merged by mean
     rig_weights = ArkitMap.of(model.names).weights_from_apple(np.array(result.weights)).astype(np.float32)
     assert np.allclose(v, model.evaluate(rig_weights), atol=0.05)
-    assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5}
+    assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5,
+                              "shape_style": -1.0}
 
 
 def test_stale_frames_are_dropped_not_processed(pipeline_parts, astronaut):
@@ -97,7 +98,10 @@ def test_failure_cap_ends_after_the_limit():
 def test_translation_pipeline_keeps_newest_and_reencodes():
     from magicmirror.live.pipeline import TranslationPipeline
 
-    def widen(v: np.ndarray, strength: float) -> np.ndarray:  # a known map, to check the plumbing
+    styles = []
+
+    def widen(v: np.ndarray, strength: float, shape_style: str) -> np.ndarray:  # a known map, to check the plumbing
+        styles.append(shape_style)
         return v * np.float32(1 + strength)
 
     regular = np.arange(12, dtype=np.float32).reshape(4, 3)
@@ -106,7 +110,7 @@ def test_translation_pipeline_keeps_newest_and_reencodes():
         result = pb.LiveResult(seq=seq, vertices=regular.astype("<f4").tobytes(),
                                vertex_encoding=pb.VERTEX_FLOAT32, dropped=2)
         return pb.BusTracked(result=result, received_ts_ms=time.time() * 1000 - age_ms, mode=mode,
-                             strength=0.5).SerializeToString()
+                             strength=0.5, shape_style="wide_face").SerializeToString()
 
     p = TranslationPipeline(widen, pb.VERTEX_FLOAT16)
     (stream_name, payload), = p.handle([tracked(1, pb.MODE_CARICATURE), tracked(2, pb.MODE_CARICATURE)])
@@ -114,7 +118,35 @@ def test_translation_pipeline_keeps_newest_and_reencodes():
     assert stream_name == "out" and result.seq == 2 and result.mode == pb.MODE_CARICATURE
     assert result.dropped == 3  # tracking's 2 plus the one translation skipped
     assert np.allclose(decode_vertices(result.vertices, result.vertex_encoding), regular * 1.5, atol=1e-2)
+    assert styles == ["wide_face"]
     regular_out = pb.ServerMessage.FromString(p.handle([tracked(3, pb.MODE_REGULAR)])[0][1]).result
     assert regular_out.mode != pb.MODE_CARICATURE
     assert np.allclose(decode_vertices(regular_out.vertices, regular_out.vertex_encoding), regular, atol=1e-2)
     assert p.handle([tracked(4, pb.MODE_CARICATURE, age_ms=1000)]) == []
+
+
+def test_shape_style_control_and_checkpoint():
+    from magicmirror.live.pipeline import Controls
+
+    c = Controls()
+    c.apply(pb.LiveControl(strength=1.5, shape_style="long_face"))
+    assert (c.shape_style, c.strength) == ("long_face", 1.5)
+    c.apply(pb.LiveControl(strength=1.0))  # "" keeps the style
+    assert c.shape_style == "long_face"
+    assert Controls.from_checkpoint(c.checkpoint()) == c  # a new owner continues in the same style
+    assert Controls.from_checkpoint({"strength": 1.0}).shape_style == ""
+
+
+def test_the_live_translator_switches_shape_style_mid_session():
+    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from services.tracking.main import make_translator
+    from services.tracking.settings import LiveServiceSettings
+
+    model = builtin_blendshapes()
+    translate = make_translator(model, LiveServiceSettings(threads=1))
+    frame = model.evaluate(np.zeros(len(model.names), np.float32))
+    classic = translate(frame, 1.0, "")
+    np.testing.assert_allclose(translate(frame, 1.0, "classic"), classic, atol=1e-5)  # "" is the default
+    wide = translate(frame, 1.0, "wide_face")
+    assert np.ptp(wide[:, 0]) > np.ptp(classic[:, 0]) + 0.2  # cm: the next frame is in the new style
+    np.testing.assert_allclose(translate(frame, 0.0, "wide_face"), frame, atol=1e-5)
