@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from magicmirror.avatar.head_assets import build_head_assets, glb_parts, posed_parts
+from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.library import load_builtin
 from magicmirror.formats.glb import parts_glb
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
@@ -29,8 +30,8 @@ def test_glb_has_named_parts_with_their_targets(rig, tmp_path):
     root = doc["scenes"][0]["nodes"]
     assert len(root) == 1 and len(doc["nodes"][root[0]]["children"]) == 4
     targets = {m["name"]: m["extras"]["targetNames"] for m in doc["meshes"]}
-    assert targets["head"] == list(names)
-    assert "eyeLookOut_L" in targets["eye_L"] and "jawOpen" in targets["teeth"] and "tongueOut" in targets["tongue"]
+    assert targets["head"] == list(APPLE_NAMES)  # the file speaks Apple's 52 (formats.glb.exported_targets)
+    assert "eyeLookOutLeft" in targets["eye_L"] and "jawOpen" in targets["teeth"] and "tongueOut" in targets["tongue"]
     if validator_available():
         path = tmp_path / "head.glb"
         path.write_bytes(data)
