@@ -39,6 +39,7 @@ def tenant_avatars_key(tenant: str) -> str:
 class Avatar(BaseModel):
     avatar_id: str = Field(default_factory=new_id)
     tenant: str
+    name: str | None = None
     state: AvatarState = AvatarState.building
     face_model: str = "builtin"
     style: str | None = None
@@ -94,6 +95,13 @@ class AvatarStore:
         for name, value in fields.items():
             setattr(avatar, name, value)
         self.r.hset(avatar_key(avatar_id), mapping=avatar.to_redis())
+
+    def rename(self, avatar_id: str, name: str | None) -> None:
+        """Set the display name alone (one field: a worker's concurrent update keeps its state)."""
+        if name:
+            self.r.hset(avatar_key(avatar_id), "name", name)
+        else:
+            self.r.hdel(avatar_key(avatar_id), "name")
 
     def add_job(self, avatar_id: str, job_id: str) -> None:
         """Remember a job made for this avatar (its build, its video jobs) so deletion finds it."""

@@ -18,7 +18,17 @@ from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.deps import Services
 from services.gateway.errors import install_error_handlers
-from services.gateway.routes import animation, avatars, health, jobs, metrics, photos, videos
+from services.gateway.routes import (
+    animation,
+    avatars,
+    docs,
+    health,
+    jobs,
+    limits,
+    metrics,
+    photos,
+    videos,
+)
 from services.gateway.schemas import MAX_TAKE_BYTES
 from services.gateway.uploads import BodyLimit
 
@@ -107,14 +117,15 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
             app.state.services.live_redis.close()
         await app.state.services.aredis.aclose()
 
+    # /docs and /redoc are served from local assets (routes/docs.py), not FastAPI's CDN pages.
     app = FastAPI(title="Magic Mirror", version="0.1.0", lifespan=lifespan,
-                  description=api_description(settings))
+                  description=api_description(settings), docs_url=None, redoc_url=None)
     app.state.settings = settings
     app.state.metrics = metrics.Metrics()
     install_error_handlers(app)
     app.middleware("http")(app.state.metrics.middleware)
     app.add_middleware(BodyLimit, limit_for=body_limit_for(settings))
-    for module in (health, metrics, avatars, animation, videos, photos, jobs):
+    for module in (health, metrics, avatars, animation, videos, photos, jobs, limits, docs):
         app.include_router(module.router)
     include_live_routes(app)
     _serve_web_client(app, settings)

@@ -38,6 +38,7 @@ class JobList(BaseModel):
 
 class AvatarView(BaseModel):
     avatar_id: str
+    name: str | None = Field(None, description="a display name the owner chose (PATCH to change)")
     state: str = Field(description="building | ready | failed")
     face_model: str
     style: str | None = None
@@ -46,6 +47,26 @@ class AvatarView(BaseModel):
     blendshape_names: list[str] = Field(default_factory=list)
     job_id: str | None = None
     error: str | None = None
+
+
+class AvatarPatch(BaseModel):
+    """The fields of an avatar its owner may change."""
+
+    model_config = {"extra": "forbid"}
+    name: str | None = Field(None, max_length=80, description="display name; empty or null clears it")
+
+
+class Limits(BaseModel):
+    """What this deployment accepts (the MM_LIMIT_* settings), for clients to check before sending."""
+
+    min_photos: int
+    max_photos: int
+    max_photo_bytes: int
+    max_photo_pixels: int
+    max_video_bytes: int
+    max_video_seconds: float
+    max_video_pixels: int
+    requests_per_minute: int
 
 
 class AvatarList(BaseModel):

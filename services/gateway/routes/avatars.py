@@ -15,7 +15,14 @@ from magicmirror.media.images import decode_image
 from services.gateway.assets import asset_response
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.errors import NotFound, TooLarge, Unprocessable
-from services.gateway.schemas import AvatarCreated, AvatarList, AvatarView, JobList, JobView
+from services.gateway.schemas import (
+    AvatarCreated,
+    AvatarList,
+    AvatarPatch,
+    AvatarView,
+    JobList,
+    JobView,
+)
 from services.gateway.uploads import read_upload, safe_suffix
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
@@ -160,6 +167,18 @@ def owned_avatar(services: ServicesDep, tenant: str, avatar_id: str) -> Avatar:
 
 @router.get("/{avatar_id}", response_model=AvatarView, responses={404: {}})
 def get_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> AvatarView:
+    return AvatarView(**owned_avatar(services, tenant, avatar_id).public())
+
+
+@router.patch("/{avatar_id}", response_model=AvatarView, responses={404: {}, 422: {}},
+              summary="Rename an avatar (the fields of AvatarPatch; others are refused)")
+def patch_avatar(avatar_id: str, patch: AvatarPatch, services: ServicesDep, tenant: TenantDep) -> AvatarView:
+    owned_avatar(services, tenant, avatar_id)
+    if "name" in patch.model_fields_set:
+        name = (patch.name or "").strip()
+        if any(not ch.isprintable() for ch in name):
+            raise Unprocessable("name: use printable characters only (no line breaks or control characters)")
+        services.avatars.rename(avatar_id, name or None)
     return AvatarView(**owned_avatar(services, tenant, avatar_id).public())
 
 
