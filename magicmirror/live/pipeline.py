@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -21,6 +21,7 @@ from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
 from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
+from magicmirror.tracking.neutral import NeutralCalibration
 
 Output = tuple[str, bytes]  # (stream name: "out" or "tracked", payload)
 
@@ -81,6 +82,8 @@ class TrackingPipeline:
         self.controls = Controls(int(cp.get("mode", pb.MODE_CARICATURE)), cp.get("strength", 1.0))
         self.drops = DropCounter(int(cp.get("last_index", 0)), int(cp.get("dropped", 0)))
         self.failures = FailureCap()
+        # after a takeover the new owner calibrates again (the rest is not in the checkpoint)
+        self.neutral = NeutralCalibration()
         self.results = 0
 
     def start_message(self, session_id: str, avatar_id: str) -> Output:
@@ -101,6 +104,8 @@ class TrackingPipeline:
         batch = select_newest(entries)
         for control in batch.controls:
             self.controls.apply(control)
+            if control.calibrate:
+                self.neutral.reset()
         frame = batch.frame
         if frame is not None and now_ms() - frame.received_ts_ms > self.max_age_ms:
             frame = None  # stale: a result for it would arrive too late to be useful
@@ -123,6 +128,10 @@ class TrackingPipeline:
         t2 = time.perf_counter()
         camera = default_camera(frame.width, frame.height)
         frame_result, self.state = steps.track_frame(self.tracker, self.state, landmarks, camera)
+        if not frame_result.lost:
+            # the tracker's state keeps the raw weights (its warm start); the output is calibrated
+            frame_result = replace(frame_result,
+                                   weights=self.neutral.feed(frame.capture_ts_ms, frame_result.weights))
         t3 = time.perf_counter()
         vertices = None if frame_result.lost else steps.regular_vertices(self.model, frame_result.weights)
         mode = pb.MODE_REGULAR

@@ -42,12 +42,14 @@ class LiveFrame(_message.Message):
     def __init__(self, session_id: _Optional[str] = ..., seq: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., image: _Optional[bytes] = ..., width: _Optional[int] = ..., height: _Optional[int] = ...) -> None: ...
 
 class LiveControl(_message.Message):
-    __slots__ = ("strength", "mode")
+    __slots__ = ("strength", "mode", "calibrate")
     STRENGTH_FIELD_NUMBER: _ClassVar[int]
     MODE_FIELD_NUMBER: _ClassVar[int]
+    CALIBRATE_FIELD_NUMBER: _ClassVar[int]
     strength: float
     mode: Mode
-    def __init__(self, strength: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ...) -> None: ...
+    calibrate: bool
+    def __init__(self, strength: _Optional[float] = ..., mode: _Optional[_Union[Mode, str]] = ..., calibrate: _Optional[bool] = ...) -> None: ...
 
 class ClientMessage(_message.Message):
     __slots__ = ("frame", "control")

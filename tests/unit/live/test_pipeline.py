@@ -115,3 +115,19 @@ def test_translation_pipeline_keeps_newest_and_reencodes():
     assert regular_out.mode != pb.MODE_CARICATURE
     assert np.allclose(decode_vertices(regular_out.vertices, regular_out.vertex_encoding), regular, atol=1e-2)
     assert p.handle([tracked(4, pb.MODE_CARICATURE, age_ms=1000)]) == []
+
+
+def test_first_second_calibrates_neutral_and_a_calibrate_control_starts_again(pipeline_parts, astronaut):
+    p = make(pipeline_parts)
+    raw = []
+    for i, t in enumerate(range(0, 1200, 100)):
+        out = p.handle([entry(i + 1, i + 1, astronaut, capture_ts_ms=10_000 + t)])
+        raw.append(np.array(pb.ServerMessage.FromString(out[0][1]).result.weights))
+    assert max(raw[0]) > 0.02, "the astronaut's resting face has some weight above 0 (else nothing to test)"
+    assert not p.neutral.collecting
+    # the astronaut smiles (one weight ~0.94 throughout): held, it reads as the rest afterwards
+    assert np.max(raw[-1]) < 0.25 * np.max(raw[0]), "after the first second the held face reads near 0"
+    ask = pb.BusInput(index=20, received_ts_ms=time.time() * 1000, message=pb.ClientMessage(
+        control=pb.LiveControl(mode=pb.MODE_REGULAR, strength=1.0, calibrate=True))).SerializeToString()
+    p.handle([ask])
+    assert p.neutral.collecting
