@@ -17,6 +17,7 @@ from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
 from magicmirror.translation.serving import Translator
 
 CARICATURE_GLB, CARICATURE_FRAMES, CARICATURE_ANIMATED_GLB = "caricature.glb", "caricature_frames.npz", "caricature.glb"
+CARICATURE_RENDER = "render_caricature.png"
 
 
 def caricature_rig(translator: Translator, rig: BlendshapeModel, strength: float = 1.0
@@ -128,9 +129,24 @@ def caricature_avatar(avatar_dir: Path | None = None, *, out_dir: Path | None = 
         mesh = FaceMesh(b0, rig.triangles, deltas, rig.names)
     path = folder / CARICATURE_GLB
     write_glb(path, mesh, "caricature")
+    if tex is not None:
+        _write_caricature_render(folder, b0, rig.triangles, tex)
     if progress:
         progress(1.0)
     return path
+
+
+def _write_caricature_render(folder: Path, b0: np.ndarray, triangles: np.ndarray, tex: tuple) -> None:
+    """render_caricature.png: the textured caricature from the front, 256² (the gallery's thumbnail)."""
+    import cv2
+
+    from magicmirror.texture.render import orbit_camera, render
+
+    image, _ = render(b0, triangles, tex[1], tex[2], tex[0], orbit_camera(np.asarray(b0, np.float64), 0.0, 256))
+    tmp = folder / (CARICATURE_RENDER + ".part.png")
+    if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+        raise OSError(f"could not write {tmp}")
+    tmp.replace(folder / CARICATURE_RENDER)
 
 
 def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Path, strength: float = 1.0,

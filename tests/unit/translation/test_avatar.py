@@ -1,10 +1,12 @@
 import json
+from types import SimpleNamespace
 
+import cv2
 import numpy as np
 import pytest
 
 from magicmirror.cli.main import main
-from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
+from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes, save_blendshapes
 from magicmirror.translation.avatar import (
     caricature_avatar,
     read_weights_json,
@@ -52,3 +54,16 @@ def test_translate_sequence_and_cli(avatar_dir, tiny_trained, tmp_path):
     assert summary["frames"] == 7 and v.shape == (7, 42, 3) and (out / "caricature.glb").stat().st_size > 0
     assert main(["translate", "--avatar", str(avatar_dir), "--weights", str(wj), "--out", str(out),
                  "--strength", "3"]) == 2
+
+
+def test_a_textured_caricature_gets_a_thumbnail_render(avatar_dir, tiny_model, tiny_trained):
+    _, _, weights = tiny_trained
+    rig_texture = SimpleNamespace(texture=np.full((16, 16, 3), (200, 120, 90), np.uint8),
+                                  uv=tiny_model.uv, triangle_uv=tiny_model.triangle_uv)
+    caricature_avatar(out_dir=avatar_dir, blendshapes=load_blendshapes(avatar_dir / "blendshapes.npz"),
+                      texture=rig_texture, weights_dir=weights)
+    image = cv2.imread(str(avatar_dir / "render_caricature.png"))
+    assert image.shape == (256, 256, 3)
+    background = np.all(image == image[0, 0], axis=2)
+    assert 0.05 < 1 - background.mean() < 0.95, "the face covers part of the thumbnail, not none or all of it"
+    assert not list(avatar_dir.glob("*.part*"))
