@@ -10,7 +10,7 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 WEB_DIST := $(WEB)/dist/index.html
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup models web browser validator proto run test test-fast bench train lint clean
+.PHONY: setup models web web-types browser validator proto run test test-fast bench train lint clean
 
 setup: $(STAMP)
 
@@ -39,6 +39,11 @@ $(WEB_STAMP): $(WEB)/package.json
 
 $(WEB_DIST): $(WEB_STAMP) $(shell find $(WEB)/src $(WEB)/index.html proto -type f 2>/dev/null)
 	cd $(WEB) && npm run build --silent
+
+# The browser's generated types: the gateway's OpenAPI schema -> src/gen/openapi.ts, proto/ -> src/gen/.
+web-types: setup $(WEB_STAMP)
+	$(PY) -m services.gateway.openapi_export $(WEB)/openapi.json
+	cd $(WEB) && npm run gen --silent
 
 # The Khronos glTF validator (npm gltf-validator) the GLB tests run.
 VALIDATOR := tools/gltf-validate

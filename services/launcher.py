@@ -114,6 +114,19 @@ def wait_ready(url: str, children: list[Child], timeout_s: float = 60.0) -> bool
     return False
 
 
+def sign_in_url(url: str) -> str:
+    """The page, signed in with the development key: in the fragment, which browsers never send
+    to a server (nor put in logs or Referer headers); the page keeps it in localStorage."""
+    return f"{url}/#key={DEV_API_KEY}"
+
+
+def startup_banner(url: str, development_key: bool, services: list[str]) -> str:
+    key_lines = (f"  open (signed in): {sign_in_url(url)}\n  development API key: {DEV_API_KEY}  (header X-API-Key)"
+                 if development_key else "  API keys: as configured in MM_API_KEYS (sign in on the page with yours)")
+    return (f"\n  Magic Mirror is running at {url}\n{key_lines}\n  API docs: {url}/docs\n"
+            f"  services: {', '.join(services)}; Ctrl-C stops them\n")
+
+
 def main() -> int:
     try:
         settings = GatewaySettings()  # validates keys: refuses the development default in production
@@ -145,10 +158,7 @@ def main() -> int:
         if not wait_ready(url, children):
             log.error("the gateway did not become ready; see its log above")
             return 1
-        key_line = (f"development API key: {DEV_API_KEY}  (header X-API-Key)" if not settings.api_keys
-                    else "API keys: as configured in MM_API_KEYS")
-        print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
-              f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)
+        print(startup_banner(url, settings.api_keys is None, [c.name for c in children]), flush=True)
         backoffs = [Backoff(base_s=0.5, cap_s=10.0) for _ in servers]
         while not stop.wait(0.5):
             now = time.monotonic()

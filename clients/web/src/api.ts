@@ -1,32 +1,12 @@
-// REST client for the gateway's /v1 API. Every failure becomes an ApiError whose message is
-// meant for the user ("Photo 3: no face found", "Server unreachable").
+// REST client for the gateway's /v1 API. Types come from the OpenAPI schema (src/gen/openapi.ts,
+// generated). Every failure becomes an ApiError whose message is meant for the user.
+import type { components } from "./gen/openapi";
 
-export interface Job {
-  job_id: string;
-  kind: string;
-  state: "queued" | "running" | "done" | "failed";
-  stage: string;
-  progress: number;
-  error: string | null;
-  avatar_id?: string | null;
-}
-
-export interface Avatar {
-  avatar_id: string;
-  state: string;
-  face_model?: string;
-  assets: string[];
-  blendshape_names?: string[];
-  created_at?: string;
-}
-
-export interface PhotoCheck {
-  face_found: boolean;
-  faces: number;
-  yaw_deg: number | null;
-  pitch_deg: number | null;
-  message: string;
-}
+type Schemas = components["schemas"];
+export type Avatar = Schemas["AvatarView"];
+export type Job = Schemas["JobView"];
+export type PhotoCheck = Schemas["PhotoCheck"];
+export type Limits = Schemas["Limits"];
 
 export class ApiError extends Error {
   constructor(message: string, readonly status: number) {
@@ -47,6 +27,8 @@ export async function errorMessage(res: Response): Promise<string> {
   if (res.status === 404) return "Not found (it may have been deleted).";
   return `The server answered ${res.status}.`;
 }
+
+const UNREACHABLE = "Server unreachable: check your connection; retrying may help.";
 
 export class Api {
   constructor(
@@ -70,7 +52,7 @@ export class Api {
     try {
       res = await this.fetchImpl(this.base + path, { ...init, headers });
     } catch {
-      throw new ApiError("Server unreachable: check your connection; retrying may help.", 0);
+      throw new ApiError(UNREACHABLE, 0);
     }
     if (!res.ok) throw new ApiError(await errorMessage(res), res.status);
     return res;
@@ -80,14 +62,23 @@ export class Api {
     return (await this.request(path, init)).json() as Promise<T>;
   }
 
+  limits() {
+    return this.json<Limits>("/v1/limits");
+  }
+
   listAvatars() {
-    return this.json<{ avatars: Avatar[] } | Avatar[]>("/v1/avatars").then((r) =>
-      Array.isArray(r) ? r : r.avatars,
-    );
+    return this.json<Schemas["AvatarList"]>("/v1/avatars").then((r) => r.avatars);
   }
 
   getAvatar(id: string) {
     return this.json<Avatar>(`/v1/avatars/${encodeURIComponent(id)}`);
+  }
+
+  renameAvatar(id: string, name: string) {
+    const body: Schemas["AvatarPatch"] = { name };
+    return this.json<Avatar>(`/v1/avatars/${encodeURIComponent(id)}`, {
+      method: "PATCH", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
+    });
   }
 
   deleteAvatar(id: string) {
@@ -104,7 +95,7 @@ export class Api {
       form.append("style", options.style);
     }
     if (options.seed !== undefined) form.append("seed", String(options.seed));
-    return this.json<{ avatar_id: string; job_id: string }>("/v1/avatars", { method: "POST", body: form });
+    return this.json<Schemas["AvatarCreated"]>("/v1/avatars", { method: "POST", body: form });
   }
 
   checkPhoto(photo: File) {
@@ -117,12 +108,22 @@ export class Api {
     return this.json<Job>(`/v1/jobs/${encodeURIComponent(id)}`);
   }
 
-  submitVideo(avatarId: string, video: File) {
+  /** Uploads with progress (fetch cannot report upload progress; XMLHttpRequest can). */
+  submitVideo(avatarId: string, video: File, onProgress: (fraction: number) => void): Promise<Schemas["JobCreated"]> {
     const form = new FormData();
     form.append("video", video, video.name);
-    return this.json<{ job_id: string }>(`/v1/avatars/${encodeURIComponent(avatarId)}/videos`, {
-      method: "POST",
-      body: form,
+    return new Promise((resolve, reject) => {
+      const xhr = new XMLHttpRequest();
+      xhr.open("POST", `${this.base}/v1/avatars/${encodeURIComponent(avatarId)}/videos`);
+      xhr.setRequestHeader("X-API-Key", this.key);
+      xhr.upload.onprogress = (ev) => { if (ev.lengthComputable) onProgress(ev.loaded / ev.total); };
+      xhr.onerror = () => reject(new ApiError(UNREACHABLE, 0));
+      xhr.onload = async () => {
+        const res = new Response(xhr.responseText, { status: xhr.status });
+        if (xhr.status >= 200 && xhr.status < 300) resolve(await res.json());
+        else reject(new ApiError(await errorMessage(res), xhr.status));
+      };
+      xhr.send(form);
     });
   }
 
@@ -141,10 +142,19 @@ export class Api {
     return (await this.request(path)).blob();
   }
 
-  assetUrl(avatarId: string, name: string) {
-    return `${this.base}/v1/avatars/${encodeURIComponent(avatarId)}/assets/${encodeURIComponent(name)}`;
+  assetPath(avatarId: string, name: string) {
+    return `/v1/avatars/${encodeURIComponent(avatarId)}/assets/${encodeURIComponent(name)}`;
   }
 
+  assetUrl(avatarId: string, name: string) {
+    return this.base + this.assetPath(avatarId, name);
+  }
+
+  jobAssetPath(jobId: string, name: string) {
+    return `/v1/jobs/${encodeURIComponent(jobId)}/assets/${encodeURIComponent(name)}`;
+  }
+
+  /** The live WebSocket's URL: the one place it is built (browsers cannot set headers on a WebSocket). */
   liveUrl(avatarId: string, location: { protocol: string; host: string }) {
     const scheme = location.protocol === "https:" ? "wss:" : "ws:";
     const host = this.base ? new URL(this.base).host : location.host;

@@ -1,4 +1,5 @@
 // A live session: webcam frames out as JPEG in protobuf, results in; paced so no queue builds up.
+// A socket that drops (not closed by us, not ended by the server) is reopened with backoff.
 import { FramePacer, LatencyWindow, RateMeter } from "./metrics";
 import {
   decodeServer, decodeVertices, encodeControl, encodeFrame, Mode, toNumber, type LiveResult,
@@ -9,51 +10,97 @@ export interface LiveCallbacks {
   onResult(result: LiveResult, vertices: Float32Array | null): void;
   onError(message: string, fatal: boolean): void;
   onEnd(reason: string): void;
+  onReconnecting(attempt: number, inMs: number): void;
+}
+
+/** Delay before reconnect attempt `attempt` (1-based): 0.5 s doubling to 8 s; null past `max`. */
+export function reconnectDelay(attempt: number, max = 6): number | null {
+  return attempt > max ? null : Math.min(8000, 500 * 2 ** (attempt - 1));
 }
 
 export class LiveSession {
   private ws: WebSocket | null = null;
   private seq = 0;
   private timer: number | null = null;
+  private retry: number | null = null;
   private canvas = document.createElement("canvas");
   // A CPU-backed canvas: every frame is read back (encoded), which a GPU-backed one would copy.
   private capture = this.canvas.getContext("2d", { willReadFrequently: true })!;
   readonly rate = new RateMeter();
   readonly latency = new LatencyWindow();
   private pacer = new FramePacer(3);
+  private stopped = false;
+  private ended = false;
+  private attempts = 0;
+  private controls = { strength: 1, mode: Mode.CARICATURE };
   dropped = 0;
-  /** Results received so far. */
+  /** Results received so far (over reconnects). */
   results = 0;
+  /** Times the socket was reopened after it dropped. */
+  reconnects = 0;
   private encoding = 0;
 
-  constructor(private url: string, private video: HTMLVideoElement, private cb: LiveCallbacks,
+  constructor(private url: () => string, private video: HTMLVideoElement, private cb: LiveCallbacks,
               private fps = 30, private maxWidth = 400) {}
 
+  /** The open socket (null between reconnects). */
+  get socket(): WebSocket | null {
+    return this.ws;
+  }
+
   start() {
-    const ws = new WebSocket(this.url);
+    const ws = new WebSocket(this.url());
     ws.binaryType = "arraybuffer";
     ws.onmessage = (ev) => this.onMessage(ev.data as ArrayBuffer);
-    ws.onerror = () => this.cb.onError("Server unreachable: the live connection failed.", true);
-    ws.onclose = (ev) => {
-      this.stopTimer();
-      if (ev.code !== 1000) this.cb.onEnd(ev.reason || "The live connection closed.");
-    };
+    ws.onclose = (ev) => this.onClose(ws, ev);
     ws.onopen = () => {
+      this.sendControl();
       this.timer = window.setInterval(() => void this.sendFrame(), 1000 / this.fps);
     };
     this.ws = ws;
   }
 
   stop() {
+    this.stopped = true;
     this.stopTimer();
+    if (this.retry !== null) window.clearTimeout(this.retry);
     this.ws?.close(1000, "client stopped");
     this.ws = null;
   }
 
   control(strength: number, caricature: boolean) {
+    this.controls = { strength, mode: caricature ? Mode.CARICATURE : Mode.REGULAR };
+    this.sendControl();
+  }
+
+  /** The next second's face becomes the neutral (the server also does this in the first second). */
+  calibrate() {
+    this.sendControl(true);
+  }
+
+  private sendControl(calibrate = false) {
     if (this.ws?.readyState === WebSocket.OPEN) {
-      this.ws.send(encodeControl(strength, caricature ? Mode.CARICATURE : Mode.REGULAR));
+      this.ws.send(encodeControl(this.controls.strength, this.controls.mode, calibrate));
     }
+  }
+
+  private onClose(ws: WebSocket, ev: CloseEvent) {
+    if (ws !== this.ws) return;
+    this.stopTimer();
+    this.ws = null;
+    if (this.stopped || this.ended) return;
+    const delay = reconnectDelay(++this.attempts);
+    if (delay === null) {
+      this.cb.onEnd(ev.reason || "The live connection was lost and did not come back.");
+      return;
+    }
+    this.cb.onReconnecting(this.attempts, delay);
+    this.retry = window.setTimeout(() => {
+      this.retry = null;
+      if (this.stopped) return;
+      this.reconnects++;
+      this.start();
+    }, delay);
   }
 
   private stopTimer() {
@@ -78,7 +125,7 @@ export class LiveSession {
       }
       this.capture.drawImage(v, 0, 0, w, h);
       const blob = await new Promise<Blob | null>((r) => this.canvas.toBlob(r, "image/jpeg", 0.7));
-      if (!blob) return;
+      if (!blob || ws.readyState !== WebSocket.OPEN) return;
       const bytes = new Uint8Array(await blob.arrayBuffer());
       const seq = ++this.seq;
       this.pacer.sent(seq, performance.now());
@@ -90,18 +137,32 @@ export class LiveSession {
 
   private onMessage(data: ArrayBuffer) {
     const msg = decodeServer(data);
-    if (msg.start) this.cb.onStart(msg.start.blendshape_names ?? [], msg.start.n_vertices ?? 0);
-    if (msg.error) this.cb.onError(msg.error.message, !!msg.error.fatal);
-    if (msg.end) this.cb.onEnd(msg.end.reason);
-    const r = msg.result;
-    if (!r) return;
+    switch (msg.case) {
+      case "start":
+        this.attempts = 0;
+        this.cb.onStart(msg.value.blendshapeNames, msg.value.nVertices);
+        return;
+      case "error":
+        if (msg.value.fatal) this.ended = true;
+        this.cb.onError(msg.value.message, msg.value.fatal);
+        return;
+      case "end":
+        this.ended = true;
+        this.cb.onEnd(msg.value.reason);
+        return;
+      case "result":
+        this.onResult(msg.value);
+    }
+  }
+
+  private onResult(r: LiveResult) {
     const now = performance.now();
     this.pacer.received(r.seq);
     this.results++;
     this.rate.tick(now);
-    this.latency.add(Date.now() - toNumber(r.capture_ts_ms));
+    this.latency.add(Date.now() - toNumber(r.captureTsMs));
     this.dropped = toNumber(r.dropped);
-    const verts = !r.lost && r.vertices?.length ? decodeVertices(r.vertices, r.vertex_encoding) : null;
+    const verts = !r.lost && r.vertices.length ? decodeVertices(r.vertices, r.vertexEncoding) : null;
     this.cb.onResult(r, verts);
   }
 }

@@ -1,57 +1,38 @@
-// The live wire format, parsed at start-up from the same proto/ file the services compile.
-import protobuf from "protobufjs";
-import liveProto from "@proto/magicmirror/v1/live.proto?raw";
+// The live wire format: the message classes generated from proto/ by protoc-gen-es (src/gen,
+// `npm run gen`), with the few helpers the page needs around them.
+import { create, fromBinary, toBinary } from "@bufbuild/protobuf";
+import {
+  ClientMessageSchema, Mode, ServerMessageSchema, VertexEncoding, type LiveResult, type ServerMessage,
+} from "./gen/magicmirror/v1/live_pb";
 
-const root = protobuf.parse(liveProto, { keepCase: true }).root;
-export const ClientMessage = root.lookupType("magicmirror.v1.ClientMessage");
-export const ServerMessage = root.lookupType("magicmirror.v1.ServerMessage");
-export const Mode = { UNSPECIFIED: 0, REGULAR: 1, CARICATURE: 2 } as const;
-export const VertexEncoding = { FLOAT32: 1, FLOAT16: 2 } as const;
-
-export interface LiveResult {
-  seq: number;
-  lost: boolean;
-  rotation: number[];
-  translation: number[];
-  weights: number[];
-  vertices: Uint8Array;
-  vertex_encoding: number;
-  timings?: { total_ms?: number; track_ms?: number; translate_ms?: number };
-  dropped: number | { toNumber(): number };
-  capture_ts_ms: number | { toNumber(): number };
-  mode: number;
-}
-
-export interface ServerEnvelope {
-  start?: { session_id: string; blendshape_names: string[]; n_vertices: number; vertex_encoding: number };
-  result?: LiveResult;
-  end?: { reason: string };
-  error?: { code: number; message: string; fatal: boolean; seq: number };
-}
+export { Mode, VertexEncoding, type LiveResult };
+export type ServerEnvelope = ServerMessage["msg"];
 
 export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, width: number, height: number) {
-  return ClientMessage.encode(
-    ClientMessage.create({ frame: { seq, capture_ts_ms: captureTs, image, width, height } }),
-  ).finish();
+  return toBinary(ClientMessageSchema, create(ClientMessageSchema, {
+    msg: { case: "frame", value: { seq, captureTsMs: BigInt(Math.round(captureTs)), image, width, height } },
+  }));
 }
 
-export function encodeControl(strength: number, mode: number) {
-  return ClientMessage.encode(ClientMessage.create({ control: { strength, mode } })).finish();
+/** Strength and mode apply from the next frame; calibrate: the next second's face is the neutral. */
+export function encodeControl(strength: number, mode: Mode, calibrate = false) {
+  return toBinary(ClientMessageSchema, create(ClientMessageSchema, {
+    msg: { case: "control", value: { strength, mode, calibrate } },
+  }));
 }
 
-export function decodeServer(data: ArrayBuffer): ServerEnvelope {
-  return ServerMessage.decode(new Uint8Array(data)) as unknown as ServerEnvelope;
+export function decodeServer(data: ArrayBuffer | Uint8Array): ServerEnvelope {
+  return fromBinary(ServerMessageSchema, data instanceof Uint8Array ? data : new Uint8Array(data)).msg;
 }
 
-export function toNumber(v: number | { toNumber(): number } | undefined): number {
-  if (v === undefined || v === null) return 0;
-  return typeof v === "number" ? v : v.toNumber();
+export function toNumber(v: number | bigint | undefined): number {
+  return v === undefined ? 0 : Number(v);
 }
 
 /** Vertex bytes -> Float32Array (n*3), for either encoding. */
 export function decodeVertices(bytes: Uint8Array, encoding: number): Float32Array {
   const view = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
-  if (encoding === VertexEncoding.FLOAT16) {
+  if (encoding === VertexEncoding.VERTEX_FLOAT16) {
     const out = new Float32Array(bytes.byteLength / 2);
     for (let i = 0; i < out.length; i++) out[i] = halfToFloat(view.getUint16(i * 2, true));
     return out;

@@ -34,7 +34,7 @@ export class Recorder {
 
   add(r: LiveResult) {
     if (!this.recording) return;
-    const t = toNumber(r.capture_ts_ms);
+    const t = toNumber(r.captureTsMs);
     if (this.t0 === null) this.t0 = t;
     const time = round((t - this.t0) / 1000, 4);
     const last = this.frames[this.frames.length - 1];

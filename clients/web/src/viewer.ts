@@ -21,6 +21,8 @@ export class Viewer {
   /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
   private sourceVertex: Int32Array | null = null;
   renders = 0;
+  /** Show head turns as in a mirror (like the mirrored webcam picture). */
+  mirror = true;
   /** Frames drawn per second: what the HUD shows as fps. */
   readonly drawn = new RateMeter();
   private renderPending = false;
@@ -82,29 +84,29 @@ export class Viewer {
     this.drawn.tick(performance.now());
   }
 
+  /** Loads any GLB: every mesh is shown and turns with the head; the face mesh (the one carrying
+   * the model's vertex map, else the one with the most morph targets, else the first) follows
+   * the live vertices. */
   async load(url: string, headers: Record<string, string>) {
     const loader = new GLTFLoader();
     loader.setRequestHeader(headers);
     const gltf = await loader.loadAsync(url);
-    this.head.clear();
-    let found: THREE.Mesh | null = null;
-    gltf.scene.traverse((o) => {
-      if (!found && (o as THREE.Mesh).isMesh) found = o as THREE.Mesh;
-    });
-    if (!found) throw new Error("The avatar file has no mesh.");
-    const mesh = found as THREE.Mesh;
-    mesh.removeFromParent();
-    mesh.position.set(0, 0, 0);
+    const all: THREE.Mesh[] = [];
+    gltf.scene.traverse((o) => { if ((o as THREE.Mesh).isMesh) all.push(o as THREE.Mesh); });
+    if (!all.length) throw new Error("The avatar file has no mesh.");
+    const targets = (m: THREE.Mesh) => Object.keys(m.morphTargetDictionary ?? {}).length;
+    const mesh = all.find((m) => (m.userData as { sourceVertex?: unknown }).sourceVertex)
+      ?? [...all].sort((a, b) => targets(b) - targets(a))[0];
     mesh.geometry.morphAttributes = {};
     (mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
     const extras = (mesh.userData ?? {}) as { sourceVertex?: number[] };
     this.sourceVertex = extras.sourceVertex ? Int32Array.from(extras.sourceVertex) : null;
     const pos = mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
     pos.setUsage(THREE.DynamicDrawUsage);
-    mesh.geometry.computeBoundingSphere();
+    this.head.clear();
     this.mesh = mesh;
-    this.head.add(mesh);
-    const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
+    this.head.add(gltf.scene);
+    const r = new THREE.Box3().setFromObject(gltf.scene).getBoundingSphere(new THREE.Sphere()).radius || 0.1;
     this.camera.position.set(0, 0, r * 4.5);
     this.controls.target.set(0, 0, 0);
     this.controls.update();
@@ -144,9 +146,11 @@ export class Viewer {
         -rotation[6], -rotation[7], -rotation[8], 0,
         0, 0, 0, 1,
       );
-      // Mirror horizontally so the avatar moves like the (mirrored) webcam picture.
-      const mirror = new THREE.Matrix4().makeScale(-1, 1, 1);
-      m.premultiply(mirror).multiply(mirror);
+      // Mirrored (the default), the avatar moves like the mirrored webcam picture.
+      if (this.mirror) {
+        const flip = new THREE.Matrix4().makeScale(-1, 1, 1);
+        m.premultiply(flip).multiply(flip);
+      }
       this.head.quaternion.setFromRotationMatrix(m);
     }
   }

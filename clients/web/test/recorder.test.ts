@@ -1,14 +1,16 @@
 import { describe, expect, it } from "vitest";
+import { create } from "@bufbuild/protobuf";
+import { LiveResultSchema } from "../src/gen/magicmirror/v1/live_pb";
 import type { LiveResult } from "../src/proto";
 import { Recorder } from "../src/recorder";
 
 const FRONTAL = [1, 0, 0, 0, -1, 0, 0, 0, -1];
 
 function result(seq: number, ts: number, lost = false, weights = [0.25, 1.2]): LiveResult {
-  return {
+  return create(LiveResultSchema, {
     seq, lost, rotation: lost ? [] : FRONTAL, translation: lost ? [] : [0, 0, 50], weights: lost ? [] : weights,
-    vertices: new Uint8Array(), vertex_encoding: 1, dropped: 0, capture_ts_ms: ts, mode: 2,
-  };
+    vertexEncoding: 1, captureTsMs: BigInt(ts), mode: 2,
+  });
 }
 
 describe("Recorder", () => {

@@ -59,3 +59,12 @@ def test_docs_pages_load_only_local_assets_and_no_inline_script(client, page, sc
 def test_docs_assets_are_a_fixed_list(client):
     assert client.get("/docs/assets/..%2F..%2Fapp.py").status_code == 404
     assert client.get("/docs/assets/core.py").status_code == 404
+
+
+def test_the_launcher_prints_a_signed_in_link_with_the_key_in_the_fragment():
+    from magicmirror.infra.tenants import DEV_API_KEY
+    from services.launcher import startup_banner
+
+    banner = startup_banner("http://127.0.0.1:8000", True, ["gateway"])
+    assert f"http://127.0.0.1:8000/#key={DEV_API_KEY}" in banner
+    assert "#key=" not in startup_banner("http://127.0.0.1:8000", False, ["gateway"])
