@@ -1,22 +1,27 @@
 """The services for the browser tests: `make run`'s launcher (Redis, gateway serving the built web
-client, worker, tracking, translation) on a free port with a fresh data folder, one API key."""
+client, worker, tracking, translation) on a free port with a fresh data folder and the development
+key, whose signed-in link the launcher prints (`Stack.printed_sign_in_url`)."""
 
 from __future__ import annotations
 
 import os
+import re
 import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import httpx
 import pytest
 
+from magicmirror.infra.tenants import DEV_API_KEY
+
 REPO = Path(__file__).resolve().parents[2]
 DIST = REPO / "clients" / "web" / "dist" / "index.html"
 SCREENSHOTS = Path(os.environ.get("MM_E2E_SCREENSHOTS", REPO / "var" / "e2e-screenshots"))
-KEY = "e2e-key"
+KEY = DEV_API_KEY
 
 
 def _free_port() -> int:
@@ -25,15 +30,32 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+class Stack(NamedTuple):
+    url: str
+    pid: int  # the launcher's
+    log: Path  # what the launcher printed
+
+    def printed_sign_in_url(self, timeout_s: float = 30.0) -> str:
+        """The signed-in link the launcher printed (it prints once every service is ready)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            found = re.search(r"open \(signed in\): (\S+)", self.log.read_text(errors="replace"))
+            if found:
+                return found.group(1)
+            time.sleep(0.3)
+        raise AssertionError(f"the launcher printed no sign-in link: {self.log.read_text()[-2000:]}")
+
+
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory):
-    """(base URL, the launcher's pid)."""
+    """The services, started by the launcher as `make run` starts them."""
     if not DIST.is_file():
         pytest.skip("the web client is not built (make web)")
     port = _free_port()
     data = tmp_path_factory.mktemp("e2e-data")
-    env = {**os.environ, "MM_PORT": str(port), "MM_DATA_DIR": str(data), "MM_API_KEYS": f"{KEY}:e2e"}
-    env.pop("REDIS_URL", None)
+    env = {**os.environ, "MM_PORT": str(port), "MM_DATA_DIR": str(data), "MM_ENV": "development"}
+    for name in ("REDIS_URL", "LIVE_REDIS_URL", "MM_API_KEYS"):
+        env.pop(name, None)
     log = (data / "launcher.log").open("wb")
     proc = subprocess.Popen([sys.executable, "-m", "services.launcher"], env=env, stdout=log,
                             stderr=subprocess.STDOUT, cwd=REPO)
@@ -50,7 +72,7 @@ def stack(tmp_path_factory):
     else:
         proc.terminate()
         pytest.fail("the services did not become ready in 120 s")
-    yield url, proc.pid
+    yield Stack(url, proc.pid, data / "launcher.log")
     proc.terminate()
     try:
         proc.wait(30)

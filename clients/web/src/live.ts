@@ -38,6 +38,9 @@ export class LiveSession {
   results = 0;
   /** Times the socket was reopened after it dropped. */
   reconnects = 0;
+  /** The strength and mode the server applied to the latest result. */
+  lastStrength = NaN;
+  lastMode = 0;
   private encoding = 0;
 
   constructor(private url: () => string, private video: HTMLVideoElement, private cb: LiveCallbacks,
@@ -162,6 +165,8 @@ export class LiveSession {
     this.rate.tick(now);
     this.latency.add(Date.now() - toNumber(r.captureTsMs));
     this.dropped = toNumber(r.dropped);
+    this.lastStrength = r.strength;
+    this.lastMode = r.mode;
     const verts = !r.lost && r.vertices.length ? decodeVertices(r.vertices, r.vertexEncoding) : null;
     this.cb.onResult(r, verts);
   }

@@ -20,6 +20,7 @@ export class VideoPanel {
     if (!file) return this.fail("Choose a video file.");
     const submit = $<HTMLButtonElement>("video-submit");
     submit.disabled = true;
+    stage.dataset.state = "running";
     $("video-pair").hidden = true;
     $("video-downloads").replaceChildren();
     try {
@@ -37,6 +38,7 @@ export class VideoPanel {
       });
       await this.show(file, job_id, job.assets ?? []);
       stage.textContent = "Done: the caricature plays beside your video.";
+      stage.dataset.state = "done";
     } catch (e) {
       this.fail(explain(e));
     } finally {
@@ -48,6 +50,7 @@ export class VideoPanel {
     const stage = $("video-stage");
     stage.textContent = message;
     stage.classList.add("error");
+    stage.dataset.state = "failed";
   }
 
   private async show(file: File, jobId: string, assets: string[]) {
