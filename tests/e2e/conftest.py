@@ -46,13 +46,9 @@ class Stack(NamedTuple):
         raise AssertionError(f"the launcher printed no sign-in link: {self.log.read_text()[-2000:]}")
 
 
-@pytest.fixture(scope="module")
-def stack(tmp_path_factory):
-    """The services, started by the launcher as `make run` starts them."""
-    if not DIST.is_file():
-        pytest.skip("the web client is not built (make web)")
+def launch(data: Path) -> tuple[Stack, subprocess.Popen]:
+    """Start the launcher on a free port with the data folder `data`; returns when /readyz answers."""
     port = _free_port()
-    data = tmp_path_factory.mktemp("e2e-data")
     env = {**os.environ, "MM_PORT": str(port), "MM_DATA_DIR": str(data), "MM_ENV": "development"}
     for name in ("REDIS_URL", "LIVE_REDIS_URL", "MM_API_KEYS"):
         env.pop(name, None)
@@ -64,15 +60,17 @@ def stack(tmp_path_factory):
     while time.monotonic() < deadline:
         try:
             if httpx.get(f"{url}/readyz", timeout=1).status_code == 200:
-                break
+                return Stack(url, proc.pid, data / "launcher.log"), proc
         except httpx.HTTPError:
             pass
-        assert proc.poll() is None, (data / "launcher.log").read_text()[-3000:]
+        if proc.poll() is not None:
+            raise RuntimeError((data / "launcher.log").read_text()[-3000:])
         time.sleep(0.3)
-    else:
-        proc.terminate()
-        pytest.fail("the services did not become ready in 120 s")
-    yield Stack(url, proc.pid, data / "launcher.log")
+    stop(proc)
+    raise TimeoutError("the services did not become ready in 120 s")
+
+
+def stop(proc: subprocess.Popen) -> None:
     proc.terminate()
     try:
         proc.wait(30)
@@ -80,3 +78,14 @@ def stack(tmp_path_factory):
         proc.kill()
 
 
+@pytest.fixture(scope="module")
+def stack(tmp_path_factory):
+    """The services, started by the launcher as `make run` starts them."""
+    if not DIST.is_file():
+        pytest.skip("the web client is not built (make web)")
+    try:
+        running, proc = launch(tmp_path_factory.mktemp("e2e-data"))
+    except (RuntimeError, TimeoutError) as exc:
+        pytest.fail(f"the services did not start: {exc}")
+    yield running
+    stop(proc)
