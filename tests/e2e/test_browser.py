@@ -131,6 +131,8 @@ def test_2_build_shows_its_stages_then_a_card_with_a_thumbnail(session, faces_di
     name.fill("Test person")
     name.press("Enter")
     page.wait_for_selector("text=Renamed to “Test person”")
+    page.wait_for_function("document.querySelector('#live-section [data-chosen]').textContent === 'Avatar: Test person'")
+    assert page.input_value("#gallery .card input.name") == "Test person"
     downloads = page.eval_on_selector_all("#gallery .card .downloads li", "ls => ls.map(l => l.textContent)")
     assert {"regular.glb", "caricature.glb", "regular.obj", "texture.png"} <= set(downloads), downloads
     page.screenshot(path=str(SCREENSHOTS / "gallery.png"))

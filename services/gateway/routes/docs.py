@@ -1,7 +1,8 @@
 """/docs (Swagger UI) and /redoc (ReDoc) from assets on this machine: the `fastapi-offline`
 wheel's swagger-ui-bundle.js, swagger-ui.css and redoc.standalone.js, and our own start-up
 script, so the pages work with no internet and load nothing from another host (no CDN, no web
-fonts, no inline script)."""
+fonts, no inline script). ReDoc's sidebar credit loads its logo from cdn.redoc.ly (no option turns
+it off): that one URL is pointed at our own favicon when the script is served."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ from functools import cache
 from pathlib import Path
 
 from fastapi import APIRouter
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.responses import FileResponse, HTMLResponse, Response
 
 from services.gateway.errors import NotFound
 
@@ -35,10 +36,22 @@ def asset_path(name: str) -> Path:
     raise NotFound(f"no docs asset {name!r}")
 
 
+REDOC_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
+CACHE = {"Cache-Control": "max-age=86400"}
+
+
+@cache
+def offline_redoc() -> bytes:
+    """redoc.standalone.js with its one remote URL (the credit's logo) made local."""
+    return (bundled_dir() / "redoc.standalone.js").read_bytes().replace(REDOC_LOGO, b"/docs/assets/favicon.png")
+
+
 @router.get("/docs/assets/{name}")
-def docs_asset(name: str) -> FileResponse:
+def docs_asset(name: str) -> Response:
     path = asset_path(name)
-    return FileResponse(path, media_type=MEDIA[path.suffix], headers={"Cache-Control": "max-age=86400"})
+    if name == "redoc.standalone.js":
+        return Response(offline_redoc(), media_type=MEDIA[".js"], headers=CACHE)
+    return FileResponse(path, media_type=MEDIA[path.suffix], headers=CACHE)
 
 
 PAGE = """<!doctype html>

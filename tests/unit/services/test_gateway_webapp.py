@@ -56,6 +56,12 @@ def test_docs_pages_load_only_local_assets_and_no_inline_script(client, page, sc
         assert reply.status_code == 200 and len(reply.content) > 100, url
 
 
+def test_the_served_docs_scripts_name_no_other_host(client):
+    for script in ("swagger-ui-bundle.js", "redoc.standalone.js"):
+        text = client.get(f"/docs/assets/{script}").text
+        assert "cdn.redoc.ly/redoc/logo" not in text and "fonts.googleapis.com" not in text, script
+
+
 def test_docs_assets_are_a_fixed_list(client):
     assert client.get("/docs/assets/..%2F..%2Fapp.py").status_code == 404
     assert client.get("/docs/assets/core.py").status_code == 404
