@@ -12,6 +12,7 @@ export function displayName(a: Avatar): string {
 export interface GalleryHandlers {
   onChoose(id: string): void;
   onDeleted(id: string): void;
+  onRenamed(avatar: Avatar): void;
 }
 
 export class Gallery {
@@ -63,6 +64,7 @@ export class Gallery {
     try {
       const updated = await this.api.renameAvatar(a.avatar_id, input.value);
       input.value = updated.name ?? "";
+      this.handlers.onRenamed(updated);
       say(`Renamed to “${displayName(updated)}”.`);
     } catch (e) {
       say(`Could not rename: ${explain(e)}`, true);

@@ -33,6 +33,10 @@ try { preview = new Preview($<HTMLCanvasElement>("preview-canvas")); } catch { n
 const gallery = new Gallery(api, $<HTMLUListElement>("gallery"), {
   onChoose: (id) => void choose(id),
   onDeleted: (id) => { if (chosen === id) chosen = null; void refresh(); },
+  onRenamed: (updated) => {
+    avatars = avatars.map((a) => (a.avatar_id === updated.avatar_id ? updated : a));
+    showChosen();
+  },
 });
 const create = new CreatePanel(api, async (id) => { await refresh(); await choose(id); });
 const live = new LivePanel(api, viewer, () => chosen);
