@@ -148,6 +148,11 @@ def test_3_preview_turns_and_changes(session):
     page.click("button[data-preset=jawOpen]")
     time.sleep(0.5)
     assert shot() != neutral, "the jaw-open preset changes the face"
+    page.focus("#preview-canvas")  # the keyboard turns it too
+    before = shot()
+    page.keyboard.press("ArrowLeft")
+    time.sleep(0.5)
+    assert shot() != before, "an arrow key turns the preview"
     page.click("input[name=preview-rig][value=regular]")
     assert page.is_disabled("#preview-strength")
     page.click("input[name=preview-rig][value=caricature]")
@@ -309,7 +314,7 @@ def test_8_no_request_leaves_the_machine(session, stack):
     assert elsewhere == [], elsewhere
 
 
-def test_9_delete_removes_the_card(session, stack):
+def test_9_delete_removes_the_card_and_sign_out_forgets_the_key(session, stack):
     page, seen = session
     page.goto(stack.url + "/")
     page.wait_for_selector("#gallery .card")
@@ -317,4 +322,8 @@ def test_9_delete_removes_the_card(session, stack):
     page.click("text=Delete for good")
     page.wait_for_selector("text=No avatars yet", timeout=15_000)
     assert page.locator("#gallery .card").count() == 0
+    page.click("#sign-out")  # the last view: signed out, the key form and where keys come from
+    assert page.is_visible("#key-form") and "make run" in page.text_content("#key-note")
+    assert page.evaluate("localStorage.getItem('mm-key')") is None
+    assert axe_serious(page) == []
     assert seen["errors"] == [], seen["errors"]

@@ -66,8 +66,24 @@ export class Preview {
     const key = new THREE.DirectionalLight(0xffffff, 1.5);
     key.position.set(0.3, 0.4, 1);
     this.scene.add(key, this.root);
+    canvas.addEventListener("keydown", (ev) => this.onKey(ev));
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
+  }
+
+  /** The keyboard's orbit: arrows turn the head 15° a press, + and − zoom. */
+  private onKey(ev: KeyboardEvent) {
+    const turn = { ArrowLeft: [0, -1], ArrowRight: [0, 1], ArrowUp: [-1, 0], ArrowDown: [1, 0] }[ev.key];
+    if (turn) {
+      this.root.rotation.x = THREE.MathUtils.clamp(this.root.rotation.x + turn[0] * Math.PI / 12, -1.2, 1.2);
+      this.root.rotation.y += turn[1] * Math.PI / 12;
+    } else if (ev.key === "+" || ev.key === "=" || ev.key === "-" || ev.key === "−") {
+      this.camera.position.multiplyScalar(ev.key === "-" || ev.key === "−" ? 1.15 : 1 / 1.15);
+    } else {
+      return;
+    }
+    ev.preventDefault();
+    this.render();
   }
 
   private resize() {
@@ -96,6 +112,7 @@ export class Preview {
     const regularMeshes = meshes(regular.scene);
     this.blends = meshes(shown).map((mesh, i) => this.blendFor(mesh, regularMeshes[i] ?? mesh));
     this.root.clear();
+    this.root.rotation.set(0, 0, 0);
     this.root.add(shown);
     const box = new THREE.Box3().setFromObject(shown);
     const centre = box.getCenter(new THREE.Vector3()), size = box.getSize(new THREE.Vector3()).length();
