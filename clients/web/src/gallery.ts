@@ -20,12 +20,30 @@ export class Gallery {
 
   constructor(private api: Api, private list: HTMLUListElement, private handlers: GalleryHandlers) {}
 
+  private cards = new Map<string, { data: string; li: HTMLLIElement }>();
+
+  /** Shows the avatars; a card whose avatar did not change is kept as it is (a name being typed
+   * survives the re-render that choosing another avatar or a refresh does). */
   render(avatars: Avatar[], chosen: string | null) {
-    this.list.replaceChildren(...avatars.map((a) => this.card(a, a.avatar_id === chosen)));
+    const next = new Map<string, { data: string; li: HTMLLIElement }>();
+    for (const a of avatars) {
+      const data = JSON.stringify(a), kept = this.cards.get(a.avatar_id);
+      next.set(a.avatar_id, kept && kept.data === data ? kept : { data, li: this.card(a) });
+      this.markChosen(next.get(a.avatar_id)!.li, a.avatar_id === chosen);
+    }
+    this.cards = next;
+    this.list.replaceChildren(...[...next.values()].map((c) => c.li));
   }
 
-  private card(a: Avatar, chosen: boolean): HTMLLIElement {
-    const li = el("li", { className: `card ${a.state}${chosen ? " chosen" : ""}` });
+  private markChosen(li: HTMLLIElement, chosen: boolean) {
+    li.classList.toggle("chosen", chosen);
+    const choose = li.querySelector<HTMLButtonElement>(".choose")!;
+    choose.textContent = chosen ? "Chosen" : "Choose";
+    choose.setAttribute("aria-pressed", String(chosen));
+  }
+
+  private card(a: Avatar): HTMLLIElement {
+    const li = el("li", { className: `card ${a.state}` });
     li.dataset.avatar = a.avatar_id;
     const img = el("img", { className: "thumb", alt: `Caricature of ${displayName(a)}`, width: 160, height: 160 });
     void this.thumbnail(a, img);
@@ -37,9 +55,7 @@ export class Gallery {
                     new Date(a.created_at * 1000).toLocaleString());
     const state = el("p", { className: `state ${a.state}` }, a.state === "failed"
       ? `Failed: ${a.error ?? "no reason given"}` : a.state === "ready" ? "Ready" : "Building…");
-    const choose = el("button", { type: "button", className: "choose", disabled: a.state !== "ready" },
-                      chosen ? "Chosen" : "Choose");
-    choose.setAttribute("aria-pressed", String(chosen));
+    const choose = el("button", { type: "button", className: "choose", disabled: a.state !== "ready" }, "Choose");
     choose.onclick = () => this.handlers.onChoose(a.avatar_id);
     li.append(img, name, when, state, el("div", { className: "row" }, choose, this.deleteButton(a)), this.downloads(a));
     return li;

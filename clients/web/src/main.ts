@@ -38,7 +38,7 @@ const gallery = new Gallery(api, $<HTMLUListElement>("gallery"), {
     showChosen();
   },
 });
-const create = new CreatePanel(api, async (id) => { await refresh(); await choose(id); });
+const create = new CreatePanel(api, async (id) => { chosen = id; await refresh(); await choose(id); });
 const live = new LivePanel(api, viewer, () => chosen);
 new VideoPanel(api, () => chosen);
 
