@@ -225,19 +225,23 @@ def test_4_live_with_calibrate_strength_style_reconnect_and_record(session, stac
                            " && window.mm.live.socket.readyState === 1", timeout=20_000)
     before = page.evaluate("window.mm.live.results")
     page.wait_for_function(f"window.mm.live.results > {before + 10}", timeout=20_000)
+    page.wait_for_function("window.mm.live.rate.rate(performance.now()) >= 15", timeout=20_000)  # recovered
 
-    # A take of N = 4 s holds at least 0.8 × N × the results per second.
-    rate = page.evaluate("window.mm.live.rate.rate(performance.now())")
+    # A take of N = 4 s holds at least 0.8 × N × the results per second that arrived meanwhile.
+    n0, t0 = page.evaluate("[window.mm.live.results, performance.now()]")
     page.click("#record")
     time.sleep(4)
     page.click("#record")
+    n1, t1 = page.evaluate("[window.mm.live.results, performance.now()]")
+    rate = (n1 - n0) / ((t1 - t0) / 1000)
     with page.expect_download() as got:
         page.click("#take-glb")
     glb = got.value.path().read_bytes()
     with page.expect_download() as got:
         page.click("#take-json")
     take = json.loads(got.value.path().read_text())
-    assert len(take["frames"]) >= 0.8 * 4 * rate, (len(take["frames"]), rate)
+    seconds = (t1 - t0) / 1000
+    assert len(take["frames"]) >= 0.8 * seconds * rate, (len(take["frames"]), seconds, rate)
     doc, binary = parse_glb(glb)
     anim = doc["animations"][-1]
     keys = read_accessor(doc, binary, anim["samplers"][0]["input"])
