@@ -26,6 +26,8 @@ export class Viewer {
   private faceRest: Float32Array | null = null;
   private names: string[] = [];
   renders = 0;
+  /** Show head turns as in a mirror (like the mirrored webcam picture). */
+  mirror = true;
   /** Frames drawn per second: what the HUD shows as fps. */
   readonly drawn = new RateMeter();
   private renderPending = false;
@@ -88,6 +90,9 @@ export class Viewer {
     this.drawn.tick(performance.now());
   }
 
+  /** Loads any GLB: every mesh is shown and turns with the head; the face mesh (the one carrying
+   * the model's vertex map, else the one with the most morph targets, else the first) follows
+   * the live vertices. */
   async load(url: string, headers: Record<string, string>) {
     const loader = new GLTFLoader();
     loader.setRequestHeader(headers);
@@ -108,7 +113,7 @@ export class Viewer {
     this.setupParts(meshes);
     const pos = mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
     pos.setUsage(THREE.DynamicDrawUsage);
-    mesh.geometry.computeBoundingSphere();
+    this.head.clear();
     this.mesh = mesh;
     this.head.add(mesh);  // a whole head's other parts are its children
     const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
@@ -187,9 +192,11 @@ export class Viewer {
         -rotation[6], -rotation[7], -rotation[8], 0,
         0, 0, 0, 1,
       );
-      // Mirror horizontally so the avatar moves like the (mirrored) webcam picture.
-      const mirror = new THREE.Matrix4().makeScale(-1, 1, 1);
-      m.premultiply(mirror).multiply(mirror);
+      // Mirrored (the default), the avatar moves like the mirrored webcam picture.
+      if (this.mirror) {
+        const flip = new THREE.Matrix4().makeScale(-1, 1, 1);
+        m.premultiply(flip).multiply(flip);
+      }
       this.head.quaternion.setFromRotationMatrix(m);
     }
   }

@@ -90,3 +90,16 @@ def test_the_end_of_run_scan_finds_a_key_in_a_log(tmp_path):
     finally:  # planted on purpose: the end-of-run scan must not count it
         (tmp_path / "a" / "logs" / "gateway.log").unlink()
     assert [(p.rsplit("/", 1)[-1], s) for p, s in hits] == [("gateway.log", "made-f")]
+
+
+def test_the_scan_skips_only_the_launchers_sign_in_banner(tmp_path):
+    key = "made-for-this-folder-0123456789"
+    (tmp_path / "dev-api-key").write_text(key + "\n")
+    log = tmp_path / "launcher.log"
+    log.write_text(f"  open (signed in): http://127.0.0.1:8000/#key={key}\n  development API key: {key}  (...)\n")
+    try:
+        assert secrets_in_logs(tmp_path) == []  # the banner shows the key on purpose
+        log.write_text(log.read_text() + f"INFO gateway: request with {key}\n")
+        assert [s for _, s in secrets_in_logs(tmp_path)] == [key[:6]]  # anywhere else it is a leak
+    finally:  # planted on purpose: the end-of-run scan must not count it
+        log.unlink()
