@@ -45,7 +45,14 @@ def test_unwritable_avatar_store_fails_the_build_with_its_reason_and_serves_noth
         assert failed["state"] == "failed", failed
         assert failed["error"].startswith(f"storage: cannot publish avatars/{ids['avatar_id']}: "), \
             failed["error"]
-        avatar = client.get(f"/v1/avatars/{ids['avatar_id']}").json()
+        # The worker marks the avatar failed just after the job (the queue decides first whether the
+        # job is retried): the two records meet within moments, not at one instant.
+        deadline, avatar = time.monotonic() + 10, {}
+        while time.monotonic() < deadline:
+            avatar = client.get(f"/v1/avatars/{ids['avatar_id']}").json()
+            if avatar["state"] != "building":
+                break
+            time.sleep(0.05)
         assert avatar["state"] == "failed" and avatar["assets"] == []
         assert "storage" in avatar["error"]
         assert client.get(f"/v1/avatars/{ids['avatar_id']}/assets/regular.glb").status_code == 404
