@@ -51,7 +51,11 @@ def test_video_job_outputs_weights_animated_glb_and_preview(stack, faces_dir, tm
     doc_glb, binary = parse_glb(paths["caricature_animated.glb"].read_bytes())
     assert doc_glb["meshes"][0]["extras"]["targetNames"] == list(APPLE_NAMES)
     anim = doc_glb["animations"][-1]
-    assert [c["target"]["path"] for c in anim["channels"]] == ["weights", "rotation", "translation"]
+    # every part of the whole head plays its morph weights; the head node turns and moves
+    paths_by_node = {(c["target"]["node"], c["target"]["path"]) for c in anim["channels"]}
+    root = doc_glb["scenes"][0]["nodes"][0]
+    assert {(root, "weights"), (root, "rotation"), (root, "translation")} <= paths_by_node
+    assert {path for _, path in paths_by_node} == {"weights", "rotation", "translation"}
     assert len(read_accessor(doc_glb, binary, anim["samplers"][0]["input"])) == frames
     from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 
