@@ -129,8 +129,6 @@ class TrackingPipeline:
         batch = select_newest(entries)
         for control in batch.controls:
             self.controls.apply(control)
-            if control.calibrate:
-                self.neutral.reset()
         frame = batch.frame
         if frame is not None and now_ms() - frame.received_ts_ms > self.max_age_ms:
             frame = None  # stale: a result for it would arrive too late to be useful

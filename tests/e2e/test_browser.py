@@ -76,7 +76,9 @@ def browser(faces_dir, tmp_path_factory):
 def session(browser, stack):
     """One page for the whole walk-through, with every page error and every request it made."""
     SCREENSHOTS.mkdir(parents=True, exist_ok=True)
-    context = browser.new_context(viewport={"width": 1280, "height": 900}, accept_downloads=True)
+    # The harness injects axe-core and polls with page functions, which the page's own CSP (no inline
+    # script, no eval) forbids: this context bypasses it; test_8b runs the page under it.
+    context = browser.new_context(viewport={"width": 1280, "height": 900}, accept_downloads=True, bypass_csp=True)
     page = context.new_page()
     seen = {"errors": [], "requests": []}
     page.on("pageerror", lambda e: seen["errors"].append(str(e)))
@@ -318,6 +320,25 @@ def test_8_no_request_leaves_the_machine(session, stack):
     elsewhere = [u for u in seen["requests"] if urlsplit(u).scheme in ("http", "https", "ws", "wss")
                  and urlsplit(u).netloc != host]
     assert elsewhere == [], elsewhere
+
+
+def test_8b_the_page_runs_under_its_own_content_security_policy(browser, stack):
+    """Signed in, the gallery's thumbnail and the chosen avatar's 3D preview load with the CSP
+    enforced: no script, image, texture or socket is refused."""
+    context = browser.new_context(viewport={"width": 1280, "height": 900})
+    page = context.new_page()
+    refused, errors = [], []
+    page.on("console", lambda m: refused.append(m.text) if "Content Security Policy" in m.text else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    try:
+        reply = page.goto(stack.printed_sign_in_url())
+        assert "default-src 'self'" in reply.headers["content-security-policy"]
+        page.locator("#gallery .card.ready img.thumb").wait_for(timeout=30_000)
+        page.locator("#gallery .card .choose").first.click()
+        time.sleep(5)  # the preview loads the GLB and its textures (blob: URLs)
+        assert refused == [] and errors == [], (refused, errors)
+    finally:
+        context.close()
 
 
 def test_9_delete_removes_the_card_and_sign_out_forgets_the_key(session, stack):

@@ -150,3 +150,14 @@ def test_the_live_translator_switches_shape_style_mid_session():
     wide = translate(frame, 1.0, "wide_face")
     assert np.ptp(wide[:, 0]) > np.ptp(classic[:, 0]) + 0.2  # cm: the next frame is in the new style
     np.testing.assert_allclose(translate(frame, 0.0, "wide_face"), frame, atol=1e-5)
+
+
+def test_a_calibrate_control_restarts_the_drivers_calibration_window(pipeline_parts, astronaut):
+    p = make(pipeline_parts)
+    p.handle([entry(1, 1, astronaut)])
+    p.driver._collecting = False  # as after the first second's fit
+    ask = pb.BusInput(index=2, received_ts_ms=time.time() * 1000, message=pb.ClientMessage(
+        control=pb.LiveControl(mode=pb.MODE_REGULAR, strength=1.0, calibrate=True))).SerializeToString()
+    outputs = p.handle([ask, entry(3, 2, astronaut)])
+    assert len(outputs) == 1 and not pb.ServerMessage.FromString(outputs[0][1]).result.lost
+    assert p.driver._collecting and not p.controls.calibrate  # asked once, started once
