@@ -148,7 +148,8 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
     skin = np.median(texture.texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
     outline = _outline_colours(head, b0, triangles, texture)
     size = texture.texture.shape[0]
-    head_tex = head_texture(images, cameras, head, head.part("head").vertices, outline, skin)
+    head_tex = head_texture(images, cameras, head, head.part("head").vertices, outline, skin,
+                            person_masks=person_masks)
     half = pad_head_texture(head_tex.texture, size)
     return HeadAssets(head, b0, np.concatenate([texture.texture, half], axis=1), uv, tri_uv, head_tex, fit)
 

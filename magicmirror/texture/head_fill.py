@@ -27,6 +27,9 @@ CAVITY_RGB = np.array([62.0, 22.0, 26.0])
 MIN_COSINE = 0.25          # a view sees a texel it faces at least this much
 DEPTH_TOLERANCE_CM = 0.6
 MAX_LAB_DISTANCE = 22.0    # a photo colour this far from both hair and skin is background
+HAIR_SKIN_SPREADS = 2.5   # a hair candidate's chroma this close to its photo's face chroma is skin
+MIN_HAIR_PIXELS = 200
+HAIR_LIT_PERCENTILES = (50, 90)
 JOIN_BLEND = 0.06          # share of the sheet (from the face outline) blended into the face's colours
 
 
@@ -109,17 +112,21 @@ def hair_prior(points: np.ndarray, head: Head) -> np.ndarray:
 
 def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], head: Head,
                  head_vertices: np.ndarray, outline_rgb: np.ndarray, skin_rgb: np.ndarray,
-                 size: int = HEAD_TEXTURE_SIZE) -> HeadTexture:
+                 size: int = HEAD_TEXTURE_SIZE, person_masks: Sequence[np.ndarray | None] | None = None
+                 ) -> HeadTexture:
     """The head texture from posed photos. head_vertices: the head mesh (the head part) for
     visibility; outline_rgb (N + 1, 3): the face texture's colour along its outline at the sheet's
-    azimuths (u = 0..1); skin_rgb (3,): the face's skin colour."""
+    azimuths (u = 0..1); skin_rgb (3,): the face's skin colour; person_masks: per view (h, w)
+    person probability or None, for the hair colour (photo_hair_colour)."""
     points, normals, t = texel_points(head.grid, size)
     tris = head.part("head").triangles
     colour_sum, weight_sum = np.zeros((size, size, 3)), np.zeros((size, size))
     views = [_view_colours(im, cam, points, normals, head_vertices, tris) for im, cam in zip(images, cameras,
                                                                                                strict=True)]
     hair_w = hair_prior(points, head)
-    hair_rgb = _hair_colour(views, hair_w, t, skin_rgb)
+    hair_rgb = photo_hair_colour(images, cameras, head, person_masks)
+    if hair_rgb is None:
+        hair_rgb = _hair_colour(views, hair_w, t, skin_rgb)
     hair_lab, skin_lab = _lab(hair_rgb), _lab(np.asarray(skin_rgb, np.float64))
     for colour, weight in views:
         lab = _lab(colour)
@@ -152,6 +159,54 @@ def template_head_texture(head: Head, hair_rgb, skin_rgb, size: int = HEAD_TEXTU
     v = 1.0 - (np.arange(size) + 0.5) / size
     out[v < SHEET_V0] = CAVITY_RGB
     return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+
+
+def _hair_pixels(image: np.ndarray, camera: ViewCamera, head: Head, person: np.ndarray) -> np.ndarray:
+    """(m, 3) float RGB of one photo's hair candidates: the person, inside the projected upper head
+    (above the ears' lower half: the scalp, the temples and the hair beside them), outside the face's
+    outline grown by a tenth of its size, and not coloured like this photo's own face skin (its
+    forehead above the outline, the ears): a skin pixel's chroma (a*, b*) lies within HAIR_SKIN_SPREADS
+    robust deviations (1.4826 MAD) of the face's; blond hair is as light as skin but less red."""
+    h, w = image.shape[:2]
+    shape = head.shape
+    upper = head.part("head").vertices
+    upper = upper[upper[:, 1] > shape.ear_centre[1] - 0.5 * shape.ear_axes[1]]
+    hull_pix, _ = camera.project(upper)
+    face_pix, _ = camera.project(head.grid[0])
+    region = np.zeros((h, w), np.uint8)
+    cv2.fillConvexPoly(region, cv2.convexHull(np.round(hull_pix).astype(np.int32)), 1)
+    face = np.zeros((h, w), np.uint8)
+    cv2.fillPoly(face, [np.round(face_pix).astype(np.int32)], 1)
+    if not face.any():
+        return np.zeros((0, 3))
+    skin_ab = _lab(image[face > 0].astype(np.float64))[:, 1:]
+    skin_mid = np.median(skin_ab, axis=0)
+    skin_spread = np.maximum(1.4826 * np.median(np.abs(skin_ab - skin_mid), axis=0), 1.0)
+    grow = max(1, int(0.1 * np.ptp(face_pix[:, 0])))
+    face = cv2.dilate(face, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1, 2 * grow + 1)))
+    pixels = image[(region > 0) & (face == 0) & (np.asarray(person) > 0.5)].astype(np.float64)
+    if not len(pixels):
+        return pixels
+    skin_score = np.linalg.norm((_lab(pixels)[:, 1:] - skin_mid) / skin_spread, axis=-1)
+    return pixels[skin_score > HAIR_SKIN_SPREADS]
+
+
+def photo_hair_colour(images, cameras, head: Head, person_masks) -> np.ndarray | None:
+    """(3,) RGB hair colour from the photos' person masks: every masked view's _hair_pixels pooled,
+    the per-channel median of their lit half without highlights (lightness between the
+    HAIR_LIT_PERCENTILES): the base colour a painter would choose, as shadowed strands and dark
+    views would pull a plain median of blond hair to a brown nobody has;
+    None when no masks are given or under MIN_HAIR_PIXELS are found."""
+    if person_masks is None:
+        return None
+    samples = [_hair_pixels(im, cam, head, m) for im, cam, m in zip(images, cameras, person_masks, strict=True)
+               if m is not None]
+    pixels = np.concatenate(samples) if samples else np.zeros((0, 3))
+    if len(pixels) < MIN_HAIR_PIXELS:
+        return None
+    lightness = _lab(pixels)[:, 0]
+    lo, hi = np.percentile(lightness, HAIR_LIT_PERCENTILES)
+    return np.median(pixels[(lightness >= lo) & (lightness <= hi)], axis=0)
 
 
 def _hair_colour(views, hair_w: np.ndarray, t: np.ndarray, skin_rgb: np.ndarray) -> np.ndarray:

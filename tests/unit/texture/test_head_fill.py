@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
 from magicmirror.facemodel.head import atlas_uv, build_head
 from magicmirror.facemodel.library import load_builtin
-from magicmirror.texture.head_fill import hair_prior, head_texture, pad_head_texture, texel_points
+from magicmirror.texture.head_fill import (
+    hair_prior,
+    head_texture,
+    pad_head_texture,
+    photo_hair_colour,
+    texel_points,
+)
 from magicmirror.texture.head_render import TexturedMesh, render_head
 from magicmirror.texture.render import orbit_camera
 
@@ -55,3 +62,37 @@ def test_pad_keeps_the_size_and_wraps_the_azimuth():
     padded = pad_head_texture(tex, 64)
     assert padded.shape == (64, 64, 3)
     assert padded[32, -1].max() == 255  # the right border repeats the left edge (u wraps)
+
+
+def _photographed_head(hair, skin):
+    """Three renders (green wall) of the template head painted hair / skin, with exact person masks."""
+    model = load_builtin()
+    head = build_head(model.neutral, model.triangles)
+    part = head.part("head")
+    points, _, _ = texel_points(head.grid, 128)
+    w = hair_prior(points, head)[..., None]
+    truth = (w * np.asarray(hair) + (1 - w) * np.asarray(skin)).astype(np.uint8)
+    atlas = np.concatenate([np.full((128, 128, 3), skin, np.uint8), pad_head_texture(truth, 128)], axis=1)
+    uv, tri_uv = atlas_uv(head, model.uv, model.triangle_uv)
+    mesh = TexturedMesh(part.vertices, part.triangles, uv[tri_uv], atlas)
+    cameras, images, masks = [], [], []
+    for yaw in (0.0, 50.0, -50.0):
+        cameras.append(orbit_camera(part.vertices, yaw, 256))
+        image = render_head([mesh], yaw, 0.0, 256, background=(0, 200, 0))[0]
+        images.append(image)
+        masks.append((np.abs(image.astype(int) - (0, 200, 0)).sum(-1) > 30).astype(np.float32))
+    return head, cameras, images, masks
+
+
+def test_blond_hair_colour_comes_from_the_person_mask_beside_the_face():
+    # Blond is as light as skin: only its chroma tells them apart (less red, more yellow).
+    blond, skin = (214, 182, 120), (214, 158, 138)
+    head, cameras, images, masks = _photographed_head(blond, skin)
+    estimate = photo_hair_colour(images, cameras, head, masks)
+    assert estimate is not None
+    lab = lambda rgb: cv2.cvtColor(np.uint8([[rgb]]), cv2.COLOR_RGB2LAB)[0, 0].astype(float)  # noqa: E731
+    # the renderer's Lambert term darkens the head; hue (a*, b*) must be the hair's, not the skin's
+    est_ab, blond_ab, skin_ab = lab(np.uint8(estimate))[1:], lab(blond)[1:], lab(skin)[1:]
+    assert np.linalg.norm(est_ab - blond_ab) < 0.5 * np.linalg.norm(blond_ab - skin_ab)
+    np.testing.assert_allclose(estimate, blond, atol=40)
+    assert photo_hair_colour(images, cameras, head, None) is None
