@@ -2,6 +2,7 @@
 
 - flatten_lighting: the photo's low-frequency light removed (a drawing's tones come from the
   drawn shading, not from the lamp that lit the photo);
+- compress_shadows: the skin's dark shading made shallow (no bruise-like patches);
 - palette: k-means colours of the skin, hair and lips, each texel snapped to its nearest (cel
   painting's flat areas), with soft edges;
 - cel_shading: bands of a fixed key light on the surface normals;
@@ -19,6 +20,7 @@ KEY_LIGHT = np.array([-0.35, 0.45, 0.82])  # model frame: from the subject's rig
 # Lab weights of the palette's distances: chroma over lightness, so the areas follow what things are
 # (skin, hair, lips) rather than how the photo's light fell on them (the cel shading redraws that).
 REGION_WEIGHT = np.array([0.3, 2.0, 2.0], np.float32)
+SHADOW_SQUASH = 0.75   # compress_shadows removes this share of a shadow's depth beyond its limit
 MERGE_DISTANCE = 16.0  # palette entries closer than this (REGION_WEIGHT-scaled, 8-bit Lab) are one colour
 
 
@@ -66,6 +68,25 @@ def auto_tone(lab: np.ndarray, mask: np.ndarray) -> np.ndarray:
     out[..., 0] = (lab[..., 0] - lo) * (215.0 / max(hi - lo, 1.0)) + 30.0
     bright = sel[sel[:, 0] >= np.median(sel[:, 0])]
     out[..., 1:] -= np.median(bright[:, 1:], axis=0) - np.array([140.0, 146.0], np.float32)
+    return out
+
+
+def compress_shadows(lab: np.ndarray, mask: np.ndarray, depth: float, keep: np.ndarray | None = None,
+                     chroma_radius: float = 40.0) -> np.ndarray:
+    """Lab with the skin's shadows made shallow: how far a texel is darker than the mask's median
+    lightness is kept up to `depth` (8-bit L; lips and soft shading keep theirs) and a quarter of
+    it beyond (deep photo shadows become light ones), in full where its chroma
+    is the mask's median chroma and fading out at chroma_radius (lips, irises, dark hair keep theirs)
+    and where keep (h, w) in [0, 1] (the brows) is 1.
+    A photo's shadows under the eyes and cheekbones, snapped to a palette, read as bruises."""
+    sel = lab[mask] if mask.any() else lab.reshape(-1, 3)
+    mid = np.median(sel, axis=0)
+    skin_like = np.clip(1.0 - np.linalg.norm(lab[..., 1:] - mid[1:], axis=-1) / chroma_radius, 0.0, 1.0)
+    if keep is not None:
+        skin_like = skin_like * (1.0 - np.clip(keep, 0.0, 1.0))
+    drop = np.maximum(mid[0] - lab[..., 0], 0.0)
+    out = lab.copy()
+    out[..., 0] += skin_like * SHADOW_SQUASH * np.maximum(drop - depth, 0.0)
     return out
 
 

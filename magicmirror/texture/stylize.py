@@ -45,7 +45,8 @@ class StyleParams:
     softness in [0, 1]: how much of the continuous colour shows through the palette; bands: cel bands
     of the key light (0 = smooth) and shade: its strength; saturation: chroma gain; lines_image /
     lines_contour / lines_crease: ink of the XDoG image edges, the landmark contours and the mesh
-    creases; brow: darkening of the brows; ink (3,) uint8 RGB line colour; transfer: blend in [0, 1]
+    creases; brow: darkening of the brows; shadow_depth: the deepest the skin's own shading may go
+    below its median lightness (8-bit L; 0 = as photographed), so dark tones are left to the lines; ink (3,) uint8 RGB line colour; transfer: blend in [0, 1]
     towards the reference's Lab statistics (ref_mean, ref_std (3,), OpenCV 8-bit Lab)."""
 
     medium: str = "cel"
@@ -61,6 +62,7 @@ class StyleParams:
     lines_crease: float = 0.5
     brow: float = 0.5
     ink: tuple[int, int, int] = (40, 26, 22)
+    shadow_depth: float = 0.0
     transfer: float = 0.0
     ref_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
     ref_std: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -70,8 +72,8 @@ NAMED_STYLES: dict[str, StyleParams] = {
     "comic": StyleParams(medium="comic", flatten=0.8, colours=5, softness=0.1, bands=2, shade=0.4,
                          saturation=1.3, lines_image=0.7, lines_contour=1.0, lines_crease=0.8, brow=0.6,
                          ink=(22, 16, 16)),
-    "cel": StyleParams(medium="cel", flatten=0.8, colours=5, softness=0.1, bands=3, shade=0.35, saturation=1.25,
-                       lines_image=0.4, lines_contour=0.85, lines_crease=0.5, ink=(80, 40, 32)),
+    "cel": StyleParams(medium="cel", flatten=0.8, colours=5, softness=0.1, bands=3, shade=0.18, saturation=1.2,
+                       lines_image=0.4, lines_contour=0.85, lines_crease=0.5, ink=(80, 40, 32), shadow_depth=22.0),
     "watercolor": StyleParams(medium="watercolor", smooth_passes=3, flatten=0.6, colours=6, softness=0.3,
                               bands=0, shade=0.3, saturation=1.15, lines_image=0.3, lines_contour=0.5,
                               lines_crease=0.3, brow=0.35, ink=(96, 58, 50)),
@@ -158,6 +160,8 @@ class BuiltinStylizer:
         if p.transfer > 0:
             lab = _transfer(lab, p, mask)
         lab[..., 1:] = 128.0 + (lab[..., 1:] - 128.0) * p.saturation
+        if p.shadow_depth > 0:
+            lab = drawn.compress_shadows(lab, mask, p.shadow_depth, guides.brows)
         if p.colours:
             lab = drawn.snap_to_palette(lab, drawn.palette(lab, mask, p.colours, self.seed), p.softness, scale)
         tone = _shading(guides, lab, p)

@@ -97,3 +97,16 @@ def test_harmonization_halves_the_disagreement_of_views_exposed_differently(pers
     seen = result.face_mask & (result.labels >= 0)
     err = np.abs(result.photo_texture.astype(float) - texture.astype(float))[seen].mean()
     assert err < 12.0  # the reference (front) view's exposure is kept
+
+
+def test_cel_skin_under_strong_side_light_has_no_dark_band(person):
+    # The photo's deep shadow side must not become a dark palette band (it reads as a bruise):
+    # the skin's lightness stays within a few tones of its median; dark is left to the lines.
+    v, t, layout, _, texture = person
+    lit = synth.lit_texture(texture, v, t, layout, np.array([1.0, 0.2, 0.35]), ambient=0.15)
+    images, cameras, masks = synth.photograph(v, t, layout, lit, YAWS, 320)
+    result = _build(person, images, cameras, masks, style="cel")
+    skin = (np.abs(texture.astype(int) - synth.SKIN).sum(-1) < 20) & result.face_mask
+    lightness = cv2.cvtColor(result.texture, cv2.COLOR_RGB2LAB)[..., 0][skin].astype(float)
+    assert np.mean(lightness < np.median(lightness) - 40) < 0.002  # 5.7 % before shadow compression
+    assert np.percentile(lightness, 2) > np.median(lightness) - 30
