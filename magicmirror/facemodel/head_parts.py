@@ -16,7 +16,8 @@ IRIS_DIAMETER_CM = 1.17  # adult average, on a 1.2 cm eyeball radius
 PUPIL_FRACTION = 0.4     # pupil diameter over iris diameter
 EYE_TEXTURE = 128
 SCLERA = np.array([236.0, 230.0, 224.0])
-TEETH = np.array([238.0, 232.0, 214.0])
+TEETH = np.array([218.0, 210.0, 192.0])  # ivory in the mouth's shade: white teeth glare through parted lips
+TEETH_GAP = 0.2  # biting edge to the lips' mean height, in the head's scale s
 GUM = np.array([190.0, 100.0, 105.0])
 TONGUE = np.array([196.0, 92.0, 98.0])
 
@@ -159,9 +160,11 @@ def teeth_part(face_v: np.ndarray, loop: np.ndarray, centre: np.ndarray, axes: n
     """Upper teeth (following the upper lip) and lower teeth (the lower lip and the chin vertex:
     the jaw)."""
     stomion = face_v[loop, 1].mean()
-    upper_v, upper_t, upper_uv = _arch(centre, axes, stomion + 0.02 * s, 0.95 * s, s)
-    lower_v, lower_t, lower_uv = _arch(centre * np.array([1, 1, 1]) - np.array([0, 0, 0.1 * s]), axes * 0.96,
-                                       stomion - 0.02 * s, -0.85 * s, s)
+    # The biting edges sit TEETH_GAP above and below the lips' line, so a mouth parted at rest shows
+    # the dark cavity (a soft, closed-looking mouth), and the teeth show once the jaw or lips open.
+    upper_v, upper_t, upper_uv = _arch(centre, axes, stomion + TEETH_GAP * s, 0.95 * s, s)
+    lower_v, lower_t, lower_uv = _arch(centre - np.array([0, 0, 0.1 * s]), axes * 0.96,
+                                       stomion - TEETH_GAP * s, -0.85 * s, s)
     lower_t = lower_t[:, ::-1] + len(upper_v)
     lower_uv = lower_uv[:, ::-1]
     vertices = np.concatenate([upper_v, lower_v])

@@ -23,7 +23,7 @@ from magicmirror.reconstruction.camera import ViewCamera
 from magicmirror.texture.projection import depth_buffer
 
 HEAD_TEXTURE_SIZE = 512
-CAVITY_RGB = np.array([62.0, 22.0, 26.0])
+CAVITY_RGB = np.array([44.0, 16.0, 20.0])
 MIN_COSINE = 0.25          # a view sees a texel it faces at least this much
 DEPTH_TOLERANCE_CM = 0.6
 MAX_LAB_DISTANCE = 22.0    # a photo colour this far from both hair and skin is background

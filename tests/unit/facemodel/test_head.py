@@ -104,3 +104,16 @@ def test_a_face_without_holes_is_refused():
     grid = trimesh.creation.box()
     with pytest.raises(InputError, match="boundary loops"):
         face_loops(np.asarray(grid.vertices), np.asarray(grid.faces))
+
+
+def test_teeth_sit_back_from_the_lips_line_at_rest(model, head):
+    # A mouth parted at rest shows the dark cavity, not a row of bright teeth: both biting edges
+    # keep clear of the lips' mean height, and the teeth are ivory, not white.
+    from magicmirror.facemodel.head_parts import TEETH
+
+    stomion = model.neutral[face_loops(model.neutral, model.triangles).mouth, 1].mean()
+    teeth = head.part("teeth")
+    half = len(teeth.vertices) // 2
+    assert teeth.vertices[:half, 1].min() > stomion + 0.1
+    assert teeth.vertices[half:, 1].max() < stomion - 0.1
+    assert TEETH.max() <= 225
