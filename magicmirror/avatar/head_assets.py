@@ -25,6 +25,7 @@ from magicmirror.reconstruction.head_silhouette import (
 )
 from magicmirror.texture.head_fill import HeadTexture, head_texture, pad_head_texture
 from magicmirror.texture.head_render import HEAD_RENDER_YAWS, TexturedMesh, render_head
+from magicmirror.texture.head_style import face_tone_map, style_like_face
 
 MIN_TARGET_CM = 1e-4      # a part's morph target smaller than this everywhere is left out
 CARICATURE_YAWS = {k: v for k, v in HEAD_RENDER_YAWS.items() if k != "back"}
@@ -145,11 +146,13 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
         return HeadAssets(head, b0, None, uv, tri_uv, None, fit)
     uv, tri_uv = atlas_uv(head, texture.uv, texture.triangle_uv)
     face = texture.face_mask
-    skin = np.median(texture.texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
+    skin = np.median(texture.photo_texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
     outline = _outline_colours(head, b0, triangles, texture)
     size = texture.texture.shape[0]
+    tone = face_tone_map(texture.photo_texture, texture.texture, face) if texture.style != "none" else None
+    restyle = (lambda rgb, hair_rgb: style_like_face(rgb, tone, hair_rgb)) if tone is not None else None
     head_tex = head_texture(images, cameras, head, head.part("head").vertices, outline, skin,
-                            person_masks=person_masks)
+                            person_masks=person_masks, restyle=restyle)
     half = pad_head_texture(head_tex.texture, size)
     return HeadAssets(head, b0, np.concatenate([texture.texture, half], axis=1), uv, tri_uv, head_tex, fit)
 

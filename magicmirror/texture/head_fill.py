@@ -12,7 +12,7 @@ texture's own outline colours, so the join shows no seam. Images (h, w, 3) uint8
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import cv2
@@ -112,12 +112,14 @@ def hair_prior(points: np.ndarray, head: Head) -> np.ndarray:
 
 def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], head: Head,
                  head_vertices: np.ndarray, outline_rgb: np.ndarray, skin_rgb: np.ndarray,
-                 size: int = HEAD_TEXTURE_SIZE, person_masks: Sequence[np.ndarray | None] | None = None
-                 ) -> HeadTexture:
+                 size: int = HEAD_TEXTURE_SIZE, person_masks: Sequence[np.ndarray | None] | None = None,
+                 restyle: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> HeadTexture:
     """The head texture from posed photos. head_vertices: the head mesh (the head part) for
     visibility; outline_rgb (N + 1, 3): the face texture's colour along its outline at the sheet's
     azimuths (u = 0..1); skin_rgb (3,): the face's skin colour; person_masks: per view (h, w)
-    person probability or None, for the hair colour (photo_hair_colour)."""
+    person probability or None, for the hair colour (photo_hair_colour); restyle: ((S, S, 3) float
+    RGB, (3,) hair colour) -> float RGB, the face's style applied to the head before it is blended into the outline
+    colours (which are already styled), e.g. head_style.style_like_face."""
     points, normals, t = texel_points(head.grid, size)
     tris = head.part("head").triangles
     colour_sum, weight_sum = np.zeros((size, size, 3)), np.zeros((size, size))
@@ -139,6 +141,8 @@ def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], he
     prior = hair_w[..., None] * hair_rgb + (1 - hair_w[..., None]) * np.asarray(skin_rgb, np.float64)
     confidence = cv2.GaussianBlur(np.clip(weight_sum * 4, 0, 1).astype(np.float32), (0, 0), size / 100)
     out = confidence[..., None] * np.where(seen[..., None], photo, prior) + (1 - confidence[..., None]) * prior
+    if restyle is not None:
+        out = restyle(out, hair_rgb)
     join = np.clip(1.0 - t / JOIN_BLEND, 0.0, 1.0)[..., None]
     u_cols = np.linspace(0, len(outline_rgb) - 1, size)
     outline = np.stack([np.interp(u_cols, np.arange(len(outline_rgb)), outline_rgb[:, c]) for c in range(3)], -1)
