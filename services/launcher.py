@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import httpx
 
@@ -113,6 +114,22 @@ def wait_ready(url: str, children: list[Child], timeout_s: float = 60.0) -> bool
     return False
 
 
+def sign_in_url(url: str, key: str) -> str:
+    """The page, signed in with `key`: in the fragment, which browsers never send to a server (nor
+    put in logs or Referer headers); the page keeps it in localStorage."""
+    return f"{url}/#key={key}"
+
+
+def startup_banner(url: str, dev_key: str | None, services: list[str], key_path: Path | None = None) -> str:
+    """What `make run` prints once every service is ready; dev_key: the data folder's development key
+    (None when MM_API_KEYS is set). The console shows it on purpose: it is how a user signs in."""
+    key_lines = (f"  open (signed in): {sign_in_url(url, dev_key)}\n  development API key: {dev_key}  "
+                 f"(header X-API-Key; made for this data folder, kept in {key_path})"
+                 if dev_key else "  API keys: as configured in MM_API_KEYS (sign in on the page with yours)")
+    return (f"\n  Magic Mirror is running at {url}\n{key_lines}\n  API docs: {url}/docs\n"
+            f"  services: {', '.join(services)}; Ctrl-C stops them\n")
+
+
 def main() -> int:
     try:
         settings = GatewaySettings()  # validates keys: refuses the development default in production
@@ -147,11 +164,8 @@ def main() -> int:
         if not wait_ready(url, children):
             log.error("the gateway did not become ready; see its log above")
             return 1
-        key_line = (f"development API key: {next(iter(keys))}  (header X-API-Key; made for "
-                    f"{settings.data_dir}, kept in {settings.dev_key_path})" if not settings.api_keys
-                    else "API keys: as configured in MM_API_KEYS")
-        print(f"\n  Magic Mirror is running at {url}\n  API docs: {url}/docs\n  {key_line}\n"
-              f"  services: {', '.join(c.name for c in children)}; Ctrl-C stops them\n", flush=True)
+        dev_key = None if settings.api_keys else next(iter(keys))
+        print(startup_banner(url, dev_key, [c.name for c in children], settings.dev_key_path), flush=True)
         backoffs = [Backoff(base_s=0.5, cap_s=10.0) for _ in servers]
         while not stop.wait(0.5):
             now = time.monotonic()
