@@ -73,9 +73,9 @@ def auto_tone(lab: np.ndarray, mask: np.ndarray) -> np.ndarray:
 
 def compress_shadows(lab: np.ndarray, mask: np.ndarray, depth: float, keep: np.ndarray | None = None,
                      chroma_radius: float = 40.0) -> np.ndarray:
-    """Lab with the skin's shadows made shallow: how far a texel is darker than the mask's median
-    lightness is kept up to `depth` (8-bit L; lips and soft shading keep theirs) and a quarter of
-    it beyond (deep photo shadows become light ones), in full where its chroma
+    """Lab with the skin's shadows and shine made shallow: how far a texel is darker (or lighter)
+    than the mask's median lightness is kept up to `depth` (8-bit L; lips and soft shading keep
+    theirs) and a quarter of it beyond (deep photo shadows become light ones), in full where its chroma
     is the mask's median chroma and fading out at chroma_radius (lips, irises, dark hair keep theirs)
     and where keep (h, w) in [0, 1] (the brows) is 1.
     A photo's shadows under the eyes and cheekbones, snapped to a palette, read as bruises."""
@@ -84,9 +84,10 @@ def compress_shadows(lab: np.ndarray, mask: np.ndarray, depth: float, keep: np.n
     skin_like = np.clip(1.0 - np.linalg.norm(lab[..., 1:] - mid[1:], axis=-1) / chroma_radius, 0.0, 1.0)
     if keep is not None:
         skin_like = skin_like * (1.0 - np.clip(keep, 0.0, 1.0))
-    drop = np.maximum(mid[0] - lab[..., 0], 0.0)
+    offset = lab[..., 0] - mid[0]  # highlights too: a photo's shine snapped to a palette is a pale blotch
+    excess = np.sign(offset) * np.maximum(np.abs(offset) - depth, 0.0)
     out = lab.copy()
-    out[..., 0] += skin_like * SHADOW_SQUASH * np.maximum(drop - depth, 0.0)
+    out[..., 0] -= skin_like * SHADOW_SQUASH * excess
     return out
 
 
