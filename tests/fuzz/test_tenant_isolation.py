@@ -45,6 +45,8 @@ def requests(ids: dict) -> dict[tuple[str, str], dict]:
         ("POST", "/v1/avatars"): {"path": "/v1/avatars", "files": photos},
         ("GET", "/v1/avatars/{avatar_id}"): {"path": f"/v1/avatars/{a}", "id": True},
         ("DELETE", "/v1/avatars/{avatar_id}"): {"path": f"/v1/avatars/{a}", "id": True},
+        ("PATCH", "/v1/avatars/{avatar_id}"): {"path": f"/v1/avatars/{a}", "json": {"name": "b's name"}, "id": True},
+        ("GET", "/v1/limits"): {"path": "/v1/limits"},
         ("GET", "/v1/avatars/{avatar_id}/jobs"): {"path": f"/v1/avatars/{a}/jobs", "id": True},
         ("GET", "/v1/avatars/{avatar_id}/assets/{name}"):
             {"path": f"/v1/avatars/{a}/assets/blendshapes.npz", "id": True},
@@ -88,7 +90,8 @@ def test_every_endpoint_other_tenant_404_no_or_bad_key_401(owned):
                 reply.json()["detail"].split(" ")[0]  # the same answer as for an unknown id
     # Tenant b saw nothing, changed nothing; tenant a still has everything.
     assert client.get("/v1/avatars", headers=auth("b")).json()["avatars"] == []
-    assert client.get(f"/v1/avatars/{ids['avatar_id']}", headers=auth("a")).status_code == 200
+    mine = client.get(f"/v1/avatars/{ids['avatar_id']}", headers=auth("a"))
+    assert mine.status_code == 200 and mine.json().get("name") != "b's name"
     assert client.get(f"/v1/avatars/{ids['avatar_id']}/assets/blendshapes.npz",
                       headers=auth("a")).status_code == 200
     assert client.get(f"/v1/jobs/{ids['job_id']}/assets/weights.json", headers=auth("a")).content == b"{}"
