@@ -41,6 +41,7 @@ def test_fit_pulls_the_outline_onto_the_silhouettes(setup):
     assert fit.views_used == [0, 1, 2] and not fit.rejected
     assert min(fit.iou_after) > max(fit.iou_before) - 0.02 and np.mean(fit.iou_after) > np.mean(fit.iou_before) + 0.02
     assert np.mean(fit.iou_after) > 0.93
+    # bit-exact: the fit never writes the face's or the neck cut's vertices, it copies them
     np.testing.assert_array_equal(fit.vertices[:468], part.vertices[:468])  # the face stays
     np.testing.assert_array_equal(fit.vertices[head.still], part.vertices[head.still])
 
@@ -55,7 +56,7 @@ def test_unusable_views_are_left_out(setup):
                                laplacian(len(part.vertices), part.triangles), cameras, masks)
     assert fit.views_used == [] and set(fit.rejected) == {0, 1, 2}
     assert "cut off" in fit.rejected[1]
-    np.testing.assert_array_equal(fit.vertices, part.vertices)  # the template, unchanged
+    np.testing.assert_array_equal(fit.vertices, part.vertices)  # bit-exact: the template is returned as it is
 
 
 def test_iou():
