@@ -130,9 +130,9 @@ def register(subparsers) -> None:
                    "image, .mp4 for a video")
     p.add_argument("--max-faces", type=int, default=4,
                    help="faces to follow in a video (default 4; every face is reported for an image)")
-    p.add_argument("--search-every", type=int, default=15, metavar="K",
+    p.add_argument("--search-every", type=int, default=30, metavar="K",
                    help="in a video, look for new faces every K frames while at least one is tracked "
-                        "(default 15; every frame while none is)")
+                        "(default 30, a second at 30 fps; every frame while none is)")
     p.add_argument("--refine-eyes", action="store_true",
                    help="re-draw the eyelids of a video's faces with the iris model (about 1.2 ms a face "
                         "a frame; MediaPipe's refine_landmarks)")

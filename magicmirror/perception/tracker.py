@@ -46,7 +46,7 @@ class VideoFaceTracker:
     """
 
     def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1, eyes_per_frame: int = 1,
-                 search_every: int = 15):
+                 search_every: int = 30):
         if eyes_per_frame not in (1, 2):
             raise ValueError(f"eyes_per_frame must be 1 or 2, got {eyes_per_frame}")
         if search_every < 1:
