@@ -4,12 +4,17 @@ key, whose signed-in link the launcher prints (`Stack.printed_sign_in_url`)."""
 
 from __future__ import annotations
 
+import functools
+import http.server
 import os
 import re
 import socket
 import subprocess
 import sys
+import threading
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
 
@@ -19,6 +24,19 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 DIST = REPO / "clients" / "web" / "dist" / "index.html"
 SCREENSHOTS = Path(os.environ.get("MM_E2E_SCREENSHOTS", REPO / "var" / "e2e-screenshots"))
+
+
+@contextmanager
+def serve_folder(folder: Path) -> Iterator[str]:
+    """A quiet static HTTP server on a free loopback port for the test pages in `folder`: its base URL."""
+    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(folder))
+    handler.log_message = lambda *a: None
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        yield f"http://127.0.0.1:{server.server_address[1]}"
+    finally:
+        server.shutdown()
 
 
 def _free_port() -> int:

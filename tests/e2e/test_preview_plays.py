@@ -3,10 +3,7 @@
 
 from __future__ import annotations
 
-import functools
-import http.server
 import shutil
-import threading
 
 import numpy as np
 import pytest
@@ -14,6 +11,7 @@ from scipy.spatial.transform import Rotation
 
 from magicmirror.facemodel import load_builtin
 from magicmirror.offline.preview import write_preview
+from tests.e2e.conftest import serve_folder
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PAGE = """<!doctype html><video id="v" src="preview.mp4" muted playsinline preload="auto"></video>"""
@@ -30,12 +28,8 @@ def served(tmp_path):
                   np.repeat(face.neutral[None], n, axis=0), np.diag([1.0, -1.0, -1.0]) @ turns, 25.0,
                   face.triangles, (np.full((8, 8, 3), 200, np.uint8), face.uv, face.triangle_uv), height=240)
     (tmp_path / "index.html").write_text(PAGE)
-    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp_path))
-    handler.log_message = lambda *a: None
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    yield f"http://127.0.0.1:{server.server_address[1]}/index.html"
-    server.shutdown()
+    with serve_folder(tmp_path) as base:
+        yield f"{base}/index.html"
 
 
 def test_preview_reaches_ready_state_2_and_plays(served):

@@ -4,10 +4,7 @@ pixels). The VRM is made from the builtin rig, as an avatar build makes it from 
 
 from __future__ import annotations
 
-import functools
-import http.server
 import shutil
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -17,7 +14,7 @@ from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.glb import FaceMesh, face_mesh_glb
 from magicmirror.formats.vrm import PRESETS, VrmMeta, vrm_from_glb
 from magicmirror.live.testing_avatar import builtin_blendshapes
-from tests.e2e.conftest import SCREENSHOTS
+from tests.e2e.conftest import SCREENSHOTS, serve_folder
 
 PAGE = Path(__file__).resolve().parent / "vrm"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -34,12 +31,8 @@ def served(tmp_path):
     (tmp_path / "caricature.vrm").write_bytes(vrm_from_glb(glb, VrmMeta("e2e caricature", ("tester",))))
     (tmp_path / "index.html").write_text((PAGE / "index.html").read_text())
     (tmp_path / "node_modules").symlink_to(PAGE / "node_modules")
-    handler = functools.partial(http.server.SimpleHTTPRequestHandler, directory=str(tmp_path))
-    handler.log_message = lambda *a: None
-    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
-    threading.Thread(target=server.serve_forever, daemon=True).start()
-    yield f"http://127.0.0.1:{server.server_address[1]}/index.html?vrm=caricature.vrm"
-    server.shutdown()
+    with serve_folder(tmp_path) as base:
+        yield f"{base}/index.html?vrm=caricature.vrm"
 
 
 def test_three_vrm_loads_caricature_vrm_and_expressions_move_the_mesh(served):
