@@ -175,13 +175,18 @@ def _write_meshes(tmp: Path, result: StaticResult, model: FaceModel, texture, he
     if texture is None:
         write_glb(tmp / REGULAR_GLB, FaceMesh(result.b0, triangles, result.deltas, result.names))
         write_obj(tmp / REGULAR_OBJ, result.b0, triangles, model.uv, model.triangle_uv)
-    else:
+    elif head is None:
         from magicmirror.texture import write_texture_assets
 
         # texture.png, labels.png, renders and the textured regular.glb
         write_texture_assets(tmp, texture, result.b0, triangles, result.deltas, result.names)
+    else:
+        from magicmirror.texture.assets import write_texture_files
+
+        write_texture_files(tmp, texture)  # the whole head's GLB and renders are written below
+    if texture is not None:
         write_obj(tmp / REGULAR_OBJ, result.b0, triangles, texture.uv, texture.triangle_uv, texture_file=TEXTURE_PNG)
-    if head is not None:  # the whole head replaces the face-only regular.glb and renders
+    if head is not None:
         from magicmirror.avatar.head_assets import write_head_outputs
         from magicmirror.texture.head_render import HEAD_RENDER_YAWS
 

@@ -69,29 +69,38 @@ def _png(rgb: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+def write_texture_files(out_dir: Path, result: TextureResult) -> list[str]:
+    """Write texture.png, labels.png and labels.npy into out_dir; returns the file names written."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    buf = io.BytesIO()
+    np.save(buf, result.labels_u8(), allow_pickle=False)
+    files = {"texture.png": _png(result.texture),
+             "labels.png": _png(labels_image(result.labels, result.texture)),
+             "labels.npy": buf.getvalue()}
+    for name, data in files.items():
+        _write(out_dir / name, data)
+    return list(files)
+
+
 def write_texture_assets(out_dir: Path, result: TextureResult, vertices: np.ndarray,
                          triangles: np.ndarray, deltas: np.ndarray | None = None,
                          names: list[str] | None = None) -> list[str]:
-    """Write the texture files into out_dir; returns the file names written.
+    """write_texture_files, plus the face's renders and its textured regular.glb; returns the file
+    names written.
 
     vertices (n, 3) cm model frame (b0); triangles (f, 3); deltas (k, n, 3) cm blendshape offsets
     b_i - b0 with their ARKit names, stored as GLB morph targets (None: a static mesh).
     """
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    files = {"texture.png": _png(result.texture),
-             "labels.png": _png(labels_image(result.labels, result.texture))}
+    written = write_texture_files(out_dir, result)
     for name, image in renders(result, vertices, triangles).items():
-        files[f"render_{name}.png"] = _png(image)
-    buf = io.BytesIO()
-    np.save(buf, result.labels_u8(), allow_pickle=False)
-    files["labels.npy"] = buf.getvalue()
-    for name, data in files.items():
-        _write(out_dir / name, data)
+        _write(out_dir / f"render_{name}.png", _png(image))
+        written.append(f"render_{name}.png")
     vertex_of, uv, tri = split_uv_seams(np.asarray(triangles), result.uv, result.triangle_uv)
     vertices = np.asarray(vertices, np.float64)
     deltas = np.zeros((0,) + vertices.shape) if deltas is None else np.asarray(deltas)
     write_glb(out_dir / "regular.glb", FaceMesh(vertices[vertex_of], tri, deltas[:, vertex_of],
                                                 tuple(names or ()), uv=uv, texture=result.texture,
                                                 source_vertex=vertex_of))
-    return [*files, "regular.glb"]
+    return [*written, "regular.glb"]
