@@ -8,7 +8,8 @@ landmarks, coarse_fit, lighting, refinement, blendshapes, texture, caricature, w
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -50,6 +51,28 @@ class BuildOptions:
     seed: int = 0
     texture_size: int = 1024
     shape_style: str | None = None
+
+
+class StageClock:
+    """Wall (perf_counter) and CPU (process_time: this process's threads, not the machine's other
+    work) seconds per build stage, and both totals since the clock was made."""
+
+    def __init__(self) -> None:
+        self.wall: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
+        self._start = (time.perf_counter(), time.process_time())
+
+    @contextmanager
+    def stage(self, name: str, wall: bool = True) -> Iterator[None]:
+        w0, c0 = time.perf_counter(), time.process_time()
+        yield
+        if wall:
+            self.wall[name] = time.perf_counter() - w0
+        self.cpu[name] = time.process_time() - c0
+
+    def finish(self) -> None:
+        self.wall["total"] = time.perf_counter() - self._start[0]
+        self.cpu["total"] = time.process_time() - self._start[1]
 
 
 def _photo_name(path: Path) -> str:
@@ -240,49 +263,49 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
 
         get_style(options.shape_style)  # an unknown name fails before the photos are read
     report = progress or (lambda stage, fraction: None)
-    t_start = time.perf_counter()
+    clock = StageClock()
     photos = [Path(p) for p in photos]
     names = [_photo_name(p) for p in photos]
-    check_photo_count(names)
-    images = [read_image(p, get_settings().max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
-    warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
-    model = load_face_model(options.face_model or default_face_model_name())
+    with clock.stage("read"):
+        check_photo_count(names)
+        images = [read_image(p, get_settings().max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
+        warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
+        model = load_face_model(options.face_model or default_face_model_name())
 
     report("landmarks", 0.0)
-    t0 = time.perf_counter()
-    landmarks, lm_warnings = detect_landmarks(images, names, landmarker)
-    timings = {"read": t0 - t_start, "landmarks": time.perf_counter() - t0}
+    with clock.stage("landmarks"):
+        landmarks, lm_warnings = detect_landmarks(images, names, landmarker)
     warnings += lm_warnings
     report("landmarks", 1.0)
 
     lam = get_settings().reconstruction_lambda_reg if lambda_reg is None else lambda_reg
-    result = reconstruct(images, landmarks, names, model, StaticParams(lambda_reg=lam), report)
-    timings.update(result.timings)
+    with clock.stage("static_modeling", wall=False):  # its own stages' wall times come with the result
+        result = reconstruct(images, landmarks, names, model, StaticParams(lambda_reg=lam), report)
+    clock.wall.update(result.timings)
     warnings += result.warnings
 
-    t0 = time.perf_counter()
-    masks = person_masks(images, warnings)
-    texture, texture_warning = _texture_stage(images, result, model, options, report, masks)
+    with clock.stage("texture"):
+        masks = person_masks(images, warnings)
+        texture, texture_warning = _texture_stage(images, result, model, options, report, masks)
     if texture_warning:
         warnings.append(texture_warning)
-    if texture is not None:
-        timings["texture"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    head = _head_stage(images, result, model, texture, masks, warnings)
-    timings["head"] = time.perf_counter() - t0
+        del clock.wall["texture"], clock.cpu["texture"]
+    with clock.stage("head"):
+        head = _head_stage(images, result, model, texture, masks, warnings)
 
     report("write", 0.0)
     blendshapes = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles,
                                   model.landmark_triangles, model.landmark_barycentric, result.albedo, model.name)
     with atomic_folder(out_dir) as tmp:
-        t0 = time.perf_counter()
-        _write_meshes(tmp, result, model, texture, head)
-        save_blendshapes(blendshapes, tmp / BLENDSHAPES)
-        timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head, options.shape_style)
-        write_vrms(tmp, "Magic Mirror avatar")
-        timings["total"] = time.perf_counter() - t_start
-        doc = summary_json(result, model, names, timings, warnings, texture, head)
+        with clock.stage("write"):
+            _write_meshes(tmp, result, model, texture, head)
+            save_blendshapes(blendshapes, tmp / BLENDSHAPES)
+        with clock.stage("caricature"):
+            _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head, options.shape_style)
+            write_vrms(tmp, "Magic Mirror avatar")
+        clock.finish()
+        doc = summary_json(result, model, names, clock.wall, warnings, texture, head)
+        doc["timings_cpu_s"] = {k: round(v, 3) for k, v in clock.cpu.items()}
         if head is not None:
             doc["head"] = head.summary(names)
         doc["shape_style"] = options.shape_style

@@ -24,7 +24,12 @@ from magicmirror.reconstruction.head_silhouette import (
     head_mask,
 )
 from magicmirror.texture.head_fill import HeadTexture, head_texture, pad_head_texture
-from magicmirror.texture.head_render import HEAD_RENDER_YAWS, TexturedMesh, render_head
+from magicmirror.texture.head_render import (
+    HEAD_RENDER_YAWS,
+    TexturedMesh,
+    merge_meshes,
+    render_merged,
+)
 from magicmirror.texture.head_style import face_tone_map, style_like_face
 
 MIN_TARGET_CM = 1e-4      # a part's morph target smaller than this everywhere is left out
@@ -229,9 +234,9 @@ def textured_meshes(assets: HeadAssets, positions: list[np.ndarray]) -> list[Tex
 def head_renders(assets: HeadAssets, face: np.ndarray, yaws: dict[str, float], size: int = RENDER_SIZE
                  ) -> dict[str, np.ndarray]:
     """{view name: (size, size, 3) uint8 RGB} renders of the whole head at a face shape."""
-    meshes = textured_meshes(assets, posed_parts(assets, face))
+    merged = merge_meshes(textured_meshes(assets, posed_parts(assets, face)))
     frame = assets.head.part("head").vertices
-    return {name: render_head(meshes, yaw, 0.0, size, frame_vertices=frame)[0] for name, yaw in yaws.items()}
+    return {name: render_merged(merged, yaw, 0.0, size, frame_vertices=frame)[0] for name, yaw in yaws.items()}
 
 
 def _png(rgb: np.ndarray) -> bytes:

@@ -114,4 +114,7 @@ class ArkitMap:
         """(k, n, 3) internal morph-target deltas -> (52, n, 3): a split pair's sum (the whole
         browInnerUp), zero deltas for names the model lacks (tongueOut)."""
         d = np.asarray(deltas)
-        return np.einsum("ij,jnc->inc", self.parts, d.astype(np.float64)).astype(d.dtype)
+        # a matrix product (BLAS) rather than einsum's loop: 20x faster on a whole head's targets;
+        # the 0/1 parts make each entry a sum of one or two deltas, so the result is the same
+        flat = self.parts @ d.reshape(len(d), -1).astype(np.float64)
+        return flat.reshape((len(self.parts),) + d.shape[1:]).astype(d.dtype)

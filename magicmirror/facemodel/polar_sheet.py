@@ -107,15 +107,21 @@ def _sheet_triangles(loop_index: np.ndarray, loop_param: np.ndarray, base: int, 
                 uv.append((idx / n, 1.0 / rings))
         tris.append(tri)
         uvs.append(uv)
-    for k in range(1, rings - 1):
-        for i in range(n):
-            a, b = ring_vertex(k, i), ring_vertex(k, i + 1)
-            c, e = ring_vertex(k + 1, i + 1), ring_vertex(k + 1, i)
-            ua, ub, va, vb = i / n, (i + 1) / n, k / rings, (k + 1) / rings
-            tris += [[a, b, c], [a, c, e]]
-            uvs += [[(ua, va), (ub, va), (ub, vb)], [(ua, va), (ub, vb), (ua, vb)]]
+    strip_tris, strip_uvs = np.asarray(tris, np.int64).reshape(-1, 3), np.asarray(uvs, np.float64).reshape(-1, 3, 2)
+    # the ring quads (two triangles each, ring k to k + 1) and the pole fan, ring by ring
+    i, k = np.arange(n), np.arange(1, rings - 1)[:, None]
+    a, b = base + (k - 1) * n + i, base + (k - 1) * n + (i + 1) % n
+    c, e = base + k * n + (i + 1) % n, base + k * n + i
+    ua, ub = np.broadcast_to(i / n, a.shape), np.broadcast_to((i + 1) / n, a.shape)
+    va, vb = np.broadcast_to(k / rings, a.shape), np.broadcast_to((k + 1) / rings, a.shape)
+    quad_tris = np.stack([np.stack([a, b, c], -1), np.stack([a, c, e], -1)], axis=2).reshape(-1, 3)
+    pa, pb, pc = np.stack([ua, va], -1), np.stack([ub, va], -1), np.stack([ub, vb], -1)
+    quad_uvs = np.stack([np.stack([pa, pb, pc], -2), np.stack([pa, pc, np.stack([ua, vb], -1)], -2)], axis=2)
     pole = base + (rings - 1) * n
-    for i in range(n):
-        tris.append([ring_vertex(rings - 1, i), ring_vertex(rings - 1, i + 1), pole])
-        uvs.append([(i / n, (rings - 1) / rings), ((i + 1) / n, (rings - 1) / rings), ((i + 0.5) / n, 1.0)])
-    return np.asarray(tris, np.int64), np.asarray(uvs, np.float64)
+    last = base + (rings - 2) * n
+    fan_tris = np.stack([last + i, last + (i + 1) % n, np.full(n, pole)], -1)
+    v_last = np.full(n, (rings - 1) / rings)
+    fan_uvs = np.stack([np.stack([i / n, v_last], -1), np.stack([(i + 1) / n, v_last], -1),
+                        np.stack([(i + 0.5) / n, np.ones(n)], -1)], axis=1)
+    return (np.concatenate([strip_tris, quad_tris, fan_tris]).astype(np.int64),
+            np.concatenate([strip_uvs, quad_uvs.reshape(-1, 3, 2), fan_uvs]))

@@ -20,6 +20,7 @@ import numpy as np
 
 from magicmirror.facemodel.head import HEAD_PAD, SHEET_V0, Head
 from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture.morphology import dilate_binary
 from magicmirror.texture.projection import depth_buffer
 
 HEAD_TEXTURE_SIZE = 512
@@ -165,6 +166,19 @@ def template_head_texture(head: Head, hair_rgb, skin_rgb, size: int = HEAD_TEXTU
     return np.clip(out + 0.5, 0, 255).astype(np.uint8)
 
 
+def _dilate_near(mask: np.ndarray, kernel: np.ndarray, radius: int) -> np.ndarray:
+    """cv2.dilate of a (h, w) uint8 0/1 mask by a kernel of that radius (morphology.dilate_binary),
+    computed only on the mask's bounding box grown by the radius: farther pixels stay 0."""
+    ys, xs = np.nonzero(mask)
+    out = np.zeros_like(mask)
+    if not len(ys):
+        return out
+    y0, y1 = max(ys.min() - radius, 0), min(ys.max() + radius + 1, mask.shape[0])
+    x0, x1 = max(xs.min() - radius, 0), min(xs.max() + radius + 1, mask.shape[1])
+    out[y0:y1, x0:x1] = dilate_binary(mask[y0:y1, x0:x1], kernel)
+    return out
+
+
 def _hair_pixels(image: np.ndarray, camera: ViewCamera, head: Head, person: np.ndarray) -> np.ndarray:
     """(m, 3) float RGB of one photo's hair candidates: the person, inside the projected upper head
     (above the ears' lower half: the scalp, the temples and the hair beside them), outside the face's
@@ -187,7 +201,7 @@ def _hair_pixels(image: np.ndarray, camera: ViewCamera, head: Head, person: np.n
     skin_mid = np.median(skin_ab, axis=0)
     skin_spread = np.maximum(1.4826 * np.median(np.abs(skin_ab - skin_mid), axis=0), 1.0)
     grow = max(1, int(0.1 * np.ptp(face_pix[:, 0])))
-    face = cv2.dilate(face, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1, 2 * grow + 1)))
+    face = _dilate_near(face, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * grow + 1, 2 * grow + 1)), grow)
     pixels = image[(region > 0) & (face == 0) & (np.asarray(person) > 0.5)].astype(np.float64)
     if not len(pixels):
         return pixels

@@ -57,7 +57,13 @@ def render_head(meshes: Sequence[TexturedMesh], yaw_deg: float, pitch_deg: float
                 frame_vertices: np.ndarray | None = None, background=BACKGROUND) -> tuple[np.ndarray, np.ndarray]:
     """(image, mask) of the merged meshes from an orbit camera (texture.render.orbit_camera) framed
     on frame_vertices (default: all vertices)."""
-    vertices, triangles, uv, triangle_uv, texture = merge_meshes(meshes)
+    return render_merged(merge_meshes(meshes), yaw_deg, pitch_deg, size, frame_vertices, background)
+
+
+def render_merged(merged, yaw_deg: float, pitch_deg: float = 0.0, size: int = 512,
+                  frame_vertices: np.ndarray | None = None, background=BACKGROUND) -> tuple[np.ndarray, np.ndarray]:
+    """render_head of merge_meshes' output, for several views of the same meshes (merged once)."""
+    vertices, triangles, uv, triangle_uv, texture = merged
     framing = vertices if frame_vertices is None else frame_vertices
     camera = orbit_camera(np.asarray(framing, np.float64), yaw_deg, size, pitch_deg)
     return render(vertices, triangles, uv, triangle_uv, texture, camera, background=background)

@@ -93,7 +93,10 @@ def _solve(colour, labels, domain, template, lam):
     f_img = np.zeros((h * w, 3), np.float32)
     f_img[nodes] = f
     if nodes.size <= DIRECT_MAX:
-        x = spla.splu(A.tocsc().astype(np.float64)).solve(rhs.astype(np.float64))
+        # A is symmetric positive definite (a screened grid Laplacian): symmetric ordering, no pivot search
+        lu = spla.splu(A.tocsc().astype(np.float64), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options={"SymmetricMode": True})
+        x = lu.solve(rhs.astype(np.float64))
     else:
         factor = 2
         while nodes.size / factor**2 > DIRECT_MAX:
