@@ -39,7 +39,7 @@ $(MODELS_STAMP): $(STAMP) magicmirror/assets/fetch.py
 	touch $@
 
 proto: $(DEV_STAMP)
-	$(PY) -m magicmirror.infra.protogen
+	$(PY) -m magicmirror.protogen
 
 web:
 	@if [ -f $(WEB)/package.json ]; then $(MAKE) --no-print-directory $(WEB_DIST); fi

@@ -24,7 +24,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
-from magicmirror.live.loadgen import encode_video, stream, with_ticket  # noqa: E402
+from bench.loadgen import encode_video, stream, with_ticket  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 FPS = 15.0
@@ -32,7 +32,7 @@ FPS = 15.0
 
 def owner_pid(stack) -> int | None:
     """The pid of the tracking instance holding the only live session (its id embeds the pid)."""
-    from magicmirror.live import bus
+    from services.platform import bus
 
     sids = list(stack.live_r.smembers(bus.SESSIONS))
     owner = stack.live_r.get(bus.lease_key(sids[0])) if len(sids) == 1 else None
@@ -50,8 +50,8 @@ def wait_for(condition, timeout_s: float):
 
 
 def run(kills: int) -> dict:
-    from magicmirror.infra.avatars import AvatarState
-    from magicmirror.live.testing_avatar import make_builtin_avatar
+    from bench.testing_avatar import make_builtin_avatar
+    from services.platform.avatars import AvatarState
     from tests.integration.conftest import API_KEYS, TENANTS, Stack
 
     frames = encode_video(VIDEO, n=300)

@@ -26,8 +26,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
-from magicmirror.infra.proto_gen import live_pb2 as pb  # noqa: E402
-from magicmirror.live.loadgen import (  # noqa: E402
+from bench.loadgen import (  # noqa: E402
     SessionReport,
     encode_video,
     frame_message,
@@ -35,6 +34,7 @@ from magicmirror.live.loadgen import (  # noqa: E402
     with_ticket,
 )
 from magicmirror.live.wire import decode_vertices  # noqa: E402
+from magicmirror.proto_gen import live_pb2 as pb  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))
@@ -42,8 +42,8 @@ SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))
 
 def step_timings(frames) -> dict:
     """Median ms of each step over the clip, in process, single-threaded models."""
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.live.pipeline import TrackingPipeline
-    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.tracker import Tracker
     from services.tracking.main import make_translator, warm_up
@@ -124,7 +124,7 @@ async def sessions(urls: list[str], frames, fps: float) -> list[SessionReport]:
 
 def split_session(stack, make_url, clip) -> dict:
     """One session through a second gateway whose sessions use the translation service."""
-    from magicmirror.infra.redis_server import free_port
+    from services.platform.redis_server import free_port
     from tests.integration.conftest import http_ok
 
     port = free_port()
@@ -141,8 +141,8 @@ def split_session(stack, make_url, clip) -> dict:
 
 
 def run_sessions(frames) -> dict:
-    from magicmirror.infra.avatars import AvatarState
-    from magicmirror.live.testing_avatar import make_builtin_avatar
+    from bench.testing_avatar import make_builtin_avatar
+    from services.platform.avatars import AvatarState
     from tests.integration.conftest import API_KEYS, TENANTS, Stack
 
     n = int(SECONDS * 30)
@@ -187,7 +187,7 @@ def run_sessions(frames) -> dict:
 
 def main() -> int:
     from bench.live_bus import compare
-    from magicmirror.infra.redis_server import EmbeddedRedis
+    from services.platform.redis_server import EmbeddedRedis
 
     if not VIDEO.is_file():
         print(f"skipped: {VIDEO} not found (../shared is absent)")

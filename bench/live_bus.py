@@ -105,6 +105,6 @@ def compare(url: str, n: int = 300) -> dict[str, dict[str, float]]:
 if __name__ == "__main__":
     import tempfile
 
-    from magicmirror.infra.redis_server import EmbeddedRedis
+    from services.platform.redis_server import EmbeddedRedis
     with tempfile.TemporaryDirectory() as d, EmbeddedRedis(d) as server:
         print(compare(server.url))

@@ -33,7 +33,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
-from magicmirror.live.loadgen import SessionReport, encode_video, stream, with_ticket  # noqa: E402
+from bench.loadgen import SessionReport, encode_video, stream, with_ticket  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 FPS = 30.0
@@ -142,8 +142,8 @@ class LiveRig:
                 **{f"tracking{i}": p.pid for i, p in enumerate(self.tracking)}}
 
     def urls(self, n: int) -> list[str]:
-        from magicmirror.infra.avatars import AvatarState
-        from magicmirror.live.testing_avatar import make_builtin_avatar
+        from bench.testing_avatar import make_builtin_avatar
+        from services.platform.avatars import AvatarState
         from tests.integration.conftest import API_KEYS, TENANTS
 
         out = []

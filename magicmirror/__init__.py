@@ -1,5 +1,9 @@
 """Magic Mirror: photos and live video to an animated, textured 3D caricature.
 
+This package is the library: science and formats, no Redis, web framework or service settings.
+The services that serve it, and the platform they share (Redis, jobs, storage, live runtime),
+live in services/.
+
 Library layout (each a package of small, pure modules unless noted):
   media/          safe decoding of user images and videos (the only file I/O at the edge)
   assets/         third-party model files: fetched from package wheels, checksummed, cached
@@ -10,7 +14,8 @@ Library layout (each a package of small, pure modules unless noted):
   tracking/       per-frame pose and blendshape weights (shooting lasso)
   translation/    mesh VAEs, latent CycleGAN, smoothing, ONNX serving
   formats/        GLB / OBJ / JSON writers
-  infra/          Redis (embedded server), job queue, storage, session streams
+  live/           one live session's pipeline: wire messages, frame dropping, named steps
+  proto_gen/      Python code generated from proto/ (`make proto`), shared with services/
   cli/            the `magicmirror` command
 """
 

@@ -22,10 +22,10 @@ from pathlib import Path
 
 import httpx
 
-from magicmirror.infra.connection import Backoff
-from magicmirror.infra.redis_server import EmbeddedRedis
 from services.common.logging import configure_logging
 from services.common.settings import GatewaySettings
+from services.platform.connection import Backoff
+from services.platform.redis_server import EmbeddedRedis
 
 log = logging.getLogger("services.launcher")
 LIVE_SERVICES = ("services.tracking", "services.translation")

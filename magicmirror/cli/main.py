@@ -9,7 +9,7 @@ import sys
 from magicmirror.errors import MagicMirrorError
 
 # Each module defines register(subparsers) and sets `func` on its parser.
-SUBCOMMANDS = ("models", "pack", "landmarks", "avatar", "track", "live", "translate", "styles", "train", "serve")
+SUBCOMMANDS = ("models", "pack", "landmarks", "avatar", "track", "live", "translate", "styles", "train")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,6 +16,7 @@ import numpy as np
 
 from magicmirror.assets.packs import ict_pack_path, ict_source_path
 from magicmirror.errors import InputError
+from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.facemodel.pack import FaceModel, load_pack
 
 BUILTIN = "builtin"
@@ -30,6 +31,18 @@ def builtin_pack_path() -> Path:
 def load_builtin() -> FaceModel:
     """The packaged builtin pack (468-vertex MediaPipe topology); cached, treat as read-only."""
     return load_pack(builtin_pack_path())
+
+
+def builtin_blendshapes() -> BlendshapeModel:
+    """The builtin pack as a complete BlendshapeModel: b0 = its neutral (468, 3) cm, b_i - b0 = its
+    53 expression modes; albedo all ones. What the live services warm up on and tests drive."""
+    pack = load_builtin()
+    return BlendshapeModel(
+        b0=pack.neutral.astype(np.float32), deltas=pack.expression_modes.astype(np.float32),
+        names=tuple(pack.expression_names), triangles=pack.triangles.astype(np.int32),
+        landmark_triangles=pack.landmark_triangles.astype(np.int32),
+        landmark_barycentric=pack.landmark_barycentric.astype(np.float32),
+        albedo=np.ones(pack.n_vertices, np.float32), face_model=pack.name)
 
 
 def default_face_model_name() -> str:

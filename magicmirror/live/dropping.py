@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.proto_gen import live_pb2 as pb
 
 
 @dataclass

@@ -4,7 +4,7 @@ TrackingPipeline: BusInput entries -> (stream, payload) outputs. Per read of the
 applies the controls, keeps the newest frame (magicmirror.live.dropping), skips it too if it is
 older than `max_age_ms`, and runs decode -> landmarks -> track -> [translate] -> encode.
 TranslationPipeline does the translate step alone, for the split deployment.
-Neither touches Redis: magicmirror.live.runtime moves the bytes.
+Neither touches Redis: services.platform.runtime moves the bytes.
 """
 
 from __future__ import annotations
@@ -18,11 +18,11 @@ import numpy as np
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
 from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
 from magicmirror.offline.driver import CalibratingTracker
+from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.translation.styles import style_names
 
 Output = tuple[str, bytes]  # (stream name: "out" or "tracked", payload)

@@ -15,8 +15,8 @@ from PIL import Image, UnidentifiedImageError
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import encode_vertices
+from magicmirror.proto_gen import live_pb2 as pb
 
 
 def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:

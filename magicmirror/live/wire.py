@@ -1,7 +1,7 @@
 """The live path's binary messages: parse what clients send (with limits), build what they get.
 
 Every message is one of proto/magicmirror/v1/live.proto's (generated into
-magicmirror.infra.proto_gen.live_pb2). Vertices travel as raw little-endian float32 or float16
+magicmirror.proto_gen.live_pb2). Vertices travel as raw little-endian float32 or float16
 bytes, n x 3 row-major, centimetres, model frame.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from google.protobuf.message import DecodeError
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.translation.styles import style_names
 
 ErrorCode = pb.Error.Code

@@ -1,1 +1,1 @@
-"""What every service shares: settings (one class per service, cached getters) and logging."""
+"""What every service process wires on top of the platform: settings, logging, the live services' main."""

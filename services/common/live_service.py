@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import signal
 
-from magicmirror.infra.connection import connect, wait_for_redis
-from magicmirror.live.ownership import LeaseTiming
-from magicmirror.live.runtime import Instance, Role
+from services.platform.connection import connect, wait_for_redis
+from services.platform.ownership import LeaseTiming
+from services.platform.runtime import Instance, Role
 from services.tracking.settings import LiveServiceSettings
 
 

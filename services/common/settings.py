@@ -13,8 +13,8 @@ from pathlib import Path
 from pydantic import Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from magicmirror.infra.private_files import private_secret
-from magicmirror.infra.tenants import DEV_TENANT, parse_api_keys
+from services.platform.private_files import private_secret
+from services.platform.tenants import DEV_TENANT, parse_api_keys
 
 
 class CommonSettings(BaseSettings):

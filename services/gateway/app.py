@@ -10,11 +10,6 @@ from fastapi import FastAPI
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.connection import connect
-from magicmirror.infra.queue import JobQueue
-from magicmirror.infra.storage import LocalStorage
-from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.deps import Services
 from services.gateway.errors import install_error_handlers
@@ -32,6 +27,11 @@ from services.gateway.routes import (
 from services.gateway.schemas import MAX_TAKE_BYTES
 from services.gateway.security import AuthFirst, AuthThrottle, SecurityHeaders
 from services.gateway.uploads import BodyLimit
+from services.platform.avatars import AvatarStore
+from services.platform.connection import connect
+from services.platform.queue import JobQueue
+from services.platform.storage import LocalStorage
+from services.platform.tenants import ApiKeys, RateLimiter
 
 log = logging.getLogger("services.gateway")
 MB = 1_000_000

@@ -11,13 +11,13 @@ import redis.asyncio as aioredis
 from fastapi import Depends, Request
 from fastapi.security import APIKeyHeader
 
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.queue import JobQueue
-from magicmirror.infra.storage import LocalStorage
-from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.errors import RateLimited, Unauthorized
 from services.gateway.security import client_address, key_refusal
+from services.platform.avatars import AvatarStore
+from services.platform.queue import JobQueue
+from services.platform.storage import LocalStorage
+from services.platform.tenants import ApiKeys, RateLimiter
 
 
 @dataclass

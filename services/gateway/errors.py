@@ -13,7 +13,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from magicmirror.errors import InputError
-from magicmirror.infra.storage import StorageError
+from services.platform.storage import StorageError
 
 log = logging.getLogger(__name__)
 

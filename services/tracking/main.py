@@ -12,13 +12,13 @@ import redis
 
 from magicmirror.errors import MagicMirrorError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
-from magicmirror.live import bus
 from magicmirror.live.pipeline import TrackingPipeline
-from magicmirror.live.runtime import Role
 from magicmirror.perception.face import Roi
 from magicmirror.settings import get_settings
 from services.common.live_service import serve
 from services.common.logging import configure_logging
+from services.platform import bus
+from services.platform.runtime import Role
 from services.tracking.settings import LiveServiceSettings, live_service_settings
 
 log = logging.getLogger(__name__)
@@ -110,8 +110,8 @@ def warm_up_tracking() -> None:
     """Track one synthetic frame (the builtin face, frontal, 50 cm away) so the tracker's compiled
     kernels are loaded before the first session: the first track() in a process measured 0.7 s,
     the next ones 2-10 ms, and a taken-over session must not pay that inside its 3 s."""
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.live.pipeline import default_camera
-    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.tracking.tracker import Tracker
 
     model = builtin_blendshapes()
@@ -126,7 +126,7 @@ def warm_up_translation(settings: LiveServiceSettings) -> None:
     """Load the builtin face model's translator once (its ONNX sessions are cached per process),
     so the first session this instance takes over does not wait for them: bench.failover's
     first kills, each onto a fresh instance, took 2.0-2.5 s against 1.4 s once warm."""
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
 
     make_translator(builtin_blendshapes(), settings)
 

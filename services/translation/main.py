@@ -6,11 +6,11 @@ from __future__ import annotations
 import redis
 
 from magicmirror.errors import InputError
-from magicmirror.live import bus
 from magicmirror.live.pipeline import TranslationPipeline
-from magicmirror.live.runtime import Role
 from services.common.live_service import serve
 from services.common.logging import configure_logging
+from services.platform import bus
+from services.platform.runtime import Role
 from services.tracking.main import cached_model, make_translator
 from services.tracking.settings import LiveServiceSettings, live_service_settings
 

@@ -6,11 +6,11 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.connection import UNAVAILABLE
-from magicmirror.infra.jobs import Job
-from magicmirror.infra.queue import Claim, JobQueue
-from magicmirror.infra.storage import LocalStorage
+from services.platform.avatars import AvatarStore
+from services.platform.connection import UNAVAILABLE
+from services.platform.jobs import Job
+from services.platform.queue import Claim, JobQueue
+from services.platform.storage import LocalStorage
 
 log = logging.getLogger(__name__)
 

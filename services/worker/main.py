@@ -20,13 +20,13 @@ import time
 import redis
 
 from magicmirror.errors import InputError
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.connection import UNAVAILABLE, Backoff, connect
-from magicmirror.infra.jobs import JobState
-from magicmirror.infra.queue import Claim, JobQueue, LeaseLost
-from magicmirror.infra.storage import LocalStorage, StorageError
 from services.common.logging import configure_logging
 from services.common.settings import WorkerSettings, worker_settings
+from services.platform.avatars import AvatarStore
+from services.platform.connection import UNAVAILABLE, Backoff, connect
+from services.platform.jobs import JobState
+from services.platform.queue import Claim, JobQueue, LeaseLost
+from services.platform.storage import LocalStorage, StorageError
 from services.worker.context import Handler, JobContext
 from services.worker.handlers import handlers
 

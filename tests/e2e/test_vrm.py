@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.facemodel.library import builtin_blendshapes
 from magicmirror.formats.glb import FaceMesh, face_mesh_glb
 from magicmirror.formats.vrm import PRESETS, VrmMeta, vrm_from_glb
-from magicmirror.live.testing_avatar import builtin_blendshapes
 from tests.e2e.conftest import SCREENSHOTS, serve_folder
 
 PAGE = Path(__file__).resolve().parent / "vrm"

@@ -20,11 +20,11 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from magicmirror.errors import InputError
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.steps import decode_frame
 from magicmirror.live.wire import Limits, WireError, parse_client_message
 from magicmirror.media.images import decode_image, is_image
 from magicmirror.media.video import iter_frames, open_video
+from magicmirror.proto_gen import live_pb2 as pb
 
 MAX_PIXELS = 2_000_000
 FUZZ = settings(max_examples=150, deadline=5000,

@@ -15,12 +15,12 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from magicmirror.infra.avatars import AvatarState
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.testing_avatar import make_builtin_avatar
+from magicmirror.proto_gen import live_pb2 as pb
 from services.common.settings import CommonSettings, Limits
 from services.gateway.routes import live as live_route
 from services.gateway.routes.live import LiveGatewaySettings
+from services.platform.avatars import AvatarState
 from tests.unit.services.conftest import auth, png_bytes
 
 REPO = Path(__file__).resolve().parents[2]

@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.testing_avatar import make_builtin_avatar
 from tests.fuzz.test_decoders import SEEDS, mutated
 from tests.unit.services.conftest import auth
 

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from schemathesis.checks import not_a_server_error
 
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.testing_avatar import make_builtin_avatar
 from tests.unit.services.conftest import auth, png_bytes
 
 EXAMPLES_PER_OPERATION = 25

@@ -9,9 +9,9 @@ from __future__ import annotations
 import pytest
 from starlette.websockets import WebSocketDisconnect
 
-from magicmirror.infra.jobs import Job, JobState
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.testing_avatar import make_builtin_avatar
+from magicmirror.proto_gen import live_pb2 as pb
+from services.platform.jobs import Job, JobState
 from tests.unit.services.conftest import auth, png_bytes
 
 # Public /v1 endpoints: documentation with no tenant data, served without a key.

@@ -26,9 +26,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from magicmirror.infra.connection import connect
-from magicmirror.infra.redis_server import EmbeddedRedis, free_port
-from magicmirror.infra.storage import LocalStorage
+from services.platform.connection import connect
+from services.platform.redis_server import EmbeddedRedis, free_port
+from services.platform.storage import LocalStorage
 
 REPO = Path(__file__).resolve().parents[2]
 

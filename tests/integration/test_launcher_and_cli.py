@@ -14,7 +14,7 @@ import httpx
 import pytest
 import redis
 
-from magicmirror.infra.redis_server import free_port
+from services.platform.redis_server import free_port
 from tests.integration.conftest import API_KEYS, REPO, base_env
 
 

@@ -12,8 +12,8 @@ import time
 
 import httpx
 
-from magicmirror.infra.jobs import Job, JobState
-from magicmirror.infra.queue import JobQueue
+from services.platform.jobs import Job, JobState
+from services.platform.queue import JobQueue
 from services.worker.handlers.canary import canary_payload, canary_prefix
 
 TENANT_A = "tenant-a"

@@ -14,11 +14,11 @@ import pytest
 
 from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.blendshapes import save_blendshapes
+from magicmirror.facemodel.library import builtin_blendshapes
 from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
-from magicmirror.infra.avatars import Avatar, AvatarState, AvatarStore
-from magicmirror.live.testing_avatar import builtin_blendshapes
+from services.platform.avatars import Avatar, AvatarState, AvatarStore
 from tests.integration.conftest import REPO, TENANTS
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.redis_server import EmbeddedRedis
+from services.platform.redis_server import EmbeddedRedis
 
 
 @pytest.fixture(scope="module")

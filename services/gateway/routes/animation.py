@@ -16,11 +16,11 @@ from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats import take as takes
 from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.formats.take import TakeError
-from magicmirror.infra.avatars import Avatar, AvatarState
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
 from services.gateway.routes.avatars import avatar_prefix, owned_avatar
 from services.gateway.schemas import MAX_TAKE_BYTES, MAX_TAKE_FRAMES, TakeIn
+from services.platform.avatars import Avatar, AvatarState
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 GLB = {"caricature": ("caricature.glb", "regular.glb"), "regular": ("regular.glb",)}

@@ -9,8 +9,6 @@ from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
-from magicmirror.infra.avatars import Avatar
-from magicmirror.infra.jobs import Job
 from magicmirror.media.images import decode_image
 from services.gateway.assets import asset_response
 from services.gateway.deps import ServicesDep, TenantDep
@@ -24,6 +22,8 @@ from services.gateway.schemas import (
     JobView,
 )
 from services.gateway.uploads import read_upload, safe_suffix
+from services.platform.avatars import Avatar
+from services.platform.jobs import Job
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 

@@ -6,8 +6,8 @@ from __future__ import annotations
 from fastapi import APIRouter
 from fastapi.responses import JSONResponse
 
-from magicmirror.infra.connection import UNAVAILABLE
 from services.gateway.deps import ServicesDep
+from services.platform.connection import UNAVAILABLE
 
 router = APIRouter(tags=["health"])
 

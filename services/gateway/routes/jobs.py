@@ -9,12 +9,12 @@ from typing import Annotated
 from fastapi import APIRouter, Header
 from fastapi.responses import FileResponse, StreamingResponse
 
-from magicmirror.infra.connection import UNAVAILABLE
-from magicmirror.infra.jobs import Job, events_key
 from services.gateway.assets import asset_response
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import NotFound
 from services.gateway.schemas import JobView
+from services.platform.connection import UNAVAILABLE
+from services.platform.jobs import Job, events_key
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 KEEPALIVE_S = 15

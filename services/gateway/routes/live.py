@@ -5,7 +5,7 @@ one-time ticket (`?ticket=`, from POST /v1/live/tickets with the key in its head
 TICKET_TTL_S and spent on first use), so that no key is ever in a URL, where uvicorn and proxies
 log it. Refusals (no/unknown key, unknown or another tenant's avatar, an avatar
 still building or failed, too many sessions) are sent as one fatal Error message, then the socket
-closes with a 4xxx code mirroring HTTP (4401, 4404, 4409, 4429). The per-session work is magicmirror.live.bridge.
+closes with a 4xxx code mirroring HTTP (4401, 4404, 4409, 4429). The per-session work is services.gateway.bridge.
 """
 
 from __future__ import annotations
@@ -21,15 +21,14 @@ from fastapi.responses import PlainTextResponse
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from magicmirror.infra import keys
-from magicmirror.infra.avatars import AvatarState
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live import bus
-from magicmirror.live.bridge import Bridge
 from magicmirror.live.wire import Limits, error_message
+from magicmirror.proto_gen import live_pb2 as pb
+from services.gateway.bridge import Bridge
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.schemas import LiveTicket
 from services.gateway.security import client_address, key_refusal
+from services.platform import bus, keys
+from services.platform.avatars import AvatarState
 
 router = APIRouter(tags=["live"])
 

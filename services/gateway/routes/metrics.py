@@ -14,8 +14,8 @@ from prometheus_client import (
     generate_latest,
 )
 
-from magicmirror.infra.connection import UNAVAILABLE
 from services.gateway.deps import ServicesDep
+from services.platform.connection import UNAVAILABLE
 
 router = APIRouter(tags=["health"])
 

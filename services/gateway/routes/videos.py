@@ -9,14 +9,14 @@ from fastapi import APIRouter, File, Form, Request, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from magicmirror.errors import InputError
-from magicmirror.infra.avatars import AvatarState
-from magicmirror.infra.jobs import Job
 from magicmirror.media.video import open_video, probe_video
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
 from services.gateway.routes.avatars import owned_avatar, upload_prefix
 from services.gateway.schemas import JobCreated
 from services.gateway.uploads import safe_suffix, save_upload
+from services.platform.avatars import AvatarState
+from services.platform.jobs import Job
 
 router = APIRouter(prefix="/v1/avatars", tags=["videos"])
 

@@ -11,7 +11,7 @@ import logging
 
 from magicmirror.avatar import BuildOptions, build_avatar
 from magicmirror.errors import InputError
-from magicmirror.infra.avatars import AvatarState
+from services.platform.avatars import AvatarState
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)

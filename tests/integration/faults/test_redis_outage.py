@@ -14,8 +14,8 @@ import time
 import httpx
 import pytest
 
-from magicmirror.infra.jobs import Job
-from magicmirror.infra.queue import JobQueue
+from services.platform.jobs import Job
+from services.platform.queue import JobQueue
 from tests.integration.faults.helpers import cpu_seconds, small_photos, upload_avatar, wait_state
 
 OUTAGE_S = 6.0

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import pytest
 
-import magicmirror.infra.storage as storage_module
-from magicmirror.infra.jobs import Job
-from magicmirror.infra.queue import JobQueue
+import services.platform.storage as storage_module
 from services.common.settings import WorkerSettings
+from services.platform.jobs import Job
+from services.platform.queue import JobQueue
 from services.worker.main import Worker
 from tests.integration.faults.helpers import (
     job_events,

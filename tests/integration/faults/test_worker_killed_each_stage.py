@@ -112,6 +112,6 @@ def test_worker_killed_at_each_stage_job_completes_exactly_once(stack_factory, f
 
 
 def client_depth(stack) -> dict:
-    from magicmirror.infra.queue import JobQueue
+    from services.platform.queue import JobQueue
 
     return JobQueue(stack.r, "static").depth()

@@ -8,10 +8,10 @@ import asyncio
 import httpx
 import pytest
 
-from magicmirror.infra.avatars import AvatarState
-from magicmirror.live import bus
-from magicmirror.live.loadgen import encode_video, stream
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.loadgen import encode_video, stream
+from bench.testing_avatar import make_builtin_avatar
+from services.platform import bus
+from services.platform.avatars import AvatarState
 from tests.integration.conftest import API_KEYS, TENANTS
 
 VIDEO = "videos/liveportrait/d3.mp4"  # 512x512 @ 30 fps, woman, strong expressions

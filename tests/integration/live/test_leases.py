@@ -6,10 +6,10 @@ import time
 
 import pytest
 
-from magicmirror.infra.connection import connect
-from magicmirror.infra.redis_server import EmbeddedRedis
-from magicmirror.live import bus
-from magicmirror.live.ownership import Leases, LeaseTiming
+from services.platform import bus
+from services.platform.connection import connect
+from services.platform.ownership import Leases, LeaseTiming
+from services.platform.redis_server import EmbeddedRedis
 
 S1 = "1" * 32  # a session id: 32 hex characters, as infra.keys requires
 

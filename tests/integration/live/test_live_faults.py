@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live.loadgen import stream
+from bench.loadgen import stream
+from magicmirror.proto_gen import live_pb2 as pb
 
 pytestmark = pytest.mark.slow
 
@@ -104,7 +104,7 @@ def test_two_instances_share_sessions_each_with_one_owner(live, video_frames):
     thread.start()
     owners: dict[str, set[str]] = {}
     deadline = time.monotonic() + 6.0
-    from magicmirror.live import bus
+    from services.platform import bus
 
     while time.monotonic() < deadline and thread.is_alive():
         for sid in live.stack.r.smembers(bus.SESSIONS):

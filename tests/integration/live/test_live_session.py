@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from magicmirror.facemodel.arkit import APPLE_NAMES
-from magicmirror.infra.avatars import AvatarState
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import decode_vertices
+from magicmirror.proto_gen import live_pb2 as pb
+from services.platform.avatars import AvatarState
 
 pytestmark = pytest.mark.slow
 
@@ -44,7 +44,7 @@ def test_malformed_and_oversized_messages_get_errors_not_a_crash(live, video_fra
 
     from websockets.asyncio.client import connect
 
-    from magicmirror.live.loadgen import frame_message
+    from bench.loadgen import frame_message
 
     async def scenario():
         url = live.ws_url(live.avatar())

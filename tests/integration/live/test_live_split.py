@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.translation.serving import weights_dir_for
 from tests.integration.live.conftest import LiveStack
 

@@ -11,12 +11,12 @@ import time
 import httpx
 import pytest
 
-from magicmirror.infra.jobs import JobState, JobStore
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.infra.redis_server import free_port
-from magicmirror.live import bus
-from magicmirror.live.loadgen import stream
+from bench.loadgen import stream
+from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.translation.serving import weights_dir_for
+from services.platform import bus
+from services.platform.jobs import JobState, JobStore
+from services.platform.redis_server import free_port
 from tests.integration.conftest import http_ok
 from tests.integration.live.conftest import LiveStack
 from tests.integration.test_queue_faults import enqueue_canary

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.facemodel.library import builtin_blendshapes
 from magicmirror.formats.glb import FaceMesh, add_face_mesh, face_mesh_glb
 from magicmirror.formats.gltf_builder import GltfBuilder, parse_glb
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 from magicmirror.formats.vrm import PRESETS, VrmMeta, vrm_from_glb
-from magicmirror.live.testing_avatar import builtin_blendshapes
 
 REQUIRED_BONES = {"hips", "spine", "head", "leftUpperLeg", "leftLowerLeg", "leftFoot", "rightUpperLeg",
                   "rightLowerLeg", "rightFoot", "leftUpperArm", "leftLowerArm", "leftHand", "rightUpperArm",

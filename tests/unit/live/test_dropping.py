@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.dropping import DropCounter, select_newest
+from magicmirror.proto_gen import live_pb2 as pb
 
 
 def frame(index: int, seq: int) -> pb.BusInput:

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 
 from magicmirror.facemodel.arkit import ArkitMap
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
 from magicmirror.live.wire import decode_vertices
+from magicmirror.proto_gen import live_pb2 as pb
 
 
 @pytest.fixture(scope="module")
 def pipeline_parts():
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.tracker import Tracker
 
@@ -138,7 +138,7 @@ def test_shape_style_control_and_checkpoint():
 
 
 def test_the_live_translator_switches_shape_style_mid_session():
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
     from services.tracking.main import make_translator
     from services.tracking.settings import LiveServiceSettings
 

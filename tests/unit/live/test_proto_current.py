@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra import protogen
+from magicmirror import protogen
 
 
 def test_generated_code_is_current(tmp_path):

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import Limits, decode_vertices, parse_client_message
 from magicmirror.media.images import decode_image
+from magicmirror.proto_gen import live_pb2 as pb
 
 SAMPLES = Path(__file__).resolve().parent / "samples"
 

@@ -8,7 +8,6 @@ import cv2
 import numpy as np
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import (
     Limits,
     WireError,
@@ -17,6 +16,7 @@ from magicmirror.live.wire import (
     image_format,
     parse_client_message,
 )
+from magicmirror.proto_gen import live_pb2 as pb
 
 LIMITS = Limits(max_message_bytes=200_000, max_width=1280, max_height=1280)
 

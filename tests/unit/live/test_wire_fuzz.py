@@ -5,8 +5,8 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.wire import Limits, WireError, parse_client_message
+from magicmirror.proto_gen import live_pb2 as pb
 
 LIMITS = Limits(max_message_bytes=4096, max_width=640, max_height=480)
 CODES = set(pb.Error.Code.values())

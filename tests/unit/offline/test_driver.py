@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.offline.driver import CalibratingTracker
 from magicmirror.offline.track import detect_landmarks
+from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.tracking import default_camera
 
 
@@ -54,8 +54,8 @@ def test_the_fit_runs_beside_the_tracking_and_takes_over_when_done(clip):
 
 
 def test_a_calibrate_control_restarts_the_pipelines_calibration():
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.live.pipeline import Controls, TrackingPipeline
-    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.tracking import Tracker
 
     controls = Controls()

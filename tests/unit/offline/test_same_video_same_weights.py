@@ -13,13 +13,13 @@ import pytest
 
 from magicmirror.cli.main import main
 from magicmirror.facemodel.arkit import APPLE_NAMES
+from magicmirror.facemodel.library import builtin_blendshapes
 from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.gltf_builder import parse_glb
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
-from magicmirror.infra.jobs import Job
-from magicmirror.infra.storage import LocalStorage
-from magicmirror.live.testing_avatar import builtin_blendshapes
 from magicmirror.offline.preview import moov_before_mdat, probe_video
+from services.platform.jobs import Job
+from services.platform.storage import LocalStorage
 
 FRAMES = 40
 

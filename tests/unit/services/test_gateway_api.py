@@ -10,7 +10,7 @@ import zlib
 import numpy as np
 import pytest
 
-from magicmirror.infra.jobs import JobState
+from services.platform.jobs import JobState
 from tests.unit.services.conftest import auth, jpeg_bytes, png_bytes
 
 
@@ -176,7 +176,7 @@ def _tiny_video(path, seconds: float, fps: int = 10, size: int = 64) -> bytes:
 
 
 def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp_path):
-    from magicmirror.infra.avatars import AvatarState
+    from services.platform.avatars import AvatarState
 
     client = make_client(max_video_seconds=2.0)
     ids = client.post("/v1/avatars", files=photos, headers=auth()).json()
@@ -201,7 +201,7 @@ def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp
 
 
 def test_job_events_resume_after_last_event_id(client):
-    from magicmirror.infra.jobs import Job
+    from services.platform.jobs import Job
 
     queue = client.app.state.services.queue
     job = queue.enqueue(Job(kind="canary", tenant="tenant-a"))

@@ -1,6 +1,6 @@
 """Live sessions of clients that vanish are reaped, and one tenant cannot take every slot.
 
-A real gateway (uvicorn on loopback) and a service instance (magicmirror.live.runtime, with an
+A real gateway (uvicorn on loopback) and a service instance (services.platform.runtime, with an
 echo pipeline in place of tracking, capacity 8) on a real Redis. Each of 20 rounds: tenant A
 opens its cap (4) and is refused a fifth with 4429 while tenant B still gets all 4 of its
 sessions; then all 8 clients drop with a TCP reset, and every slot (the gateway's tenant sets,
@@ -22,17 +22,17 @@ import pytest
 import uvicorn
 from websockets.asyncio.client import connect
 
-from magicmirror.infra.connection import connect as redis_connect
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.infra.redis_server import free_port
-from magicmirror.live import bus
-from magicmirror.live.loadgen import frame_message
-from magicmirror.live.ownership import LeaseTiming
-from magicmirror.live.runtime import Instance, Role
-from magicmirror.live.testing_avatar import make_builtin_avatar
+from bench.loadgen import frame_message
+from bench.testing_avatar import make_builtin_avatar
+from magicmirror.proto_gen import live_pb2 as pb
 from services.common.settings import GatewaySettings
 from services.gateway.app import create_app
 from services.gateway.routes.live import live_settings
+from services.platform import bus
+from services.platform.connection import connect as redis_connect
+from services.platform.ownership import LeaseTiming
+from services.platform.redis_server import free_port
+from services.platform.runtime import Instance, Role
 from tests.unit.services.conftest import KEYS
 
 ROUNDS, CAPACITY, REAP_S = 20, 8, 5.0

@@ -12,10 +12,10 @@ import pytest
 import uvicorn
 from websockets.asyncio.client import connect
 
-from magicmirror.infra.redis_server import free_port
 from services.common.logging import RedactSecrets, configure_logging, redact
 from services.common.settings import GatewaySettings
 from services.gateway.app import create_app
+from services.platform.redis_server import free_port
 from tests.log_secrets import secrets_in_logs
 from tests.unit.services.conftest import KEYS
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from clients.python import ApiError, JobFailed, MagicMirrorClient
-from magicmirror.infra.jobs import Job
 from services.common.settings import WorkerSettings
+from services.platform.jobs import Job
 from services.worker.main import Worker
 from tests.unit.services.conftest import KEYS, png_bytes
 

@@ -110,7 +110,7 @@ def test_ids_that_are_not_ids_answer_404_for_every_tenant(client, photos, suffix
                                   lambda p: mp4(p / "fast.mp4", fps=2000, n=200)],
                          ids=["120 s mjpg", "120 s mjpeg named mp4", "2000 fps"])
 def test_videos_over_the_counted_limits_are_refused(make_client, photos, tmp_path, make):  # noqa: F811
-    from magicmirror.infra.avatars import AvatarState
+    from services.platform.avatars import AvatarState
 
     client = make_client()
     ids = client.post("/v1/avatars", files=photos, headers=auth()).json()
@@ -180,7 +180,7 @@ def bounded_rss():
 
 
 def test_a_live_ticket_opens_one_session_once(client):
-    from magicmirror.infra import keys
+    from services.platform import keys
 
     reply = client.post("/v1/live/tickets", headers=auth("a"))
     assert reply.status_code == 200 and keys.is_id(reply.json()["ticket"])

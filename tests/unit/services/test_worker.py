@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.avatars import Avatar, AvatarState, AvatarStore
-from magicmirror.infra.connection import connect
-from magicmirror.infra.jobs import Job, JobState
 from services.common.settings import WorkerSettings
+from services.platform.avatars import Avatar, AvatarState, AvatarStore
+from services.platform.connection import connect
+from services.platform.jobs import Job, JobState
 from services.worker.main import Worker
 
 

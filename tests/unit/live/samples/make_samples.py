@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.proto_gen import live_pb2 as pb
 
 HERE = Path(__file__).resolve().parent
 

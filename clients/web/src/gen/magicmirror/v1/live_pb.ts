@@ -1,7 +1,7 @@
 // Live sessions: the browser <-> gateway WebSocket and the gateway <-> tracking <-> translation bus.
 //
 // One schema for every binary frame of the live path. Python code is generated into
-// magicmirror/infra/proto_gen/ by `make proto` (python -m magicmirror.infra.protogen) and
+// magicmirror/proto_gen/ by `make proto` (python -m magicmirror.protogen) and
 // committed; tests/unit/live/test_proto_current.py fails when it is stale. The browser's
 // TypeScript is generated from it too (clients/web: `npm run gen`, protoc-gen-es, checked by
 // clients/web/test/generated.test.ts).

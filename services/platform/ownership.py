@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import redis
 
-from magicmirror.live import bus
+from services.platform import bus
 
 # KEYS[1] lease, ARGV[1] owner, ARGV[2] ms: extend only our own lease; 0 if it is not ours.
 _RENEW = """

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import redis
 
-from magicmirror.infra.private_files import private_secret
+from services.platform.private_files import private_secret
 
 log = logging.getLogger(__name__)
 

@@ -6,8 +6,8 @@ import time
 
 import pytest
 
-from magicmirror.infra.jobs import Job, JobState
-from magicmirror.infra.queue import JobQueue, LeaseLost
+from services.platform.jobs import Job, JobState
+from services.platform.queue import JobQueue, LeaseLost
 
 
 def _job(**kw) -> Job:
@@ -117,8 +117,8 @@ def test_deleted_job_is_acked_and_skipped(r):
 
 
 def test_queued_jobs_survive_a_redis_restart(tmp_path):
-    from magicmirror.infra.connection import connect
-    from magicmirror.infra.redis_server import EmbeddedRedis
+    from services.platform.connection import connect
+    from services.platform.redis_server import EmbeddedRedis
 
     server = EmbeddedRedis(tmp_path / "redis").start()
     q = JobQueue(connect(server.url), "q9")

@@ -22,8 +22,6 @@ from dataclasses import dataclass
 
 import redis.asyncio as aioredis
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live import bus
 from magicmirror.live.wire import (
     Limits,
     WireError,
@@ -31,6 +29,8 @@ from magicmirror.live.wire import (
     error_message,
     parse_client_message,
 )
+from magicmirror.proto_gen import live_pb2 as pb
+from services.platform import bus
 
 log = logging.getLogger(__name__)
 UNAVAILABLE = (aioredis.ConnectionError, aioredis.TimeoutError, ConnectionError, OSError)

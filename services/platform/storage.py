@@ -21,7 +21,7 @@ import uuid
 from pathlib import Path
 from typing import BinaryIO, Protocol
 
-from magicmirror.infra.private_files import make_private
+from services.platform.private_files import make_private
 
 _KEY = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*(/[A-Za-z0-9][A-Za-z0-9._-]*)*$")
 STAGING = ".staging"

@@ -23,7 +23,7 @@ import numpy as np
 from websockets.asyncio.client import connect
 from websockets.exceptions import ConnectionClosed
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.proto_gen import live_pb2 as pb
 
 
 def with_ticket(ws_url: str, api_key: str, timeout_s: float = 10.0) -> str:

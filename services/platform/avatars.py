@@ -15,8 +15,8 @@ from typing import Any
 import redis
 from pydantic import BaseModel, Field
 
-from magicmirror.infra.jobs import new_id
-from magicmirror.infra.keys import (  # noqa: F401 - the key names are re-exported
+from services.platform.jobs import new_id
+from services.platform.keys import (  # noqa: F401 - the key names are re-exported
     InvalidId,
     avatar_jobs_key,
     avatar_key,

@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from magicmirror.infra.storage import LocalStorage, StorageError, check_key
+from services.platform.storage import LocalStorage, StorageError, check_key
 
 
 def test_put_get_list_delete(tmp_path):

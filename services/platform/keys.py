@@ -6,7 +6,7 @@ another record's key space: `<id>:jobs` or `a/b` is not an id and raises Invalid
   mm:avatar:<avatar>           hash: an avatar;  mm:avatar:<avatar>:jobs  set: its job ids
   mm:tenant:<tenant>:avatars   sorted set: a tenant's avatars
   mm:rate:<hash>:<window>      counter: requests of one key in one window
-  mm:live:...                  live sessions (see magicmirror.live.bus for what each holds)
+  mm:live:...                  live sessions (see services.platform.bus for what each holds)
 """
 
 from __future__ import annotations

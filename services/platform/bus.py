@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import redis
 
-from magicmirror.infra import keys
+from services.platform import keys
 
 PREFIX = keys.LIVE_PREFIX
 SESSIONS = keys.LIVE_SESSIONS

@@ -16,7 +16,7 @@ from typing import Any
 import redis
 from pydantic import BaseModel, Field
 
-from magicmirror.infra.keys import KEY_PREFIX, InvalidId, events_key, job_key  # noqa: F401 - re-exported
+from services.platform.keys import KEY_PREFIX, InvalidId, events_key, job_key  # noqa: F401 - re-exported
 
 EVENTS_MAXLEN = 1000  # per job; progress is reported a few dozen times per job
 

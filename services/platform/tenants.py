@@ -15,7 +15,7 @@ import time
 
 import redis
 
-from magicmirror.infra.keys import rate_key
+from services.platform.keys import rate_key
 
 DEV_TENANT = "dev"
 WELL_KNOWN_KEYS = ("mm-dev-key",)  # shipped as a default by earlier versions: never accepted

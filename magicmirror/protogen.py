@@ -1,6 +1,6 @@
-"""Generate the Python protobuf modules from proto/ into magicmirror/infra/proto_gen/.
+"""Generate the Python protobuf modules from proto/ into magicmirror/proto_gen/.
 
-`make proto` (python -m magicmirror.infra.protogen) rewrites them; the generated files are
+`make proto` (python -m magicmirror.protogen) rewrites them; the generated files are
 committed so that a plain install needs no compiler, and tests/unit/live/test_proto_current.py
 regenerates into a temporary folder and fails when the committed copy differs. Needs
 grpcio-tools (a dev dependency).
@@ -12,7 +12,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[1]
 PROTO_ROOT = REPO / "proto"
 OUT_DIR = Path(__file__).resolve().parent / "proto_gen"
 # proto file (relative to proto/) -> generated module name in proto_gen/

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.tenants import (
+from services.platform.tenants import (
     WELL_KNOWN_KEYS,
     ApiKeys,
     KeyConfigError,

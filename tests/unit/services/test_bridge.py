@@ -7,10 +7,10 @@ import uuid
 
 import redis.asyncio as aioredis
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live import bus
-from magicmirror.live.bridge import Bridge
 from magicmirror.live.wire import Limits
+from magicmirror.proto_gen import live_pb2 as pb
+from services.gateway.bridge import Bridge
+from services.platform import bus
 
 
 def _info(tenant: str) -> bus.SessionInfo:

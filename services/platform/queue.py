@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import redis
 
-from magicmirror.infra.jobs import Job, JobState, JobStore, job_key
-from magicmirror.infra.keys import queue_key
+from services.platform.jobs import Job, JobState, JobStore, job_key
+from services.platform.keys import queue_key
 
 log = logging.getLogger(__name__)
 GROUP = "workers"

@@ -22,12 +22,12 @@ from pathlib import Path
 import redis
 
 from magicmirror.errors import MagicMirrorError
-from magicmirror.infra.connection import UNAVAILABLE, Backoff
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.live import bus
-from magicmirror.live.ownership import Leases, LeaseTiming
 from magicmirror.live.pipeline import SessionFailed
 from magicmirror.live.wire import error_message
+from magicmirror.proto_gen import live_pb2 as pb
+from services.platform import bus
+from services.platform.connection import UNAVAILABLE, Backoff
+from services.platform.ownership import Leases, LeaseTiming
 
 log = logging.getLogger(__name__)
 

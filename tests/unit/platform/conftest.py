@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.connection import connect
+from services.platform.connection import connect
 
 
 @pytest.fixture
