@@ -29,8 +29,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
-from magicmirror.infra.proto_gen import live_pb2 as pb  # noqa: E402
-from magicmirror.live.loadgen import (  # noqa: E402
+from bench.loadgen import (  # noqa: E402
     SessionReport,
     encode_video,
     frame_message,
@@ -38,6 +37,7 @@ from magicmirror.live.loadgen import (  # noqa: E402
     with_ticket,
 )
 from magicmirror.live.wire import decode_vertices  # noqa: E402
+from magicmirror.proto_gen import live_pb2 as pb  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))
@@ -73,9 +73,9 @@ def step_timings(frames) -> dict:
     frame's thread (protobuf in and out, drop policy), `refit_thread` the calibration's refit
     (a thread of its own over the session's first second)."""
     from magicmirror.facemodel.arkit import ArkitMap
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.live import steps as live_steps
     from magicmirror.live.pipeline import TrackingPipeline
-    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.tracker import Tracker
     from services.tracking.main import make_translator, warm_up
@@ -201,7 +201,7 @@ async def measured_sessions(urls: list[str], frames, fps: float, pids: dict[str,
 
 def split_session(stack, make_url, clip) -> dict:
     """One session through a second gateway whose sessions use the translation service."""
-    from magicmirror.infra.redis_server import free_port
+    from services.platform.redis_server import free_port
     from tests.integration.conftest import http_ok
 
     port = free_port()
@@ -218,8 +218,8 @@ def split_session(stack, make_url, clip) -> dict:
 
 
 def run_sessions(frames) -> dict:
-    from magicmirror.infra.avatars import AvatarState
-    from magicmirror.live.testing_avatar import make_builtin_avatar
+    from bench.testing_avatar import make_builtin_avatar
+    from services.platform.avatars import AvatarState
     from tests.integration.conftest import API_KEYS, TENANTS, Stack
 
     n = int(SECONDS * 30)
@@ -265,7 +265,7 @@ def run_sessions(frames) -> dict:
 
 def main() -> int:
     from bench.live_bus import compare
-    from magicmirror.infra.redis_server import EmbeddedRedis
+    from services.platform.redis_server import EmbeddedRedis
 
     if not VIDEO.is_file():
         print(f"skipped: {VIDEO} not found (../shared is absent)")
