@@ -26,7 +26,8 @@ def shoot(chromium: str, url: str, faces: Path) -> None:
         browser = p.chromium.launch(executable_path=chromium, args=[
             "--no-sandbox", "--disable-gpu", "--use-fake-ui-for-media-stream", "--use-fake-device-for-media-stream",
             f"--use-file-for-fake-video-capture={faces / 'talk.y4m'}"])
-        page = browser.new_page(viewport={"width": 1280, "height": 900})
+        # The page's CSP forbids eval, which Playwright's wait_for_function strings need.
+        page = browser.new_page(viewport={"width": 1280, "height": 900}, bypass_csp=True)
         page.goto(url)
         page.wait_for_selector("text=No avatars yet", timeout=30_000)
         page.set_input_files("#photo-input", [str(faces / f"{v}.png") for v in generated_faces.VIEWS])
