@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.csgraph as csgraph
 import scipy.sparse.linalg as spla
 
 from magicmirror.reconstruction.camera import ViewCamera
@@ -31,7 +32,12 @@ MIN_VIEW_IOU = 0.55      # a mask that overlaps the template's outline less than
 CONTOUR_COSINE = 0.35    # a vertex is on a view's outline when |n . view| is below this
 MAX_TOP_CUT = 0.95       # a view whose mask fills more of the image's top rows than this has lost the head's top
 CUT_MARGIN_PX = 6        # nor are those this near the cut (its straight edge is not the head's outline)
-BORDER_PX = 3            # outline points this near the image border are not fitted (the frame cut them)
+BORDER_PX = 3            # a mask this near the image border was cut by the frame there
+PAD_PX = 64              # the views are compared this far beyond the photo's frame (fitting scale)
+SCALE_STEPS = np.linspace(0.5, 1.3, 17)   # the coarse fit's candidate cranium scales, per axis
+SCALE_PRIOR = 0.3        # IoU given up per unit² of scale change: an axis no view sees stays near 1
+COARSE_GAIN = 0.1        # the coarse scale is kept when it raises the views' mean IoU by this
+RAMP_CM = 3.0            # the coarse scale grows from 0 at the fixed vertices to full over this distance
 
 
 @dataclass(frozen=True)
@@ -92,24 +98,37 @@ def _lookup(image: np.ndarray, pix: np.ndarray) -> np.ndarray:
     return image[y, x]
 
 
+def _frame_cut(target: np.ndarray) -> np.ndarray:
+    """(h, w) bool: near where the mask reaches the image's border (the frame cut the person)."""
+    band = np.zeros(target.shape, np.uint8)
+    band[:BORDER_PX], band[-BORDER_PX:], band[:, :BORDER_PX], band[:, -BORDER_PX:] = 1, 1, 1, 1
+    return cv2.dilate(band & target.astype(np.uint8), np.ones((2 * CUT_MARGIN_PX + 1,) * 2, np.uint8)) > 0
+
+
 def _offset_votes(vertices, triangles, voters, cameras, targets):
     """Per vertex: the mean wanted normal offset (cm) over the views whose outline it is on, and
-    how many views voted."""
+    how many views voted.
+
+    The views are compared on canvases padded by PAD_PX beyond the photo, so a template taller
+    or wider than the photo's head still meets the mask's outline (unpadded, the part beyond the
+    frame had no outline to vote with and stayed up as a spike); only where the person reaches
+    the frame's edge is the outline not the head's."""
     normals = vertex_normals(vertices, triangles)
     want, votes = np.zeros(len(vertices)), np.zeros(len(vertices))
+    kernel = np.ones((2 * CUT_MARGIN_PX + 1,) * 2, np.uint8)
     for camera, (target, region) in zip(cameras, targets, strict=True):
-        scale, _, _ = _scaled(camera)
-        rendered = render_mask(vertices, triangles, camera) & region
-        fitted_region = cv2.erode(region.astype(np.uint8), np.ones((2 * CUT_MARGIN_PX + 1,) * 2, np.uint8)) > 0
-        to_target, to_outline = _signed_distance(target), np.abs(_signed_distance(rendered))
+        scale, w, h = _scaled(camera)
         pix, z = camera.project(vertices)
-        pix = pix * scale
-        view = camera.view_direction(vertices)
-        cosine = np.einsum("nd,nd->n", normals, view)
-        h, w = target.shape
-        inside = ((pix[:, 0] > BORDER_PX) & (pix[:, 0] < w - BORDER_PX) & (pix[:, 1] > BORDER_PX)
-                  & (pix[:, 1] < h - BORDER_PX))
-        on_outline = (voters & inside & _lookup(fitted_region, pix) & (np.abs(cosine) < CONTOUR_COSINE)
+        pix = pix * scale + PAD_PX
+        keep = (z[triangles] > 1e-6).all(axis=1)
+        padded_region = np.pad(region, PAD_PX, mode="edge")
+        rendered = rasterize(pix, triangles[keep], w + 2 * PAD_PX, h + 2 * PAD_PX).mask & padded_region
+        fitted = cv2.erode(padded_region.astype(np.uint8), kernel) > 0
+        fitted &= ~np.pad(_frame_cut(target), PAD_PX, mode="edge")
+        to_target = _signed_distance(np.pad(target, PAD_PX))
+        to_outline = np.abs(_signed_distance(rendered))
+        cosine = np.einsum("nd,nd->n", normals, camera.view_direction(vertices))
+        on_outline = (voters & _lookup(fitted, pix) & (np.abs(cosine) < CONTOUR_COSINE)
                       & (_lookup(to_outline, pix) < 2.0))
         sideways = np.sqrt(np.maximum(1.0 - cosine ** 2, 0.05))
         cm_per_px = z / (camera.K[0, 0] * scale)
@@ -128,6 +147,76 @@ def _smooth_offsets(laplacian: sp.csr_matrix, movable: np.ndarray, want: np.ndar
     # minimum-degree ordering of A^T + A: a third less time than COLAMD on this banded system
     e[free] = spla.splu(system.tocsc(), permc_spec="MMD_AT_PLUS_A").solve((votes[free] > 0) * want[free])
     return np.clip(e, -MAX_OFFSET_CM, MAX_OFFSET_CM)
+
+
+def _ramp(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray) -> np.ndarray:
+    """(n,) in [0, 1]: 0 at the fixed vertices, rising smoothly to 1 at RAMP_CM from them along
+    the surface."""
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    length = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
+    n = len(vertices)
+    graph = sp.coo_matrix((length, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+    fixed = np.flatnonzero(~movable)
+    if not len(fixed):
+        return np.ones(n)
+    distance = csgraph.dijkstra(graph, directed=False, indices=fixed, min_only=True)
+    x = np.clip(distance / RAMP_CM, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _scaled_cranium(vertices: np.ndarray, ramp: np.ndarray, pivot: np.ndarray, scales: np.ndarray) -> np.ndarray:
+    """The vertices with the cranium above pivot's height scaled by scales (3,) about pivot (3,):
+    heights above the pivot by scales[1], width and depth by scales[0] and [2] (fading out over
+    the 4 cm below the pivot, so the neck keeps its size), each move weighted by ramp (n,)."""
+    rel = vertices - pivot
+    below = np.clip((rel[:, 1] + 4.0) / 4.0, 0.0, 1.0)
+    move = np.stack([(scales[0] - 1.0) * rel[:, 0] * below,
+                     (scales[1] - 1.0) * np.maximum(rel[:, 1], 0.0),
+                     (scales[2] - 1.0) * rel[:, 2] * below], axis=1)
+    return vertices + ramp[:, None] * move
+
+
+def _hull_mask(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
+    mask = np.zeros(shape, np.uint8)
+    hull = cv2.convexHull(np.round(points).astype(np.int32))
+    cv2.fillConvexPoly(mask, hull, 1)
+    return mask > 0
+
+
+def coarse_scale(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray, voters: np.ndarray,
+                 cameras: Sequence[ViewCamera], targets: Sequence[tuple[np.ndarray, np.ndarray]]
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """-> (the vertices with the cranium scaled to the views' masks, scales (3,) x, y, z).
+
+    The outline fit moves vertices along their normals and only where they are on an outline, so
+    a template much taller or wider than the person's head (a tight hairstyle, a small skull) left
+    bumps: neighbours on and off the outline moved by different amounts. First the cranium above
+    the voters' lowest height is scaled per axis to the masks: the convex hull of the projected
+    voters (the skull above the ears is convex in every view) against the mask above the same
+    image row, scales searched one axis at a time (height, width, depth, twice)."""
+    ramp = _ramp(vertices, triangles, movable)
+    pivot = np.array([vertices[voters, 0].mean(), vertices[voters, 1].min(), vertices[voters, 2].mean()])
+    padded = []
+    for camera, (target, region) in zip(cameras, targets, strict=True):
+        scale, w, h = _scaled(camera)
+        row = camera.project(pivot)[0][1] * scale + PAD_PX
+        # compared above the pivot's row, and not beyond the frame where the frame cut the person
+        valid = (np.arange(h + 2 * PAD_PX) < row)[:, None] & ~np.pad(_frame_cut(target), PAD_PX, mode="edge")
+        padded.append((camera, scale, np.pad(target & region, PAD_PX) & valid, valid))
+
+    def score(scales: np.ndarray) -> float:
+        moved = _scaled_cranium(vertices[voters], ramp[voters], pivot, scales)
+        total = 0.0
+        for camera, scale, mask, valid in padded:
+            pix = camera.project(moved)[0] * scale + PAD_PX
+            total += iou(_hull_mask(pix, mask.shape) & valid, mask)
+        return total / len(padded) - SCALE_PRIOR * float(np.sum((scales - 1.0) ** 2))
+
+    best = np.ones(3)
+    for axis in (1, 0, 2, 1, 0, 2):
+        trials = [np.where(np.arange(3) == axis, s, best) for s in SCALE_STEPS]
+        best = trials[int(np.argmax([score(t) for t in trials]))]
+    return _scaled_cranium(vertices, ramp, pivot, best), best
 
 
 def usable_views(vertices, triangles, cameras, masks) -> tuple[list[int], dict[int, str]]:
@@ -162,7 +251,11 @@ def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: n
     before = [iou(render_mask(vertices, triangles, c) & r, t) for c, (t, r) in zip(cams, targets, strict=True)]
     if not used:
         return SilhouetteFit(vertices, [], rejected, [], [])
-    fitted = vertices.copy()
+    scaled, _ = coarse_scale(vertices, triangles, movable, movable if voters is None else voters & movable,
+                             cams, targets)
+    scaled_iou = [iou(render_mask(scaled, triangles, c) & r, t) for c, (t, r) in zip(cams, targets, strict=True)]
+    # the coarse scale is for templates far from the person; near ones fit better without it
+    fitted = scaled if np.mean(scaled_iou) > np.mean(before) + COARSE_GAIN else vertices.copy()
     for _ in range(ITERATIONS):
         want, votes, normals = _offset_votes(fitted, triangles, movable if voters is None else voters & movable,
                                              cams, targets)

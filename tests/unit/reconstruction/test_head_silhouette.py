@@ -1,5 +1,6 @@
 """Fitting the generated head to silhouettes: a synthetic person whose head is wider than the
-template pulls the template's outline out; unusable masks are left out."""
+template pulls the template's outline out, one whose cranium is much lower and narrower is scaled to
+it first; unusable masks are left out."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from magicmirror.avatar.head_assets import cut_points
 from magicmirror.facemodel.head import build_head, laplacian
 from magicmirror.facemodel.library import load_builtin
 from magicmirror.reconstruction.head_silhouette import (
+    coarse_scale,
     fit_head_silhouettes,
     head_mask,
     iou,
@@ -44,6 +46,30 @@ def test_fit_pulls_the_outline_onto_the_silhouettes(setup):
     # bit-exact: the fit never writes the face's or the neck cut's vertices, it copies them
     np.testing.assert_array_equal(fit.vertices[:468], part.vertices[:468])  # the face stays
     np.testing.assert_array_equal(fit.vertices[head.still], part.vertices[head.still])
+
+
+def test_a_much_lower_narrower_cranium_is_scaled_first(setup):
+    """A tight hairstyle on a small skull: the person's cranium is 35 % lower and 10 % narrower
+    than the template's above the ears. Moving outline vertices along their normals alone left
+    the middle of the top up as a spike on such photos; the coarse per-axis scale finds the
+    cranium's height and width first, and the fit ends close to the person's outline."""
+    head, part, cameras, _ = setup
+    person = part.vertices.copy()
+    ear_y, centre_x = head.shape.ear_centre[1], head.shape.cranium_centre[0]
+    up = person[:, 1] > ear_y
+    person[up, 1] = ear_y + 0.65 * (person[up, 1] - ear_y)
+    person[up, 0] = centre_x + 0.9 * (person[up, 0] - centre_x)
+    views = [orbit_camera(person, yaw, 320, pitch_deg=pitch, fill=1.1)
+             for yaw, pitch in ((0.0, 0.0), (30.0, 0.0), (-30.0, 0.0), (0.0, 20.0), (0.0, -20.0))]
+    masks = [head_mask(render_mask(person, part.triangles, cam).astype(np.float32), cam, cut_points(head))
+             for cam in views]
+    voters = part.vertices[:, 1] > ear_y - 0.5 * head.shape.ear_axes[1]
+    _, scales = coarse_scale(part.vertices, part.triangles, head.movable(), voters & head.movable(), views, masks)
+    assert scales[1] == pytest.approx(0.65, abs=0.1) and scales[0] == pytest.approx(0.9, abs=0.1)
+    fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
+                               laplacian(len(part.vertices), part.triangles), views, masks, voters)
+    assert np.mean(fit.iou_before) < 0.8 and np.median(fit.iou_after) > 0.9
+    assert abs(fit.vertices[:, 1].max() - person[:, 1].max()) < 1.0  # the top came down whole
 
 
 def test_unusable_views_are_left_out(setup):
