@@ -27,13 +27,15 @@ from threadpoolctl import threadpool_limits
 
 from bench.common import write_result
 from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap, to_apple
+from magicmirror.frames import default_camera
 from magicmirror.offline.track import (
     VideoLandmarks,
     VideoTrackOptions,
     detect_landmarks,
     track_landmarks,
 )
-from magicmirror.tracking import Tracker, default_camera
+from magicmirror.settings import get_settings
+from magicmirror.tracking import Tracker
 from magicmirror.tracking.signals import WEIGHT_SIGNALS, landmark_signals
 
 FACES = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "faces"
@@ -53,7 +55,7 @@ def build_avatars(folder: Path) -> dict[str, object]:
         photos = sorted(p for p in (FACES / "multiview" / name).iterdir()
                         if p.suffix.lower() in (".png", ".jpg", ".jpeg"))[:6]
         out = folder / name
-        build_avatar(photos, out, BuildOptions(face_model="builtin", style="none", texture_size=256))
+        build_avatar(photos, out, get_settings().installation(), BuildOptions(face_model="builtin", style="none", texture_size=256))
         models[name] = read_blendshapes(out)
     return models
 
@@ -93,7 +95,7 @@ def with_avatar_model(video: VideoLandmarks, model) -> tuple[np.ndarray, np.ndar
 
 
 def run_video(path: Path, avatars: dict, max_frames: int) -> dict:
-    video = detect_landmarks(path, max_frames)
+    video = detect_landmarks(path, get_settings().model_dir, max_frames)
     if sum(m is not None for m in video.marks) < 10:
         return {"frames": len(video.marks), "skipped": "fewer than 10 frames with a face"}
     take, _ = track_landmarks(video, VideoTrackOptions())

@@ -33,6 +33,7 @@ import numpy as np
 from bench.common import RESULTS_DIR, median_ms, write_result
 from bench.translation import _identity_net, ours_and_baselines
 from magicmirror.facemodel import load_builtin
+from magicmirror.settings import get_settings
 from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
 from magicmirror.translation.hierarchy import edges_from_triangles
 from magicmirror.translation.metrics import (
@@ -63,7 +64,7 @@ def fixture_people(model) -> dict[str, np.ndarray]:
     if not MULTIVIEW.is_dir():
         print(f"no fixture people: {MULTIVIEW} is absent")
         return {}
-    landmarker = create_landmarker(threads=1)
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
     people = {}
     for folder in sorted({p.parent for p in MULTIVIEW.rglob("*") if p.suffix.lower() in SUFFIXES}):
         photos = sorted(p for p in folder.iterdir() if p.suffix.lower() in SUFFIXES)[:6]

@@ -26,6 +26,7 @@ import numpy as np
 
 from bench.common import write_result
 from magicmirror.facemodel import load_builtin
+from magicmirror.settings import get_settings
 
 SHARED = Path(os.environ.get("MM_SHARED", Path(__file__).resolve().parents[2] / "shared"))
 CARICATURES = SHARED / "fixtures" / "faces" / "caricatures"
@@ -99,7 +100,7 @@ def landmarks_of(paths: list[Path]) -> dict[str, np.ndarray]:
     from magicmirror.media.images import read_image
     from magicmirror.perception.factory import create_landmarker
 
-    landmarker = create_landmarker(eyes=False)
+    landmarker = create_landmarker(get_settings().model_dir, eyes=False)
     out = {}
     for path in paths:
         try:

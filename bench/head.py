@@ -29,6 +29,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
+from magicmirror.settings import get_settings
 
 MULTIVIEW = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/multiview"
 YAWS = np.arange(36) * 10.0
@@ -169,7 +170,7 @@ def gaze_correlation(video: Path, max_frames: int = 150) -> dict:
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.gaze import gaze_weights
 
-    tracker = VideoFaceTracker(create_landmarker(threads=1), eyes_per_frame=2)
+    tracker = VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1), eyes_per_frame=2)
     gaze, offsets = [], []
     for index, _, rgb in iter_frames(video):
         if index >= max_frames:
@@ -192,13 +193,14 @@ def one_set(name: str, size: int) -> dict:
     from magicmirror.facemodel.library import load_face_model
     from magicmirror.formats.gltf_validation import validate_gltf, validator_available
     from magicmirror.media.images import read_image
+    from magicmirror.perception import create_landmarker
     from magicmirror.reconstruction.static_modeling import reconstruct
     from magicmirror.texture import build_texture
 
     photos = sorted(p for p in (MULTIVIEW / name).iterdir() if p.suffix.lower() in (".png", ".jpg"))[:5]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        doc = build_avatar(photos, Path(tmp) / "avatar", BuildOptions(face_model="builtin"))
+        doc = build_avatar(photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model="builtin"))
         build_s = time.perf_counter() - t0
         glbs = {f: (Path(tmp) / "avatar" / f) for f in ("regular.glb", "caricature.glb")}
         sizes = {f: round(p.stat().st_size / 1e6, 3) for f, p in glbs.items() if p.exists()}
@@ -206,11 +208,11 @@ def one_set(name: str, size: int) -> dict:
                   if validator_available() else None)
     images = [read_image(p) for p in photos]
     model = load_face_model("builtin")
-    landmarks, _ = detect_landmarks(images, [p.name for p in photos])
+    landmarks, _ = detect_landmarks(images, [p.name for p in photos], create_landmarker(get_settings().model_dir))
     result = reconstruct(images, landmarks, [p.name for p in photos], model)
     texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
                             style="comic")
-    masks = person_masks(images, [])
+    masks = person_masks(images, [], get_settings().model_dir)
     assets = build_head_assets(images, result.cameras, result.b0, model.triangles, texture, None, masks)
     rig = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles, model.landmark_triangles,
                           model.landmark_barycentric, result.albedo, model.name)

@@ -35,6 +35,7 @@ from bench.loadgen import (  # noqa: E402
 )
 from magicmirror.live.wire import decode_vertices  # noqa: E402
 from magicmirror.proto_gen import live_pb2 as pb  # noqa: E402
+from magicmirror.settings import get_settings  # noqa: E402
 
 VIDEO = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/videos/liveportrait/d3.mp4"
 SECONDS = float(os.environ.get("MM_BENCH_LIVE_SECONDS", "10"))
@@ -51,7 +52,7 @@ def step_timings(frames) -> dict:
 
     model = builtin_blendshapes()
     translate = make_translator(model, LiveServiceSettings(threads=1))
-    landmarker = create_landmarker(threads=1)
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
     warm_up(landmarker)
     pipeline = TrackingPipeline(model, VideoFaceTracker(landmarker), Tracker(model), translate,
                                 pb.VERTEX_FLOAT16)

@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from bench.common import median_ms, write_result
+from magicmirror.settings import get_settings
 
 FACES = Path(__file__).resolve().parents[1].parent / "shared/fixtures/faces"
 CLIP = FACES / "videos/liveportrait/d10.mp4"
@@ -194,7 +195,7 @@ def main() -> None:
     from bench.perception_accuracy import accuracy_report
     from magicmirror.perception import create_landmarker
 
-    landmarker = create_landmarker(threads=1)
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
     result: dict = {"threads": 1, "runs": args.runs, "frame_size": "640x480",
                     "load_average_at_start": [round(x, 2) for x in os.getloadavg()],
                     "note": "medians; p10_* is the 10th percentile, nearer a quiet machine's time "

@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from magicmirror.settings import get_settings
+
 GROUNDTRUTH = Path(__file__).resolve().parents[1].parent / "shared/fixtures/faces/groundtruth"
 HELD_OUT = ("300w", "300vw")
 # AFLW2000-3D's jaw points are fitted 3D model points, another convention, so it is not fitted on.
@@ -162,7 +164,7 @@ def main() -> None:
     args = parser.parse_args()
     from magicmirror.perception import create_landmarker
 
-    landmarker = create_landmarker(threads=1)
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
     if args.fit_map:
         found = [(s, lm) for s, lm in match_faces(load_groundtruth(), landmarker) if lm is not None]
         index, offsets = fit(found)

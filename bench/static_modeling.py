@@ -21,6 +21,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
+from magicmirror.settings import get_settings  # noqa: E402
 
 FIXTURES = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "faces" / "multiview" / "facegeo_S1_lab"
 BUDGET_S = 20.0
@@ -42,12 +43,12 @@ def run(pack: str, photos: list[Path], runs: int, work: Path) -> dict:
     from magicmirror.facemodel.library import load_face_model
     from magicmirror.perception import create_landmarker
 
-    load_face_model(pack)  # building the ICT cache is set-up, not part of a build
-    landmarker = create_landmarker(threads=1)
+    load_face_model(pack, get_settings().ict_files())  # building the ICT cache is set-up, not part of a build
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
     stage_times, walls, cpus, docs = [], [], [], []
     for i in range(runs):
         t0, c0 = time.perf_counter(), time.process_time()
-        doc = build_avatar(photos, work / f"{pack}{i}", BuildOptions(face_model=pack), landmarker=landmarker)
+        doc = build_avatar(photos, work / f"{pack}{i}", get_settings().installation(), BuildOptions(face_model=pack), landmarker=landmarker)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
         stage_times.append(doc["timings_s"])

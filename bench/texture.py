@@ -25,6 +25,7 @@ import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import RESULTS_DIR, write_result  # noqa: E402
+from magicmirror.settings import get_settings
 
 MULTIVIEW = Path(__file__).resolve().parents[2] / "shared/fixtures/faces/multiview"
 SETS = {
@@ -48,10 +49,12 @@ def face_triangles(model, b0: np.ndarray) -> np.ndarray:
 def static_model(images, names):
     from magicmirror.avatar.build import detect_landmarks
     from magicmirror.facemodel.library import default_face_model_name, load_face_model
+    from magicmirror.perception import create_landmarker
     from magicmirror.reconstruction.static_modeling import reconstruct
 
-    model = load_face_model(default_face_model_name())
-    landmarks, _ = detect_landmarks(images, names)
+    ict = get_settings().ict_files()
+    model = load_face_model(default_face_model_name(ict), ict)
+    landmarks, _ = detect_landmarks(images, names, create_landmarker(get_settings().model_dir))
     return model, reconstruct(images, landmarks, names, model)
 
 
@@ -77,7 +80,7 @@ def measure_set(key: str, size: int, styles: list[str]) -> dict:
     folder, views = SETS[key]
     images = [read_image(MULTIVIEW / folder / v) for v in views]
     model, static = static_model(images, list(views))
-    masks = person_masks(images, [])
+    masks = person_masks(images, [], get_settings().model_dir)
     result = _build(images, model, static, masks, "cel", size)
     unmasked = _build(images, model, static, None, "none", size)
     seam = seam_delta_e(result.photo_texture, result.labels)
@@ -117,11 +120,11 @@ def time_stage(style: str, size: int, runs: int) -> dict:
     folder, views = SETS[TIMED_SET]
     images = [read_image(MULTIVIEW / folder / v) for v in views]
     model, static = static_model(images, list(views))
-    person_masks(images[:1], [])  # model load outside the timing, as in a running worker
+    person_masks(images[:1], [], get_settings().model_dir)  # model load outside the timing, as in a running worker
     walls, cpus, result = [], [], None
     for _ in range(runs):
         t0, c0 = time.perf_counter(), time.process_time()
-        masks = person_masks(images, [])
+        masks = person_masks(images, [], get_settings().model_dir)
         result = _build(images, model, static, masks, style, size)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)

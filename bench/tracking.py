@@ -23,7 +23,9 @@ from threadpoolctl import threadpool_limits
 
 from bench.common import RESULTS_DIR, machine_info, write_result
 from magicmirror.facemodel import load_builtin
-from magicmirror.tracking import Tracker, TrackerSettings, default_camera
+from magicmirror.frames import default_camera
+from magicmirror.settings import get_settings
+from magicmirror.tracking import Tracker, TrackerSettings
 from magicmirror.tracking.calibration import (
     blendshapes_from_face_model,
     fit_identity,
@@ -129,7 +131,7 @@ def clip_landmarks(path: Path, max_frames: int, eyes_per_frame: int = 1) -> tupl
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
-    follower = VideoFaceTracker(create_landmarker(threads=1), eyes_per_frame=eyes_per_frame)
+    follower = VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1), eyes_per_frame=eyes_per_frame)
     marks, grays = [], []
     for i, _, rgb in iter_frames(path):
         if i >= max_frames:
@@ -254,7 +256,7 @@ def whole_step(face, frames: int = 120, rounds: int = 2) -> dict:
 
     rgbs = [cv2.resize(rgb, (640, 480)) for i, _, rgb in iter_frames(VIDEOS / "liveportrait/d12.mp4") if i < frames]
     K = default_camera(640, 480)
-    followers = {k: VideoFaceTracker(create_landmarker(threads=1, eyes=eyes), eyes_per_frame=n)
+    followers = {k: VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1, eyes=eyes), eyes_per_frame=n)
                  for k, (eyes, n) in STEP_VARIANTS.items()}
     marks = [f[0].landmarks if (f := followers["default"].process(rgb)) else None for rgb in rgbs]
     tracker = Tracker(calibrated(face, [m for m in marks if m is not None], K))

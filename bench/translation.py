@@ -35,6 +35,7 @@ import onnxruntime as ort
 
 from bench.common import RESULTS_DIR, median_ms, write_result
 from magicmirror.facemodel import load_builtin
+from magicmirror.settings import get_settings
 from magicmirror.translation import landmarks as lmk
 from magicmirror.translation.baselines import LandmarkLaplacianBaseline, edfm
 from magicmirror.translation.data import DataConfig, generate
@@ -235,17 +236,17 @@ def ict_timing(runs: int) -> dict:
     expressions in turn."""
     import torch
 
-    from magicmirror.assets.packs import ict_pack_path, ict_source_path
     from magicmirror.facemodel import load_face_model
     from magicmirror.translation.export import EncoderG, export_models
     from magicmirror.translation.hierarchy import build_hierarchy
     from magicmirror.translation.networks import LatentMap
     from magicmirror.translation.training import TrainConfig, train_vae
 
-    if not (ict_pack_path().is_file() or ict_source_path().is_file()):
-        return {"ict_skipped": f"no ICT pack at {ict_pack_path()} nor ICT-FaceKit source at {ict_source_path()}"}
+    ict = get_settings().ict_files()
+    if not ict.present():
+        return {"ict_skipped": f"no ICT pack at {ict.pack} nor ICT-FaceKit source at {ict.source}"}
     torch.set_num_threads(1)
-    model = load_face_model("ict")
+    model = load_face_model("ict", ict)
     data = generate(model, DataConfig(regular_identities=10, regular_expressions=6, caricature_base=60,
                                       caricature_expr_identities=10, caricature_expressions=6,
                                       test_identities=2, test_expressions=8))
@@ -291,7 +292,6 @@ def pack_quality(name: str, weights: Path | None, runs: int) -> int:
     -> bench/results/translation_quality_<name>.json. The training data come from the cache the
     training filled (the same DataConfig), so nothing is generated twice."""
     from magicmirror.cli.train import cached_data, resolve_face_model
-    from magicmirror.settings import get_settings
     from magicmirror.translation.serving import weights_dir_for
 
     cache = get_settings().cache_dir

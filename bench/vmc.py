@@ -15,7 +15,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from bench.common import write_result
-from magicmirror.formats.vmc import VmcEncoder, VmcSender
+from magicmirror.cli.vmc_out import VmcSender
+from magicmirror.formats.vmc import VmcEncoder
 
 FRAMES = 5000
 TARGET_MS = 0.2

@@ -1,10 +1,18 @@
 """One settings object for the library's command-line and the services (environment prefix MM_)."""
 
+from __future__ import annotations
+
 from functools import lru_cache
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from magicmirror.facemodel.library import IctFiles
+
+if TYPE_CHECKING:
+    from magicmirror.avatar.build import Installation
 
 
 def _default_cache() -> Path:
@@ -28,6 +36,17 @@ class Settings(BaseSettings):
     @property
     def model_dir(self) -> Path:
         return self.cache_dir / "models"
+
+    def installation(self) -> Installation:
+        """What an avatar build reads from this installation (magicmirror.avatar.build)."""
+        from magicmirror.avatar.build import Installation
+
+        return Installation(model_dir=self.model_dir, cache_dir=Path(self.cache_dir), ict=self.ict_files(),
+                            max_image_pixels=self.max_image_pixels, lambda_reg=self.reconstruction_lambda_reg)
+
+    def ict_files(self) -> IctFiles:
+        """The ICT-FaceKit source (MM_ICT_PATH) and its built pack (MM_CACHE_DIR/packs/ict.npz)."""
+        return IctFiles(source=Path(self.ict_path), pack=Path(self.cache_dir) / "packs" / "ict.npz")
 
 
 @lru_cache

@@ -9,7 +9,6 @@ child that dies (with backoff); stops everything in reverse order on Ctrl-C or S
 
 from __future__ import annotations
 
-import importlib.util
 import logging
 import os
 import signal
@@ -70,17 +69,10 @@ class Child:
             self.proc.wait(5)
 
 
-def has_module(name: str) -> bool:
-    try:
-        return importlib.util.find_spec(f"{name}.__main__") is not None
-    except ModuleNotFoundError:
-        return False
-
-
 def plan_children(settings: GatewaySettings, env: dict[str, str], workers: int) -> list[Child]:
     children = [Child("gateway", "services.gateway", env)]
     children += [Child(f"worker-{i + 1}", "services.worker", env) for i in range(workers)]
-    children += [Child(m.rsplit(".", 1)[1], m, env) for m in LIVE_SERVICES if has_module(m)]
+    children += [Child(m.rsplit(".", 1)[1], m, env) for m in LIVE_SERVICES]
     return children
 
 

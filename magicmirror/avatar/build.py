@@ -26,6 +26,7 @@ from magicmirror.avatar.folder import (
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.facemodel.blendshapes import BlendshapeModel, save_blendshapes
+from magicmirror.facemodel.library import IctFiles
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.obj import write_obj
@@ -52,16 +53,28 @@ class BuildOptions:
     shape_style: str | None = None
 
 
+@dataclass(frozen=True)
+class Installation:
+    """What the installation gives a build (the caller reads it from settings:
+    magicmirror.settings.Settings.installation()): model_dir, the perception model files;
+    cache_dir, built packs and trained translator weights; ict, the ICT-FaceKit files (None:
+    builtin only); max_image_pixels, a photo's decode limit; lambda_reg, static modeling's Eq. 2
+    λ_reg (per working px²)."""
+
+    model_dir: Path
+    cache_dir: Path
+    ict: IctFiles | None
+    max_image_pixels: int
+    lambda_reg: float
+
+
 def _photo_name(path: Path) -> str:
     return Path(path).name
 
 
-def detect_landmarks(images: list[np.ndarray], names: list[str], landmarker=None) -> tuple[list[np.ndarray], list[str]]:
-    """(468, 3) landmarks of the largest face per photo; InputError naming a photo without a face."""
-    if landmarker is None:
-        from magicmirror.perception import create_landmarker
-
-        landmarker = create_landmarker(threads=1)
+def detect_landmarks(images: list[np.ndarray], names: list[str], landmarker) -> tuple[list[np.ndarray], list[str]]:
+    """(468, 3) landmarks of the largest face per photo (perception.create_landmarker's landmarker);
+    InputError naming a photo without a face."""
     out, warnings = [], []
     for image, name in zip(images, names, strict=True):
         faces = landmarker.detect(image)
@@ -77,11 +90,9 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
                    masks: list):
     """The fused texture map (paper 4.2-4.3); style "none" fuses the photos unstylized. masks: each
     photo's person probability or None (person_masks); a view without one trusts every pixel."""
-    try:
-        from magicmirror.texture import build_texture
-        from magicmirror.texture.face_region import FACE_OVAL, frontal_face_triangles
-    except ImportError:
-        return None, "texture stage not available in this install; wrote an untextured avatar"
+    from magicmirror.texture import build_texture
+    from magicmirror.texture.face_region import FACE_OVAL, frontal_face_triangles
+
     landmarks = model.landmark_vertices(result.b0)
     if all(m is None for m in masks):
         masks = None
@@ -93,7 +104,7 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
                             face_triangles=frontal_face_triangles(result.b0, model.triangles,
                                                                   landmarks[list(FACE_OVAL)]),
                             person_masks=masks, landmarks=landmarks)
-    return texture, None
+    return texture
 
 
 def _head_stage(images, result: StaticResult, model: FaceModel, texture, masks: list, warnings: list[str]):
@@ -107,14 +118,14 @@ def _head_stage(images, result: StaticResult, model: FaceModel, texture, masks: 
                              model.landmark_vertices(result.b0), masks)
 
 
-def person_masks(images, warnings: list[str]) -> list:
+def person_masks(images, warnings: list[str], model_dir: Path) -> list:
     """Each photo's (h, w) float32 person probability (perception.segmentation), None where it
     fails; all None (with a warning) when the segmentation model is not installed: the head stays
     the template and the texture trusts every pixel, background included."""
     from magicmirror.perception import create_segmenter
 
     try:
-        segmenter = create_segmenter(threads=1)
+        segmenter = create_segmenter(model_dir, threads=1)
     except Exception as exc:  # noqa: BLE001 - a missing or broken model file must not fail the build
         warnings.append(f"person segmentation unavailable ({exc}); the head is the template and "
                         "the background may reach the texture")
@@ -142,14 +153,9 @@ def _head_writer(out_dir: Path, head, names):
 
 def _caricature_step(out_dir: Path, blendshapes: BlendshapeModel, texture, report: Progress,
                      cache_dir: Path, head=None, shape_style: str | None = None) -> None:
-    """Hook point for the translation package: writes DIR/caricature.glb when it is installed.
+    """DIR/caricature.glb (translation.caricature_avatar) with texture the TextureResult or None."""
+    from magicmirror.translation import caricature_avatar, weights_dir_for
 
-    Called as caricature_avatar(out_dir=, blendshapes=, texture=, progress=, weights_dir=,
-    shape_style=) with texture the TextureResult or None; the build does not depend on it."""
-    try:
-        from magicmirror.translation import caricature_avatar, weights_dir_for
-    except ImportError:
-        return
     caricature_avatar(out_dir=out_dir, blendshapes=blendshapes, texture=texture,
                       progress=lambda f: report("caricature", f),
                       weights_dir=weights_dir_for(blendshapes.face_model, cache_dir),
@@ -225,14 +231,14 @@ def summary_json(result: StaticResult, model: FaceModel, names: list[str], timin
     }
 
 
-def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None = None,
-                 progress: Progress | None = None, landmarker=None, lambda_reg: float | None = None) -> dict:
+def build_avatar(photos: list[Path], out_dir: Path, installation: Installation, options: BuildOptions | None = None,
+                 progress: Progress | None = None, landmarker=None) -> dict:
     """Photos of one person -> the avatar folder out_dir (written atomically); returns avatar.json's dict.
+    landmarker: a perception landmarker to reuse (default: one from installation.model_dir).
 
     InputError (naming the photo) for unusable input; nothing is written then."""
     from magicmirror.facemodel.library import default_face_model_name, load_face_model
     from magicmirror.media.images import read_image
-    from magicmirror.settings import get_settings
 
     options = options or BuildOptions()
     if options.shape_style is not None:
@@ -244,29 +250,29 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
     photos = [Path(p) for p in photos]
     names = [_photo_name(p) for p in photos]
     check_photo_count(names)
-    images = [read_image(p, get_settings().max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
+    images = [read_image(p, installation.max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
     warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
-    model = load_face_model(options.face_model or default_face_model_name())
+    model = load_face_model(options.face_model or default_face_model_name(installation.ict), installation.ict)
 
     report("landmarks", 0.0)
     t0 = time.perf_counter()
+    if landmarker is None:
+        from magicmirror.perception import create_landmarker
+
+        landmarker = create_landmarker(installation.model_dir, threads=1)
     landmarks, lm_warnings = detect_landmarks(images, names, landmarker)
     timings = {"read": t0 - t_start, "landmarks": time.perf_counter() - t0}
     warnings += lm_warnings
     report("landmarks", 1.0)
 
-    lam = get_settings().reconstruction_lambda_reg if lambda_reg is None else lambda_reg
-    result = reconstruct(images, landmarks, names, model, StaticParams(lambda_reg=lam), report)
+    result = reconstruct(images, landmarks, names, model, StaticParams(lambda_reg=installation.lambda_reg), report)
     timings.update(result.timings)
     warnings += result.warnings
 
     t0 = time.perf_counter()
-    masks = person_masks(images, warnings)
-    texture, texture_warning = _texture_stage(images, result, model, options, report, masks)
-    if texture_warning:
-        warnings.append(texture_warning)
-    if texture is not None:
-        timings["texture"] = time.perf_counter() - t0
+    masks = person_masks(images, warnings, installation.model_dir)
+    texture = _texture_stage(images, result, model, options, report, masks)
+    timings["texture"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     head = _head_stage(images, result, model, texture, masks, warnings)
     timings["head"] = time.perf_counter() - t0
@@ -279,7 +285,7 @@ def build_avatar(photos: list[Path], out_dir: Path, options: BuildOptions | None
         _write_meshes(tmp, result, model, texture, head)
         save_blendshapes(blendshapes, tmp / BLENDSHAPES)
         timings["write"] = time.perf_counter() - t0
-        _caricature_step(tmp, blendshapes, texture, report, get_settings().cache_dir, head, options.shape_style)
+        _caricature_step(tmp, blendshapes, texture, report, installation.cache_dir, head, options.shape_style)
         write_vrms(tmp, "Magic Mirror avatar")
         timings["total"] = time.perf_counter() - t_start
         doc = summary_json(result, model, names, timings, warnings, texture, head)

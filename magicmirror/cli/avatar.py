@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from magicmirror.settings import get_settings
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("avatar", help="build an avatar from photos")
@@ -34,7 +36,7 @@ def _build(args: argparse.Namespace) -> int:
 
     options = BuildOptions(face_model=args.face_model, style=args.style, seed=args.seed,
                            texture_size=args.texture_size, shape_style=args.shape_style)
-    doc = build_avatar(args.photos, args.out, options, progress)
+    doc = build_avatar(args.photos, args.out, get_settings().installation(), options, progress)
     for w in doc["warnings"]:
         print(f"warning: {w}", file=sys.stderr)
     print(json.dumps({k: doc[k] for k in ("face_model", "n_vertices", "n_blendshapes", "refined",

@@ -16,6 +16,8 @@ import cv2
 import numpy as np
 
 from magicmirror.errors import InputError
+from magicmirror.frames import default_camera
+from magicmirror.settings import get_settings
 
 IMAGE_OVERLAYS = (".png", ".jpg", ".jpeg")
 VIDEO_OVERLAYS = (".mp4",)
@@ -46,13 +48,10 @@ def _check_overlay(path: Path | None, kind: str) -> None:
 
 def _image_frames(path: Path, landmarker, canonical, overlay: Path | None) -> tuple[int, int, list]:
     from magicmirror.media import draw_faces, read_image
-    from magicmirror.perception.pose import default_camera_matrix
-    from magicmirror.settings import get_settings
-
     image = read_image(path, max_pixels=get_settings().max_image_pixels)
     h, w = image.shape[:2]
     faces = landmarker.detect(image)
-    K = default_camera_matrix(w, h)
+    K = default_camera(w, h, focal=max(w, h))  # the longer side: portrait photos too
     if overlay is not None:
         bgr = cv2.cvtColor(draw_faces(image, faces), cv2.COLOR_RGB2BGR)
         if not cv2.imwrite(str(overlay), bgr):
@@ -64,10 +63,9 @@ def _video_frames(path: Path, landmarker, canonical, overlay: Path | None,
                   max_faces: int, search_every: int) -> tuple[int, int, list]:
     from magicmirror.media import draw_faces, iter_frames, open_video
     from magicmirror.perception import VideoFaceTracker
-    from magicmirror.perception.pose import default_camera_matrix
 
     info = open_video(path)
-    K = default_camera_matrix(info.width, info.height)
+    K = default_camera(info.width, info.height, focal=max(info.width, info.height))
     tracker = VideoFaceTracker(landmarker, max_faces=max_faces, search_every=search_every)
     writer = None
     if overlay is not None:
@@ -104,7 +102,7 @@ def run(args) -> int:
         raise InputError(f"--search-every {args.search_every}: must be at least 1")
     kind = media_kind(source)
     _check_overlay(overlay, kind)
-    landmarker = create_landmarker(threads=args.threads, eyes=args.refine_eyes)
+    landmarker = create_landmarker(get_settings().model_dir, threads=args.threads, eyes=args.refine_eyes)
     model = load_builtin()
     canonical = model.landmark_vertices(model.neutral).astype(np.float64)
     if kind == "image":

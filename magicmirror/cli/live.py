@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from magicmirror.errors import InputError
+from magicmirror.settings import get_settings
 
 
 def camera_frames(source: str) -> tuple[Iterator[tuple[float, np.ndarray]], bool]:
@@ -60,14 +61,15 @@ def _enter_recalibrates(driver) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from magicmirror.formats.vmc import VmcSender, parse_target
+    from magicmirror.cli.vmc_out import VmcSender
+    from magicmirror.formats.vmc import parse_target
+    from magicmirror.frames import default_camera
     from magicmirror.offline.driver import CalibratingTracker
     from magicmirror.perception import VideoFaceTracker, create_landmarker
-    from magicmirror.tracking import default_camera
 
     host, port = parse_target(args.vmc)
     frames, is_file = camera_frames(args.camera)
-    follower = VideoFaceTracker(create_landmarker(threads=1), max_faces=1)
+    follower = VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1), max_faces=1)
     driver, start, count, lost = None, time.monotonic(), 0, 0
     with VmcSender(host, port) as sender:
         for t, rgb in frames:

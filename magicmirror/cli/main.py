@@ -17,13 +17,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="magicmirror", description="Magic Mirror: photos and video to an animated, textured 3D caricature.")
     subparsers = parser.add_subparsers(dest="command", required=True)
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"magicmirror.cli.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"magicmirror.cli.{name}":
-                continue  # subcommand not built yet
-            raise
-        module.register(subparsers)
+        importlib.import_module(f"magicmirror.cli.{name}").register(subparsers)
     return parser
 
 

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 from magicmirror.assets import ASSETS, fetch_all, model_path
+from magicmirror.settings import get_settings
 
 
 def _run(args) -> int:
     if args.action == "fetch":
-        for path in fetch_all():
+        for path in fetch_all(get_settings().model_dir):
             print(f"ok {path}")
         return 0
     for name in ASSETS:
-        print(f"ok {model_path(name)}")
+        print(f"ok {model_path(name, get_settings().model_dir)}")
     return 0
 
 

@@ -4,22 +4,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from magicmirror.settings import get_settings
+
 
 def _run(args) -> int:
     from magicmirror.facemodel import library
 
+    ict = get_settings().ict_files()
+
     if args.action == "build-builtin":
         from magicmirror.facemodel.builtin_generator import main as generate
 
-        return generate([str(args.out)] if args.out else [])
+        return generate([str(args.out)] if args.out else [], get_settings().model_dir)
     if args.action == "build-ict":
-        if args.if_present and not library.ict_source_path().is_file():
-            print(f"skipped: no ICT-FaceKit source at {library.ict_source_path()} (MM_ICT_PATH)")
+        if args.if_present and not ict.source.is_file():
+            print(f"skipped: no ICT-FaceKit source at {ict.source} (MM_ICT_PATH)")
             return 0
-        path = library.build_ict_cache(force=args.force)
+        path = library.build_ict_cache(ict, force=args.force)
         print(f"ok {path}")
         return 0
-    model = library.load_face_model(args.name or library.default_face_model_name())
+    model = library.load_face_model(args.name or library.default_face_model_name(ict), ict)
     print(f"{model.name}: {model.n_vertices} vertices, {len(model.triangles)} triangles, "
           f"{len(model.identity_modes)} identity modes, {len(model.expression_names)} expressions; "
           f"source: {model.meta.get('source', '?')}")

@@ -21,6 +21,7 @@ import numpy as np
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
 from magicmirror.offline.track import avatar_focal_ratio
+from magicmirror.settings import get_settings
 from magicmirror.tracking import FrameResult, TrackerSettings
 from magicmirror.tracking.landmark_sets import N_LANDMARKS
 
@@ -111,7 +112,7 @@ def _run(args) -> int:
                                 focal_px=args.focal, focal_ratio=avatar.focal_ratio if avatar else None,
                                 max_frames=args.max_frames,
                                 settings=TrackerSettings(mu_spa=args.mu_spa, mu_sm=args.mu_sm))
-    take, marks, results = track_video(video, options)
+    take, marks, results = track_video(video, get_settings().model_dir, options)
     if avatar is not None:
         take.meta["avatar"] = avatar.label
     takes.write_json(take, Path(args.out))
@@ -133,7 +134,8 @@ def _run(args) -> int:
 
 
 def _replay(take, target: str) -> int:
-    from magicmirror.formats.vmc import VmcSender, parse_target, replay
+    from magicmirror.cli.vmc_out import VmcSender, replay
+    from magicmirror.formats.vmc import parse_target
 
     host, port = parse_target(target)
     with VmcSender(host, port) as sender:

@@ -25,11 +25,9 @@ def resolve_face_model(name: str) -> FaceModel:
         return synthetic_face_model()
     if name.endswith(".npz"):
         return load_pack(Path(name))
-    try:
-        from magicmirror.facemodel import load_face_model
-    except ImportError as exc:
-        raise InputError(f"face model {name!r}: this build has no pack loader yet") from exc
-    return load_face_model(name)
+    from magicmirror.facemodel import load_face_model
+
+    return load_face_model(name, get_settings().ict_files())
 
 
 def load_caricature_folder(folder: Path, n_vertices: int) -> np.ndarray:

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from magicmirror.errors import InputError
 from magicmirror.settings import get_settings
+from magicmirror.translation.smoothing import MAX_STRENGTH
 
 
 def run(args: argparse.Namespace) -> int:
@@ -22,8 +23,8 @@ def run(args: argparse.Namespace) -> int:
     avatar = Path(args.avatar)
     if not avatar.is_dir():
         raise InputError(f"--avatar {avatar}: not a folder")
-    if not 0.0 <= args.strength <= 2.0:
-        raise InputError(f"--strength {args.strength}: must be in [0, 2]")
+    if not 0.0 <= args.strength <= MAX_STRENGTH:
+        raise InputError(f"--strength {args.strength}: must be in [0, {MAX_STRENGTH:g}]")
     rig = load_blendshapes(avatar / "blendshapes.npz")
     weights_dir = Path(args.model_weights) if args.model_weights else weights_dir_for(
         rig.face_model, get_settings().cache_dir)
@@ -38,7 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--avatar", required=True, help="avatar folder (blendshapes.npz)")
     p.add_argument("--weights", required=True, help="tracking's weights.json")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--strength", type=float, default=1.0, help="exaggeration in [0, 2]; 1 = trained mapping")
+    p.add_argument("--strength", type=float, default=1.0, help=f"exaggeration in [0, {MAX_STRENGTH:g}]; 1 = trained mapping")
     p.add_argument("--shape-style", help="caricature shape style (`magicmirror styles`; default classic)")
     p.add_argument("--model-weights", help="translation weights folder (default: shipped / cache)")
     p.set_defaults(func=run)

@@ -6,6 +6,8 @@ box of all points x 1.5), which converges from a rough box in a few passes.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import cv2
 import numpy as np
 
@@ -26,12 +28,12 @@ def _crop(image: np.ndarray, centre: np.ndarray, side: float, angle: float) -> t
     return crop.astype(np.float32) / 255.0, m
 
 
-def _run_litert(image: np.ndarray, passes: int = 4) -> np.ndarray:
+def _run_litert(image: np.ndarray, model_dir: Path, passes: int = 4) -> np.ndarray:
     from ai_edge_litert.interpreter import Interpreter
 
     from magicmirror.assets import model_path
 
-    interp = Interpreter(model_path=str(model_path("face_landmark.tflite")), num_threads=1)
+    interp = Interpreter(model_path=str(model_path("face_landmark.tflite", model_dir)), num_threads=1)
     interp.allocate_tensors()
     inp = interp.get_input_details()[0]["index"]
     outs = sorted(interp.get_output_details(), key=lambda d: -int(np.prod(d["shape"])))
@@ -55,10 +57,10 @@ def _run_litert(image: np.ndarray, passes: int = 4) -> np.ndarray:
     return points.astype(np.float32)
 
 
-def astronaut_landmarks() -> np.ndarray:
+def astronaut_landmarks(model_dir: Path) -> np.ndarray:
     """(468, 3) float32 landmarks on skimage.data.astronaut(): x, y image pixels; z pixels, negative
     towards the camera (docs/conventions.md, Landmarks). Runs its own fixed crop loop rather than the
     perception module's landmarker so that the builtin pack does not change when that one is tuned."""
     from skimage import data
 
-    return _run_litert(data.astronaut())
+    return _run_litert(data.astronaut(), model_dir)

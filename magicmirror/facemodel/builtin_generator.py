@@ -12,7 +12,6 @@ the identity landmark correspondence. Deterministic; a few seconds.
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -143,26 +142,22 @@ def generate(raw_landmarks: np.ndarray, conn: Connections) -> FaceModel:
     )
 
 
-def load_connections_cached() -> Connections:
-    """The published edge lists from the model-file cache (`magicmirror models fetch`)."""
+def load_connections_cached(model_dir: Path) -> Connections:
+    """The published edge lists from the model-file cache in model_dir (`magicmirror models fetch`)."""
     from magicmirror.assets import model_path
     from magicmirror.facemodel.topology import load_connections
 
-    return load_connections(model_path("face_mesh_connections.py"))
+    return load_connections(model_path("face_mesh_connections.py", model_dir))
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str], model_dir: Path) -> int:
     from magicmirror.facemodel.astronaut import astronaut_landmarks
     from magicmirror.facemodel.pack import save_pack
 
-    argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0]) if argv else Path(__file__).resolve().parents[1] / "data" / "builtin_pack.npz"
-    model = generate(astronaut_landmarks(), load_connections_cached())
+    model = generate(astronaut_landmarks(model_dir), load_connections_cached(model_dir))
     save_pack(model, out)
     print(f"wrote {out}: {model.n_vertices} vertices, {len(model.triangles)} triangles, "
           f"{len(model.identity_modes)} identity modes, {len(model.expression_names)} expressions")
     return 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

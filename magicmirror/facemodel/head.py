@@ -11,13 +11,14 @@ Model frame, cm (docs/conventions.md).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from magicmirror.errors import InputError
+from magicmirror.facemodel.head_parts import HeadPart, eye_part, teeth_part, tongue_part
 from magicmirror.facemodel.head_shape import HeadShape, cast_rays, head_shape_for_face
 from magicmirror.facemodel.polar_sheet import grow_sheet
 
@@ -40,29 +41,6 @@ class FaceLoops:
     eye_l: np.ndarray
     eye_r: np.ndarray
     mouth: np.ndarray
-
-
-@dataclass
-class HeadPart:
-    """One mesh of the head: vertices (n, 3) cm; triangles (f, 3) counter-clockwise from outside;
-    uv (f, 3, 2) per-corner texture coordinates (v up) into the part's own texture, or None for the
-    head, whose face corners use the face texture (see `atlas_uv`); follow_index / follow_weight
-    (n, K): vertex i moves by sum_k w_ik * (displacement of face vertex j_ik); targets: extra morph
-    targets {ARKit name: (n, 3) cm offsets} on top of the followed face blendshapes."""
-
-    name: str
-    vertices: np.ndarray
-    triangles: np.ndarray
-    uv: np.ndarray | None
-    follow_index: np.ndarray
-    follow_weight: np.ndarray
-    targets: dict[str, np.ndarray] = field(default_factory=dict)
-    texture: np.ndarray | None = None
-
-    def follow(self, face_displacement: np.ndarray) -> np.ndarray:
-        """(..., n_face, 3) face displacements -> (..., n, 3) this part's displacements."""
-        picked = face_displacement[..., self.follow_index, :]  # (..., n, K, 3)
-        return np.einsum("...nkd,nk->...nd", picked, self.follow_weight)
 
 
 @dataclass
@@ -277,8 +255,6 @@ def build_head(face_vertices: np.ndarray, face_triangles: np.ndarray, landmarks:
     """The whole head around a face mesh (n, 3) cm with (f, 3) triangles (a disc with eye and
     mouth holes); landmarks (468, 3) MediaPipe's points on it, which place the template (default:
     the first 468 vertices, the builtin pack's numbering); eye_colour: the iris's RGB."""
-    from magicmirror.facemodel.head_parts import eye_part, teeth_part, tongue_part
-
     v = np.asarray(face_vertices, np.float64)
     t = np.asarray(face_triangles, np.int64)
     lm = v[:468] if landmarks is None else np.asarray(landmarks, np.float64)

@@ -6,9 +6,9 @@ uint8 RGB, row 0 at v = 1 (formats.glb).
 
 from __future__ import annotations
 
-import numpy as np
+from dataclasses import dataclass, field
 
-from magicmirror.facemodel.head import HeadPart
+import numpy as np
 
 # Gaze: degrees the eyeball turns at weight 1 (ARKit's eyeLook* ranges, roughly a comfortable gaze).
 LOOK_OUT_DEG, LOOK_IN_DEG, LOOK_UP_DEG, LOOK_DOWN_DEG = 30.0, 26.0, 22.0, 26.0
@@ -20,6 +20,29 @@ TEETH = np.array([218.0, 210.0, 192.0])  # ivory in the mouth's shade: white tee
 TEETH_GAP = 0.2  # biting edge to the lips' mean height, in the head's scale s
 GUM = np.array([190.0, 100.0, 105.0])
 TONGUE = np.array([196.0, 92.0, 98.0])
+
+
+@dataclass
+class HeadPart:
+    """One mesh of the head: vertices (n, 3) cm; triangles (f, 3) counter-clockwise from outside;
+    uv (f, 3, 2) per-corner texture coordinates (v up) into the part's own texture, or None for the
+    head, whose face corners use the face texture (see `atlas_uv`); follow_index / follow_weight
+    (n, K): vertex i moves by sum_k w_ik * (displacement of face vertex j_ik); targets: extra morph
+    targets {ARKit name: (n, 3) cm offsets} on top of the followed face blendshapes."""
+
+    name: str
+    vertices: np.ndarray
+    triangles: np.ndarray
+    uv: np.ndarray | None
+    follow_index: np.ndarray
+    follow_weight: np.ndarray
+    targets: dict[str, np.ndarray] = field(default_factory=dict)
+    texture: np.ndarray | None = None
+
+    def follow(self, face_displacement: np.ndarray) -> np.ndarray:
+        """(..., n_face, 3) face displacements -> (..., n, 3) this part's displacements."""
+        picked = face_displacement[..., self.follow_index, :]  # (..., n, K, 3)
+        return np.einsum("...nkd,nk->...nd", picked, self.follow_weight)
 
 
 def _rotation(axis: str, degrees: float) -> np.ndarray:

@@ -155,14 +155,13 @@ def ict_model_from_arrays(arrays: dict, builtin: FaceModel) -> FaceModel:
     )
 
 
-def build_ict_pack(npz_path: Path, builtin: FaceModel | None = None) -> FaceModel:
-    """Read ICT-FaceKit Light's packed .npz (see its README) and build the registered ICT FaceModel."""
-    from magicmirror.facemodel.library import load_builtin
-
+def build_ict_pack(npz_path: Path, builtin: FaceModel) -> FaceModel:
+    """Read ICT-FaceKit Light's packed .npz (see its README) and build the ICT FaceModel registered
+    onto the builtin pack (facemodel.library.load_builtin())."""
     path = Path(npz_path)
     try:
         with np.load(path, allow_pickle=False) as d:
             arrays = {k: d[k] for k in d.files}
     except (OSError, ValueError) as exc:
         raise InputError(f"{path} is not an ICT-FaceKit Light .npz: {exc}") from exc
-    return ict_model_from_arrays(arrays, builtin or load_builtin())
+    return ict_model_from_arrays(arrays, builtin)

@@ -1,26 +1,37 @@
 """Which face models exist and how to load them: "builtin" (packaged), "ict" (built once at set-up
 from a local ICT-FaceKit Light copy, cached) or a path to any pack.
 
-The ICT source and cache locations come from magicmirror.assets.packs (settings-bound), so this
-package stays free of settings.
+Where the ICT source and its built pack live is the caller's to say (an IctFiles, which the
+settings give: magicmirror.settings.Settings.ict_files), as translation takes its weights_dir.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from magicmirror.assets.packs import ict_pack_path, ict_source_path
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.facemodel.pack import FaceModel, load_pack
 
 BUILTIN = "builtin"
 ICT = "ict"
+
+
+@dataclass(frozen=True)
+class IctFiles:
+    """source: the ICT-FaceKit Light .npz; pack: where the pack built from it is cached (never committed)."""
+
+    source: Path
+    pack: Path
+
+    def present(self) -> bool:
+        return self.source.is_file() or self.pack.is_file()
 
 
 def builtin_pack_path() -> Path:
@@ -45,9 +56,9 @@ def builtin_blendshapes() -> BlendshapeModel:
         albedo=np.ones(pack.n_vertices, np.float32), face_model=pack.name)
 
 
-def default_face_model_name() -> str:
-    """"ict" when the ICT-FaceKit source (MM_ICT_PATH) or its built pack exists, else "builtin"."""
-    return ICT if ict_source_path().is_file() or ict_pack_path().is_file() else BUILTIN
+def default_face_model_name(ict: IctFiles | None) -> str:
+    """"ict" when the ICT-FaceKit source or its built pack exists, else "builtin"."""
+    return ICT if ict is not None and ict.present() else BUILTIN
 
 
 def _stamp_of(path: Path) -> dict | None:
@@ -59,33 +70,34 @@ def _stamp_of(path: Path) -> dict | None:
         return None
 
 
-def build_ict_cache(force: bool = False) -> Path:
-    """Build the ICT pack from MM_ICT_PATH into cache_dir/packs/ict.npz. Skipped when a pack built by
-    this code version against the current builtin is already there."""
+def build_ict_cache(ict: IctFiles, force: bool = False) -> Path:
+    """Build the ICT pack from ict.source into ict.pack. Skipped when a pack built by this code
+    version against the current builtin is already there."""
     from magicmirror.facemodel.ict import build_ict_pack, build_stamp
     from magicmirror.facemodel.pack import save_pack
 
-    out = ict_pack_path()
-    if out.is_file() and not force and _stamp_of(out) == build_stamp(load_builtin()):
-        return out
-    src = ict_source_path()
-    if not src.is_file():
-        raise InputError(f"ICT-FaceKit source not found at {src} (set MM_ICT_PATH)")
-    save_pack(build_ict_pack(src, load_builtin()), out)
-    return out
+    if ict.pack.is_file() and not force and _stamp_of(ict.pack) == build_stamp(load_builtin()):
+        return ict.pack
+    if not ict.source.is_file():
+        raise InputError(f"ICT-FaceKit source not found at {ict.source} (set MM_ICT_PATH)")
+    save_pack(build_ict_pack(ict.source, load_builtin()), ict.pack)
+    return ict.pack
 
 
 @lru_cache(maxsize=4)
-def _load_ict() -> FaceModel:
-    return load_pack(build_ict_cache())
+def _load_ict(ict: IctFiles) -> FaceModel:
+    return load_pack(build_ict_cache(ict))
 
 
-def load_face_model(name: str) -> FaceModel:
-    """"builtin" | "ict" | path to a pack .npz. The ICT pack is built and cached on first use."""
+def load_face_model(name: str, ict: IctFiles | None = None) -> FaceModel:
+    """"builtin" | "ict" | path to a pack .npz. The ICT pack (from `ict`, required for "ict") is
+    built and cached on first use."""
     if name == BUILTIN:
         return load_builtin()
     if name == ICT:
-        return _load_ict()
+        if ict is None:
+            raise InputError("face model 'ict': this caller gave no ICT-FaceKit files (MM_ICT_PATH)")
+        return _load_ict(ict)
     path = Path(name)
     if path.suffix == ".npz" and path.is_file():
         return load_pack(path)

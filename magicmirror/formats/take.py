@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap
+from magicmirror.frames import head_euler_degrees
 
 FORMAT = "magicmirror.take"
 VERSION = 1
@@ -243,16 +244,6 @@ def _frame(i: int, f, n_names: int):
     return time, w, rotation, translation, quality, error
 
 
-def euler_deg(R: np.ndarray) -> tuple[float, float, float]:
-    """Yaw (about Y), pitch (X), roll (Z) in degrees of the head relative to a frontal pose, for
-    display (docs/conventions.md): R = diag(1, −1, −1)·Ry(yaw)·Rx(pitch)·Rz(roll)."""
-    H = np.diag([1.0, -1.0, -1.0]) @ R
-    yaw = np.arctan2(H[0, 2], H[2, 2])
-    pitch = np.arcsin(np.clip(-H[1, 2], -1.0, 1.0))
-    roll = np.arctan2(H[1, 0], H[1, 1])
-    return float(np.degrees(yaw)), float(np.degrees(pitch)), float(np.degrees(roll))
-
-
 def to_csv(take: Take) -> str:
     """One row per frame: index, time_s, lost, quality, error_iod, yaw/pitch/roll (display),
     the rotation as a quaternion (x, y, z, w; exact), translation cm, then the 52 weights.
@@ -271,7 +262,7 @@ def to_csv(take: Take) -> str:
         pose = [""] * len(CSV_POSE)
         if take.has_pose:
             q = Rotation.from_matrix(take.rotations[i]).as_quat()
-            pose = [*(round(a, 3) for a in euler_deg(take.rotations[i])), *np.round(q, 8).tolist(),
+            pose = [*(round(a, 3) for a in head_euler_degrees(take.rotations[i])), *np.round(q, 8).tolist(),
                     *np.round(take.translations[i], 5).tolist()]
         writer.writerow(row + pose + np.round(take.weights[i], 6).tolist())
     return out.getvalue()

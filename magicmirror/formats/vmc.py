@@ -6,14 +6,13 @@ One OSC bundle a frame holds `/VMC/Ext/Blend/Val name value` for each of the 52 
 the head's rotation relative to a frontal face, in Unity's left-handed frame (+X right, +Y up,
 +Z forward: z negated from our model frame, docs/conventions.md), so (qx, qy, qz, qw) =
 (−x, −y, z, w) of ours; its position is left at 0 (receivers keep the rig's own neck length).
-The encoder is a few byte joins over pre-encoded parts (bench/vmc.py: well under 0.2 ms a frame).
+The encoder is a few byte joins over pre-encoded parts (bench/vmc.py: well under 0.2 ms a frame);
+the UDP socket that sends them is the command line's (magicmirror.cli.vmc_out).
 """
 
 from __future__ import annotations
 
-import socket
 import struct
-import time
 from collections.abc import Sequence
 
 import numpy as np
@@ -104,45 +103,3 @@ def parse_target(text: str) -> tuple[str, int]:
     if not host or not 0 < number < 65536:
         raise InputError(f"--vmc {text}: expected HOST:PORT (e.g. 127.0.0.1:{DEFAULT_PORT})")
     return host, number
-
-
-class VmcSender:
-    """A UDP socket sending VmcEncoder bundles to (host, port); a context manager."""
-
-    def __init__(self, host: str, port: int = DEFAULT_PORT) -> None:
-        try:
-            info = socket.getaddrinfo(host, port, type=socket.SOCK_DGRAM)[0]
-        except socket.gaierror as exc:
-            raise InputError(f"--vmc {host}:{port}: unknown host ({exc})") from None
-        self.address = info[4]
-        self.socket = socket.socket(info[0], socket.SOCK_DGRAM)
-        self.encoder = VmcEncoder()
-        self.frames = 0
-
-    def send(self, weights: np.ndarray, R: np.ndarray | None) -> None:
-        """One frame: weights (52,) Apple order, R (3, 3) or None."""
-        try:
-            self.socket.sendto(self.encoder.frame(weights, R), self.address)
-        except OSError:  # a receiver not (yet) listening: UDP drops the frame, as it would anyway
-            return
-        self.frames += 1
-
-    def close(self) -> None:
-        self.socket.close()
-
-    def __enter__(self) -> VmcSender:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-
-def replay(take, sender: VmcSender, clock=time.monotonic, sleep=time.sleep) -> int:
-    """Send a formats.take.Take at its own timing (lost frames hold the last values); the frames sent."""
-    start = clock()
-    for i in range(take.n_frames):
-        delay = start + float(take.times[i] - take.times[0]) - clock()
-        if delay > 0:
-            sleep(delay)
-        sender.send(take.weights[i], take.rotations[i] if take.has_pose else None)
-    return sender.frames

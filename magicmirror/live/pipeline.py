@@ -18,6 +18,7 @@ import numpy as np
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
+from magicmirror.frames import default_camera
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
 from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
@@ -233,9 +234,3 @@ class TranslationPipeline:
         result.timings.total_ms = now_ms() - tracked.received_ts_ms
         self.failures.ok()
         return [("out", pb.ServerMessage(result=result).SerializeToString())]
-
-
-def default_camera(width: int, height: int) -> np.ndarray:
-    """(3, 3) intrinsics of an unknown webcam: focal = image width px, centred principal point."""
-    f = float(width)
-    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])

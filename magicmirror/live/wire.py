@@ -13,6 +13,7 @@ import numpy as np
 from google.protobuf.message import DecodeError
 
 from magicmirror.proto_gen import live_pb2 as pb
+from magicmirror.translation.smoothing import MAX_STRENGTH
 from magicmirror.translation.styles import style_names
 
 ErrorCode = pb.Error.Code
@@ -29,7 +30,6 @@ class Limits:
     max_message_bytes: int = 1_000_000
     max_width: int = 1920
     max_height: int = 1920
-    max_strength: float = 2.0
 
 
 class WireError(Exception):
@@ -90,9 +90,9 @@ def _check_frame(frame: pb.LiveFrame, limits: Limits) -> None:
 
 
 def _check_control(control: pb.LiveControl, limits: Limits) -> None:
-    if not (0.0 <= control.strength <= limits.max_strength):  # also refuses NaN
+    if not (0.0 <= control.strength <= MAX_STRENGTH):  # also refuses NaN
         raise WireError(ErrorCode.BAD_MESSAGE,
-                        f"strength {control.strength} must be within 0..{limits.max_strength}")
+                        f"strength {control.strength} must be within 0..{MAX_STRENGTH:g}")
     if control.mode not in pb.Mode.values():
         raise WireError(ErrorCode.BAD_MESSAGE, f"unknown mode {control.mode}")
     if control.shape_style and control.shape_style not in style_names():

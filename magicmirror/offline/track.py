@@ -21,7 +21,8 @@ from threadpoolctl import threadpool_limits
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.formats.take import Take, from_tracking
-from magicmirror.tracking import Tracker, TrackerSettings, default_camera
+from magicmirror.frames import default_camera
+from magicmirror.tracking import Tracker, TrackerSettings
 
 MIN_PRESENCE = 0.5
 MIN_CALIBRATION_FRAMES = 5
@@ -68,14 +69,15 @@ def avatar_focal_ratio(doc: dict) -> float | None:
     return float(np.median(ratios)) if ratios else None
 
 
-def detect_landmarks(video: Path, max_frames: int | None = None, progress: Progress | None = None
+def detect_landmarks(video: Path, model_dir: Path, max_frames: int | None = None, progress: Progress | None = None
                      ) -> VideoLandmarks:
-    """Video-mode landmarks of every frame (the face tracker resets when presence drops)."""
+    """Video-mode landmarks of every frame (the face tracker resets when presence drops); the
+    perception models from model_dir."""
     from magicmirror.media.video import iter_frames, open_video
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
     info = open_video(video)
-    follower = VideoFaceTracker(create_landmarker(threads=1), max_faces=1)
+    follower = VideoFaceTracker(create_landmarker(model_dir, threads=1), max_faces=1)
     out = VideoLandmarks([], [], (0, 0), info.fps if info.fps > 0 else 30.0)
     for index, t, rgb in iter_frames(video):
         if max_frames is not None and index >= max_frames:
@@ -163,10 +165,11 @@ def track_landmarks(video: VideoLandmarks, options: VideoTrackOptions, progress:
     return take, results
 
 
-def track_video(path: Path, options: VideoTrackOptions | None = None, progress: Progress | None = None
+def track_video(path: Path, model_dir: Path, options: VideoTrackOptions | None = None, progress: Progress | None = None
                 ) -> tuple[Take, VideoLandmarks, list]:
-    """A video file -> (take, its landmarks, tracking results): what both the CLI and the video job run."""
+    """A video file -> (take, its landmarks, tracking results): what both the CLI and the video job run;
+    the perception models from model_dir."""
     options = options or VideoTrackOptions()
-    video = detect_landmarks(Path(path), options.max_frames, progress)
+    video = detect_landmarks(Path(path), model_dir, options.max_frames, progress)
     take, results = track_landmarks(video, options, progress)
     return take, video, results

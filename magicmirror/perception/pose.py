@@ -13,13 +13,6 @@ import numpy as np
 from magicmirror.errors import InputError
 
 
-def default_camera_matrix(width: int, height: int) -> np.ndarray:
-    """(3, 3) float64 intrinsics for an unknown camera: focal length = the image's longer side in
-    pixels (about 53° across it, between a webcam and a phone), principal point at the centre."""
-    f = float(max(width, height))
-    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])
-
-
 def head_pose(landmarks: np.ndarray, canonical: np.ndarray, K: np.ndarray,
               indices: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(468, >=2) landmarks in image pixels, (468, 3) canonical cm, K (3, 3) -> (R (3, 3), t (3,) cm).
@@ -41,13 +34,3 @@ def head_pose(landmarks: np.ndarray, canonical: np.ndarray, K: np.ndarray,
     rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, None, rvec, tvec)
     R, _ = cv2.Rodrigues(rvec)
     return R, tvec.reshape(3)
-
-
-def euler_degrees(R: np.ndarray) -> tuple[float, float, float]:
-    """Display angles (yaw about Y, pitch about X, roll about Z, degrees) of the head's rotation
-    relative to a frontal face, R_rel = R @ diag(1, -1, -1) expressed in the model frame."""
-    rel = np.diag([1.0, -1.0, -1.0]) @ R
-    yaw = np.degrees(np.arcsin(np.clip(-rel[2, 0], -1, 1)))
-    pitch = np.degrees(np.arctan2(rel[2, 1], rel[2, 2]))
-    roll = np.degrees(np.arctan2(rel[1, 0], rel[0, 0]))
-    return float(yaw), float(pitch), float(roll)

@@ -16,11 +16,9 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from magicmirror.facemodel.pack import FaceModel
+from magicmirror.frames import FRONTAL
 from magicmirror.reconstruction.camera import ViewCamera
 from magicmirror.reconstruction.landmark_sets import EYE_OUTER, FACE_OVAL, landmark_weights
-
-# A frontal face seen by an OpenCV camera: model +Y up / +Z towards the viewer -> camera +Y down / +Z away.
-FRONTAL = np.diag([1.0, -1.0, -1.0])
 
 
 @dataclass(frozen=True)

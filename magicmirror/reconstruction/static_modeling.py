@@ -14,13 +14,12 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 import scipy.sparse as sp
-from scipy.spatial.transform import Rotation
 
 from magicmirror.facemodel.pack import FaceModel
+from magicmirror.frames import head_euler_degrees
 from magicmirror.reconstruction.bundle_adjustment import Observations, bundle_adjust
 from magicmirror.reconstruction.camera import ViewCamera
 from magicmirror.reconstruction.coarse_fit import (
-    FRONTAL,
     CoarseFit,
     fit_coarse,
     reprojection_error_iod,
@@ -102,11 +101,6 @@ class StaticResult:
     photo_consistency_after: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
-
-
-def _euler(R: np.ndarray) -> tuple[float, float, float]:
-    yaw, pitch, roll = Rotation.from_matrix(FRONTAL @ R).as_euler("YXZ", degrees=True)
-    return float(yaw), float(pitch), float(roll)
 
 
 def _grey_at(rgb: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -227,7 +221,7 @@ def reconstruct(images: list[np.ndarray], landmarks: list[np.ndarray], names: li
     timings["blendshapes"] = time.perf_counter() - t0
     report("blendshapes", 1.0)
 
-    views = [ViewReport(*_euler(c.R), int(visible[j].sum()), float(before[j]), float(after[j]))
+    views = [ViewReport(*head_euler_degrees(c.R), int(visible[j].sum()), float(before[j]), float(after[j]))
              for j, c in enumerate(coarse.cameras)]
     return StaticResult(
         b0=b0.astype(np.float32), deltas=deltas, names=tuple(model.expression_names), albedo=lighting.albedo,

@@ -4,12 +4,6 @@
 state is per session and passed in and out, so one Tracker serves many sessions.
 """
 
-from magicmirror.tracking.tracker import (
-                                          FrameResult,
-                                          Tracker,
-                                          TrackerSettings,
-                                          TrackerState,
-                                          default_camera,
-)
+from magicmirror.tracking.tracker import FrameResult, Tracker, TrackerSettings, TrackerState
 
-__all__ = ["FrameResult", "Tracker", "TrackerSettings", "TrackerState", "default_camera"]
+__all__ = ["FrameResult", "Tracker", "TrackerSettings", "TrackerState"]

@@ -301,9 +301,3 @@ class Tracker:
     def _lost(self, state: TrackerState) -> tuple[FrameResult, TrackerState]:
         return FrameResult(True, "lost"), replace(TrackerState(), lost_frames=state.lost_frames + 1,
                                                   frames=state.frames + 1)
-
-
-def default_camera(width: int, height: int, focal: float | None = None) -> np.ndarray:
-    """(3, 3) float64 intrinsics: focal `focal` px (default: the image width), centred principal point."""
-    f = float(focal or width)
-    return np.array([[f, 0.0, width / 2.0], [0.0, f, height / 2.0], [0.0, 0.0, 1.0]])

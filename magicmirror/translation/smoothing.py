@@ -7,6 +7,10 @@ import scipy.sparse as sp
 
 from magicmirror.errors import InputError
 
+# Exaggeration strength s in [0, MAX_STRENGTH]: 0 the regular face, 1 the trained caricature. The
+# one definition: the CLI, the REST take and the live control check against it.
+MAX_STRENGTH = 2.0
+
 
 class LatentSmoother:
     """Per-session filter of the translated codes ȳ_k = G(E_X(x_k)).
@@ -60,8 +64,8 @@ def apply_strength(regular: np.ndarray, caricature: np.ndarray, strength: float,
     s > 1 adds no fold to those of the mapping itself. Measured on a real tracked sequence without
     it: 15% of the triangles folded at s = 1.5, 28% at s = 2. With the mesh's edges (e, 2) too, it
     also stops before any edge grows past MAX_EDGE_RATIO × its length on x (no spikes)."""
-    if not 0.0 <= strength <= 2.0:
-        raise InputError(f"strength {strength}: must be in [0, 2]")
+    if not 0.0 <= strength <= MAX_STRENGTH:
+        raise InputError(f"strength {strength}: must be in [0, {MAX_STRENGTH:g}]")
     if triangles is not None and strength > 1.0:
         limit = fold_limit(regular, caricature, triangles, start=1.0)
         if edges is not None:

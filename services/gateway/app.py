@@ -20,6 +20,7 @@ from services.gateway.routes import (
     health,
     jobs,
     limits,
+    live,
     metrics,
     photos,
     videos,
@@ -97,17 +98,6 @@ Jobs report `state` (queued, running, done, failed), `stage` and `progress`; fol
 `GET /v1/jobs/{{id}}/events` (server-sent events, resumable with `Last-Event-ID`)."""
 
 
-def include_live_routes(app: FastAPI) -> None:
-    """The live WebSocket route belongs to the live pipeline; mounted when that module exists."""
-    try:
-        from services.gateway.routes import live
-    except ModuleNotFoundError as exc:
-        if exc.name != "services.gateway.routes.live":
-            raise
-        return
-    app.include_router(live.router)
-
-
 def create_app(settings: GatewaySettings, services: Services | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -130,9 +120,8 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
     app.state.auth_throttle = AuthThrottle(settings.limits.auth_failures_per_minute, 60.0)
     app.add_middleware(AuthFirst)  # outside BodyLimit: a refused request's body is never read
     app.add_middleware(SecurityHeaders)  # outermost: on every answer, refusals included
-    for module in (health, metrics, avatars, animation, videos, photos, jobs, limits, docs):
+    for module in (health, metrics, avatars, animation, videos, photos, jobs, limits, docs, live):
         app.include_router(module.router)
-    include_live_routes(app)
     _serve_web_client(app, settings)
     return app
 

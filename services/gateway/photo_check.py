@@ -12,6 +12,8 @@ import threading
 
 import numpy as np
 
+from magicmirror.settings import get_settings
+
 _lock = threading.RLock()  # check_photo holds it while the landmarker is created
 _landmarker = None
 
@@ -24,7 +26,7 @@ def _get_landmarker():
         if _landmarker is None:
             from magicmirror.perception import create_landmarker
 
-            _landmarker = create_landmarker(threads=1)
+            _landmarker = create_landmarker(get_settings().model_dir, threads=1)
         return _landmarker
 
 

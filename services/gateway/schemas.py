@@ -6,6 +6,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, Field
 
+from magicmirror.translation.smoothing import MAX_STRENGTH
+
 
 class AvatarCreated(BaseModel):
     avatar_id: str
@@ -123,7 +125,7 @@ class TakeIn(BaseModel):
         None, pattern=r"^[a-z_]{1,40}$",
         description="caricature shape style (`magicmirror styles`: classic, long_face, ...): the avatar's rig is "
                     "translated again in it; omitted: caricature.glb as the avatar was built")
-    strength: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
+    strength: Annotated[float, Field(ge=0.0, le=MAX_STRENGTH)] = Field(
         1.0, description="caricature exaggeration, as the live slider's: regular + strength × "
                          "(caricature − regular) for the rig's shape and targets; 1 is caricature.glb")
 

@@ -52,7 +52,7 @@ class LandmarkerPool:
     def _build(self):
         from magicmirror.perception import create_landmarker
 
-        landmarker = create_landmarker(threads=self.threads)
+        landmarker = create_landmarker(get_settings().model_dir, threads=self.threads)
         warm_up(landmarker)
         return landmarker
 
@@ -69,11 +69,9 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
     """A per-session callable (n, 3) regular vertices, strength, shape style ("": the default) ->
     caricature vertices, or None where no trained translator is available (results then say mode
     REGULAR). A style change takes effect on the next frame (the translator recomputes its offset)."""
-    try:
-        from magicmirror.translation import Translator
-        from magicmirror.translation.serving import weights_dir_for
-    except ImportError:
-        return None
+    from magicmirror.translation import Translator
+    from magicmirror.translation.serving import weights_dir_for
+
     try:
         weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
         translator = Translator.create(model.face_model, weights, threads=settings.threads, neutral=model.b0)
@@ -111,7 +109,7 @@ def warm_up_tracking() -> None:
     kernels are loaded before the first session: the first track() in a process measured 0.7 s,
     the next ones 2-10 ms, and a taken-over session must not pay that inside its 3 s."""
     from magicmirror.facemodel.library import builtin_blendshapes
-    from magicmirror.live.pipeline import default_camera
+    from magicmirror.frames import default_camera
     from magicmirror.tracking.tracker import Tracker
 
     model = builtin_blendshapes()

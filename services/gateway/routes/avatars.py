@@ -10,6 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
 from magicmirror.media.images import decode_image
+from magicmirror.settings import get_settings
 from services.gateway.assets import asset_response
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.errors import NotFound, TooLarge, Unprocessable
@@ -44,18 +45,14 @@ def upload_prefix(job_id: str) -> str:
 def style_names() -> list[str]:
     """Styles a client may ask for: none, random, the named ones, and "reference" (with an
     uploaded `reference` image whose look the texture takes on)."""
-    try:
-        from magicmirror.texture.style_spec import NAMED_STYLES
-    except ImportError:
-        return ["none", "random"]
+    from magicmirror.texture.style_spec import NAMED_STYLES
+
     return ["none", "random", *NAMED_STYLES, "reference"]
 
 
 def face_models() -> list[str]:
     """Face models this installation can build with: builtin always, ICT-FaceKit when present."""
-    from magicmirror.assets.packs import ict_pack_path, ict_source_path
-
-    return ["builtin"] + (["ict"] if ict_pack_path().is_file() or ict_source_path().is_file() else [])
+    return ["builtin"] + (["ict"] if get_settings().ict_files().present() else [])
 
 
 def _check_shape_style(shape_style: str) -> None:

@@ -80,7 +80,7 @@ def track_counted(video: Path, options, progress):
     from magicmirror.offline.track import track_video
 
     probe_video(video, name="video")
-    return track_video(video, options, progress)
+    return track_video(video, get_settings().model_dir, options, progress)
 
 
 def animated_rig(avatar_dir: Path, take) -> bytes:
@@ -129,7 +129,7 @@ class VideoHandler(Handler):
         (staging / "caricature_animated.glb").write_bytes(animated_rig(avatar_dir, take))
         write_preview(staging / "preview.mp4", (rgb for _, _, rgb in iter_frames(video)), frames,
                       take.rotations, take.fps, model.triangles, avatar_texture(avatar_dir, load_face_model(
-                          model.face_model)), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
+                          model.face_model, get_settings().ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing

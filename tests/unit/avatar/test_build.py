@@ -21,6 +21,7 @@ from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.gltf_builder import parse_glb
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
+from magicmirror.settings import get_settings
 
 
 def _photos(faces_dir: Path, name: str) -> list[Path]:
@@ -31,7 +32,7 @@ def _pack_or_skip(name: str) -> str:
     from magicmirror.facemodel.library import load_face_model
 
     try:
-        load_face_model(name)
+        load_face_model(name, get_settings().ict_files())
     except InputError as exc:
         pytest.skip(f"face model {name} unavailable: {exc}")
     return name
@@ -43,7 +44,7 @@ def _pack_or_skip(name: str) -> str:
 def test_acceptance(faces_dir, tmp_path, photo_set, pack):
     out = tmp_path / "avatar"
     stages: dict[str, list[float]] = {}
-    doc = build_avatar(_photos(faces_dir, photo_set), out, BuildOptions(face_model=_pack_or_skip(pack)),
+    doc = build_avatar(_photos(faces_dir, photo_set), out, get_settings().installation(), BuildOptions(face_model=_pack_or_skip(pack)),
                        progress=lambda s, f: stages.setdefault(s, []).append(f))
     assert doc["refined"], doc["warnings"]
     assert doc["reprojection_error_iod_after"] <= 0.03
@@ -95,7 +96,7 @@ def _assert_untouched(parent: Path, out: Path) -> None:
 @pytest.mark.parametrize("count", [1, 13])
 def test_photo_count_is_checked_before_anything_runs(tmp_path, count):
     with pytest.raises(InputError, match="2 to 12"):
-        build_avatar([tmp_path / f"{i}.png" for i in range(count)], tmp_path / "out")
+        build_avatar([tmp_path / f"{i}.png" for i in range(count)], tmp_path / "out", get_settings().installation())
     _assert_untouched(tmp_path, tmp_path / "out")
 
 
@@ -107,14 +108,14 @@ def test_photo_without_face_is_named_and_old_avatar_kept(faces_dir, tmp_path):
     cv2.imwrite(str(blank), np.full((256, 256, 3), 180, np.uint8))
     photos = _photos(faces_dir, "facegeo_S3_man_phone")[:3] + [blank]
     with pytest.raises(InputError, match="^wall.png: no face"):
-        build_avatar(photos, out, BuildOptions(face_model="builtin"))
+        build_avatar(photos, out, get_settings().installation(), BuildOptions(face_model="builtin"))
     _assert_untouched(tmp_path, out)
 
 
 def test_photos_of_very_different_size_are_refused(faces_dir, tmp_path):
     photos = _photos(faces_dir, "facegeo_S1_lab")[:3] + _photos(faces_dir, "facegeo_S3_man_phone")[:1]
     with pytest.raises(InputError, match="^v1.png: 256×256"):
-        build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+        build_avatar(photos, tmp_path / "out", get_settings().installation(), BuildOptions(face_model="builtin"))
     _assert_untouched(tmp_path, tmp_path / "out")
 
 
@@ -123,14 +124,14 @@ def test_another_persons_photo_is_named(faces_dir, tmp_path):
     stranger = faces_dir / "multiview" / "photomaker_scarlett" / "scarlett_0.jpg"
     photos = _photos(faces_dir, "facegeo_S1_lab")[:5] + [stranger]
     with pytest.raises(InputError, match="^scarlett_0.jpg: the face does not match"):
-        build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+        build_avatar(photos, tmp_path / "out", get_settings().installation(), BuildOptions(face_model="builtin"))
     _assert_untouched(tmp_path, tmp_path / "out")
 
 
 def test_same_angle_warns_and_keeps_the_coarse_fit(faces_dir, tmp_path):
     src = _photos(faces_dir, "facegeo_S3_man_phone")[0]
     photos = [_copy(src, tmp_path / f"same{i}.png") for i in range(3)]
-    doc = build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    doc = build_avatar(photos, tmp_path / "out", get_settings().installation(), BuildOptions(face_model="builtin"))
     assert not doc["refined"]
     assert any("same angle" in w for w in doc["warnings"])
     assert doc["reprojection_error_iod_after"] == doc["reprojection_error_iod_before"]
@@ -143,7 +144,7 @@ def test_same_angle_without_fixtures(astronaut, tmp_path):
     for i in range(3):
         photos.append(tmp_path / f"astro{i}.png")
         cv2.imwrite(str(photos[-1]), cv2.cvtColor(astronaut, cv2.COLOR_RGB2BGR))
-    doc = build_avatar(photos, tmp_path / "out", BuildOptions(face_model="builtin"))
+    doc = build_avatar(photos, tmp_path / "out", get_settings().installation(), BuildOptions(face_model="builtin"))
     assert not doc["refined"] and any("same angle" in w for w in doc["warnings"])
     assert read_blendshapes(tmp_path / "out").deltas.shape == (53, 468, 3)
     assert oct((tmp_path / "out").stat().st_mode & 0o777) == oct(0o755)

@@ -15,6 +15,7 @@ from magicmirror.facemodel.library import load_builtin, load_face_model
 from magicmirror.facemodel.pack import load_pack, save_pack
 from magicmirror.facemodel.regions import REGION_NAMES, region_vertex_sets
 from magicmirror.facemodel.symmetry import MIRROR, mirror_error
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +60,7 @@ def test_triangles_match_published_face_order(model):
     from magicmirror.assets import model_path
 
     try:
-        source = model_path("face_mesh_connections.py").read_text()
+        source = model_path("face_mesh_connections.py", get_settings().model_dir).read_text()
     except Exception as exc:  # the cache is filled by `magicmirror models fetch`
         pytest.skip(f"model files not fetched: {exc}")
     node = next(n for n in ast.parse(source).body if isinstance(n, ast.Assign)
@@ -153,7 +154,7 @@ def test_eye_blink_closes_the_eye(model):
     from magicmirror.facemodel.anatomy import build_anatomy
     from magicmirror.facemodel.builtin_generator import load_connections_cached
 
-    a = build_anatomy(load_connections_cached(), model.neutral, np.asarray(model.meta["mirror_pairing"]))
+    a = build_anatomy(load_connections_cached(get_settings().model_dir), model.neutral, np.asarray(model.meta["mirror_pairing"]))
     v0 = model.neutral.astype(np.float64)
     blink = v0 + expr(model, "eyeBlink_L")
     wide = v0 + expr(model, "eyeWide_L")
@@ -209,7 +210,7 @@ def test_generator_reproduces_the_committed_pack(model):
     from magicmirror.facemodel.astronaut import astronaut_landmarks
     from magicmirror.facemodel.builtin_generator import generate, load_connections_cached
 
-    fresh = generate(astronaut_landmarks(), load_connections_cached())
+    fresh = generate(astronaut_landmarks(get_settings().model_dir), load_connections_cached(get_settings().model_dir))
     np.testing.assert_array_equal(fresh.triangles, model.triangles)
     np.testing.assert_allclose(fresh.neutral, model.neutral, atol=1e-3)
     np.testing.assert_allclose(fresh.expression_modes, model.expression_modes, atol=1e-3)

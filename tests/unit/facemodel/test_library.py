@@ -24,16 +24,20 @@ def settings_env(monkeypatch, tmp_path):
 
 def test_default_is_builtin_without_ict(settings_env, tmp_path):
     settings_env(MM_ICT_PATH=tmp_path / "missing.npz", MM_CACHE_DIR=tmp_path / "cache")
-    assert library.default_face_model_name() == "builtin"
+    ict = get_settings().ict_files()
+    assert library.default_face_model_name(ict) == "builtin"
+    assert library.default_face_model_name(None) == "builtin"
     with pytest.raises(InputError, match="MM_ICT_PATH"):
-        library.build_ict_cache()
+        library.build_ict_cache(ict)
+    with pytest.raises(InputError, match="no ICT-FaceKit files"):
+        library.load_face_model("ict")
 
 
 def test_default_is_ict_when_source_present(settings_env, tmp_path):
     src = tmp_path / "ict.npz"
     src.write_bytes(b"")
     settings_env(MM_ICT_PATH=src, MM_CACHE_DIR=tmp_path / "cache")
-    assert library.default_face_model_name() == "ict"
+    assert library.default_face_model_name(get_settings().ict_files()) == "ict"
 
 
 def test_load_by_path_and_bad_names(tmp_path):
@@ -62,13 +66,14 @@ def test_ict_cache_is_rebuilt_when_stale(settings_env, tmp_path):
     if not src.is_file():
         pytest.skip(f"ICT-FaceKit Light not found at {src} (../shared is absent)")
     settings_env(MM_ICT_PATH=src, MM_CACHE_DIR=tmp_path / "cache")
-    out = library.build_ict_cache()
+    ict = get_settings().ict_files()
+    out = library.build_ict_cache(ict)
     first = out.stat().st_mtime_ns
-    assert library.build_ict_cache() == out and out.stat().st_mtime_ns == first  # fresh: kept
+    assert library.build_ict_cache(ict) == out and out.stat().st_mtime_ns == first  # fresh: kept
     stale = library.load_pack(out)
     stale.meta["build"]["builtin_digest"] = "0" * 16
     save_pack(stale, out)
     stamped = out.stat().st_mtime_ns
-    library.build_ict_cache()
+    library.build_ict_cache(ict)
     assert out.stat().st_mtime_ns != stamped
     assert library.load_pack(out).meta["build"] == library._stamp_of(out)

@@ -9,6 +9,7 @@ import pytest
 
 from magicmirror.facemodel import load_face_model
 from magicmirror.facemodel.registration import similarity
+from magicmirror.settings import get_settings
 
 SETS = ("facegeo_S1_lab", "facegeo_S3_man_phone", "hrn_armie_hammer", "photomaker_scarlett")
 
@@ -18,7 +19,7 @@ def landmark_sets(faces_dir):
     from magicmirror.media.images import read_image
     from magicmirror.perception import create_landmarker
 
-    landmarker = create_landmarker()
+    landmarker = create_landmarker(get_settings().model_dir)
     out = {}
     for name in SETS:
         views = []
@@ -54,11 +55,9 @@ def fit_residual(model, landmarks: np.ndarray, k: int, reg: float = 1.0) -> floa
 @pytest.mark.parametrize("name", ["builtin", "ict"])
 def test_pack_explains_real_landmarks(landmark_sets, name):
     if name == "ict":
-        from magicmirror.assets.packs import ict_source_path
-
-        if not ict_source_path().is_file():
+        if not get_settings().ict_files().source.is_file():
             pytest.skip("ICT-FaceKit Light source absent")
-    model = load_face_model(name)
+    model = load_face_model(name, get_settings().ict_files())
     for set_name, views in landmark_sets.items():
         assert views, f"no face found in {set_name}"
         neutral = np.mean([fit_residual(model, v, 0) for v in views])

@@ -71,7 +71,7 @@ def read_route(path: Path):
 
 
 def read_vmc(path: Path) -> list:
-    from magicmirror.formats.vmc import replay
+    from magicmirror.cli.vmc_out import replay
 
     class Capture:
         frames = 0

@@ -12,6 +12,7 @@ from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
 from magicmirror.live.wire import decode_vertices
 from magicmirror.proto_gen import live_pb2 as pb
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
@@ -21,7 +22,7 @@ def pipeline_parts():
     from magicmirror.tracking.tracker import Tracker
 
     try:
-        landmarker = create_landmarker(threads=1)
+        landmarker = create_landmarker(get_settings().model_dir, threads=1)
     except Exception as exc:  # model files not fetched
         pytest.skip(f"perception models unavailable: {exc}")
     model = builtin_blendshapes()

@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from magicmirror.live.wire import Limits, WireError, parse_client_message
 from magicmirror.proto_gen import live_pb2 as pb
+from magicmirror.translation.smoothing import MAX_STRENGTH
 
 LIMITS = Limits(max_message_bytes=4096, max_width=640, max_height=480)
 CODES = set(pb.Error.Code.values())
@@ -23,7 +24,7 @@ def check(data) -> None:
     if kind == "frame":
         assert 0 < msg.frame.width <= 640 and 0 < msg.frame.height <= 480 and msg.frame.image
     else:
-        assert 0 <= msg.control.strength <= LIMITS.max_strength
+        assert 0 <= msg.control.strength <= MAX_STRENGTH
 
 
 @settings(max_examples=400, deadline=None)

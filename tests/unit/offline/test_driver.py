@@ -6,15 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from magicmirror.frames import default_camera
 from magicmirror.offline.driver import CalibratingTracker
 from magicmirror.offline.track import detect_landmarks
 from magicmirror.proto_gen import live_pb2 as pb
-from magicmirror.tracking import default_camera
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
 def clip(faces_dir):
-    return detect_landmarks(faces_dir / "videos/liveportrait/d3.mp4", max_frames=75)
+    return detect_landmarks(faces_dir / "videos/liveportrait/d3.mp4", get_settings().model_dir, max_frames=75)
 
 
 @pytest.mark.slow

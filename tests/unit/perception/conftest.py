@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from magicmirror.settings import get_settings
+
 
 @pytest.fixture(scope="session")
 def landmarker():
@@ -11,6 +13,6 @@ def landmarker():
     from magicmirror.perception import create_landmarker
 
     try:
-        return create_landmarker(threads=1)
+        return create_landmarker(get_settings().model_dir, threads=1)
     except ModelFilesMissing as exc:
         pytest.skip(str(exc))

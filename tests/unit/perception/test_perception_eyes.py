@@ -8,6 +8,7 @@ import pytest
 
 from magicmirror.perception import VideoFaceTracker
 from magicmirror.perception.eyes import WRITTEN
+from magicmirror.settings import get_settings
 from magicmirror.tracking.signals import landmark_signals
 
 
@@ -17,7 +18,7 @@ def mesh_only():
     from magicmirror.perception import create_landmarker
 
     try:
-        return create_landmarker(threads=1, eyes=False)
+        return create_landmarker(get_settings().model_dir, threads=1, eyes=False)
     except ModelFilesMissing as exc:
         pytest.skip(str(exc))
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from magicmirror.errors import InputError
-from magicmirror.perception.pose import default_camera_matrix, euler_degrees, head_pose
+from magicmirror.frames import default_camera, head_euler_degrees
+from magicmirror.perception.pose import head_pose
 
 FRONTAL = np.diag([1.0, -1.0, -1.0])
 
@@ -32,7 +33,7 @@ def _rotation(yaw, pitch, roll):
 
 @pytest.mark.parametrize("angles", [(0, 0, 0), (30, -10, 5), (-45, 15, -20)])
 def test_recovers_an_exact_pose(canonical, angles):
-    K = default_camera_matrix(640, 480)
+    K = default_camera(640, 480)
     R_true = FRONTAL @ _rotation(*angles)
     t_true = np.array([3.0, -2.0, 60.0])
     uv = _project(canonical, R_true, t_true, K)
@@ -44,7 +45,7 @@ def test_recovers_an_exact_pose(canonical, angles):
 
 
 def test_noisy_points_give_a_close_pose(canonical):
-    K = default_camera_matrix(640, 480)
+    K = default_camera(640, 480)
     R_true = FRONTAL @ _rotation(20, 5, 0)
     t_true = np.array([0.0, 0.0, 50.0])
     uv = _project(canonical, R_true, t_true, K) + np.random.default_rng(0).normal(0, 1.0, (468, 2))
@@ -54,23 +55,23 @@ def test_noisy_points_give_a_close_pose(canonical):
 
 
 def test_frontal_face_is_diag_1_minus1_minus1(canonical):
-    K = default_camera_matrix(512, 512)
+    K = default_camera(512, 512)
     uv = _project(canonical, FRONTAL, np.array([0, 0, 45.0]), K)
     R, _ = head_pose(uv, canonical, K)
     np.testing.assert_allclose(R, FRONTAL, atol=1e-5)
-    np.testing.assert_allclose(euler_degrees(R), (0, 0, 0), atol=1e-3)
+    np.testing.assert_allclose(head_euler_degrees(R), (0, 0, 0), atol=1e-3)
 
 
 def test_euler_degrees_reads_back_yaw():
-    yaw, pitch, roll = euler_degrees(FRONTAL @ _rotation(25, 0, 0))
+    yaw, pitch, roll = head_euler_degrees(FRONTAL @ _rotation(25, 0, 0))
     assert yaw == pytest.approx(25, abs=1e-6) and abs(pitch) < 1e-6 and abs(roll) < 1e-6
 
 
 def test_astronaut_pose_is_plausible(landmarker, astronaut, canonical):
     face = landmarker.detect(astronaut)[0]
-    K = default_camera_matrix(512, 512)
+    K = default_camera(512, 512)
     R, t = head_pose(face.landmarks, canonical, K)
-    yaw, pitch, roll = euler_degrees(R)
+    yaw, pitch, roll = head_euler_degrees(R)
     assert abs(yaw) < 15 and abs(roll) < 10 and t[2] > 0
     reprojected = _project(canonical, R, t, K)
     iod = np.linalg.norm(face.landmarks[263, :2] - face.landmarks[33, :2])
@@ -79,4 +80,4 @@ def test_astronaut_pose_is_plausible(landmarker, astronaut, canonical):
 
 def test_degenerate_input_is_refused(canonical):
     with pytest.raises(InputError):
-        head_pose(np.full((468, 3), np.nan), canonical, default_camera_matrix(10, 10))
+        head_pose(np.full((468, 3), np.nan), canonical, default_camera(10, 10))

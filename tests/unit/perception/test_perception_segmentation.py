@@ -7,6 +7,7 @@ import pytest
 from skimage import data
 
 from magicmirror.errors import InputError, ModelFilesMissing
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
@@ -14,7 +15,7 @@ def segmenter():
     from magicmirror.perception import create_segmenter
 
     try:
-        return create_segmenter(threads=1)
+        return create_segmenter(get_settings().model_dir, threads=1)
     except ModelFilesMissing as exc:
         pytest.skip(str(exc))
 

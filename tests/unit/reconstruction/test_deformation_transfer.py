@@ -4,6 +4,7 @@ from magicmirror.reconstruction.deformation_transfer import (
     deformation_gradients,
     transfer_expressions,
 )
+from magicmirror.settings import get_settings
 
 
 def _gradient_error(neutral_s, deformed_s, neutral_t, deformed_t, triangles):
@@ -63,7 +64,7 @@ def test_ict_template_onto_itself(tmp_path_factory):
     from magicmirror.facemodel.library import load_face_model
 
     try:
-        ict = load_face_model("ict")
+        ict = load_face_model("ict", get_settings().ict_files())
     except InputError as exc:
         pytest.skip(f"ICT-FaceKit not available: {exc}")
     neutral = ict.neutral.astype(np.float64)

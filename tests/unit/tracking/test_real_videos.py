@@ -4,7 +4,9 @@ landmark-distance signals."""
 import numpy as np
 import pytest
 
-from magicmirror.tracking import Tracker, default_camera
+from magicmirror.frames import default_camera
+from magicmirror.settings import get_settings
+from magicmirror.tracking import Tracker
 from magicmirror.tracking.calibration import (
     blendshapes_from_face_model,
     fit_identity,
@@ -21,7 +23,7 @@ def video_landmarks(path):
     from magicmirror.media.video import iter_frames
     from magicmirror.perception import VideoFaceTracker, create_landmarker
 
-    follower = VideoFaceTracker(create_landmarker(threads=1))
+    follower = VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1))
     marks = []
     for _, _, rgb in iter_frames(path):
         faces = follower.process(rgb)

@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from magicmirror.settings import get_settings
 from magicmirror.translation import landmarks as lm
 
 
@@ -28,7 +29,7 @@ def test_rings_follow_mediapipe_contours():
     from magicmirror.errors import ModelFilesMissing
     try:
         from magicmirror.assets import model_path
-        ns = runpy.run_path(str(model_path("face_mesh_connections.py")))
+        ns = runpy.run_path(str(model_path("face_mesh_connections.py", get_settings().model_dir)))
     except ModelFilesMissing:
         pytest.skip("face_mesh_connections.py not cached (make models)")
     for ring, name in ((lm.LEFT_EYE, "FACEMESH_LEFT_EYE"), (lm.RIGHT_EYE, "FACEMESH_RIGHT_EYE")):
