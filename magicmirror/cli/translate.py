@@ -1,5 +1,6 @@
-"""`magicmirror translate --avatar DIR --weights weights.json --out OUT [--strength S] [--shape-style NAME]`: per-frame
-caricature vertices (OUT/caricature_frames.npz) and an animated GLB (OUT/caricature.glb)."""
+"""`magicmirror translate --avatar DIR --weights weights.json --out OUT [--strength S] [--shape-style NAME]`: the
+take on the avatar's caricature rig (OUT/caricature.glb: Apple's 52 ARKit-named morph targets, the take's weights
+and head pose as one animation, offline.take_rig) and the network's per-frame vertices (OUT/caricature_frames.npz)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from magicmirror.settings import get_settings
 
 def run(args: argparse.Namespace) -> int:
     from magicmirror.facemodel.blendshapes import load_blendshapes
-    from magicmirror.translation.avatar import translate_avatar_sequence
+    from magicmirror.offline.take_rig import translate_take
     from magicmirror.translation.serving import weights_dir_for
     from magicmirror.translation.styles import get_style
 
@@ -27,16 +28,15 @@ def run(args: argparse.Namespace) -> int:
     rig = load_blendshapes(avatar / "blendshapes.npz")
     weights_dir = Path(args.model_weights) if args.model_weights else weights_dir_for(
         rig.face_model, get_settings().cache_dir)
-    summary = translate_avatar_sequence(avatar, Path(args.weights), Path(args.out), args.strength, weights_dir,
-                                        args.shape_style)
+    summary = translate_take(avatar, Path(args.weights), Path(args.out), args.strength, weights_dir, args.shape_style)
     print(json.dumps(summary))
     return 0
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("translate", help="translate a tracked weight sequence to an animated caricature")
+    p = subparsers.add_parser("translate", help="play a take on the avatar's caricature rig (animated GLB)")
     p.add_argument("--avatar", required=True, help="avatar folder (blendshapes.npz)")
-    p.add_argument("--weights", required=True, help="tracking's weights.json")
+    p.add_argument("--weights", required=True, help="a take: tracking's weights.json or .csv")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--strength", type=float, default=1.0, help="exaggeration in [0, 2]; 1 = trained mapping")
     p.add_argument("--shape-style", help="caricature shape style (`magicmirror styles`; default classic)")

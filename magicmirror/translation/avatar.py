@@ -15,7 +15,7 @@ from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
 from magicmirror.translation.serving import Translator
 
-CARICATURE_GLB, CARICATURE_FRAMES, CARICATURE_ANIMATED_GLB = "caricature.glb", "caricature_frames.npz", "caricature.glb"
+CARICATURE_GLB = "caricature.glb"
 CARICATURE_RENDER = "render_caricature.png"
 
 
@@ -139,26 +139,3 @@ def _write_caricature_render(folder: Path, b0: np.ndarray, triangles: np.ndarray
     if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
         raise OSError(f"could not write {tmp}")
     tmp.replace(folder / CARICATURE_RENDER)
-
-
-def translate_avatar_sequence(avatar_dir: Path, weights_json: Path, out_dir: Path, strength: float = 1.0,
-                              weights_dir: Path | None = None, shape_style: str | None = None) -> dict:
-    """`magicmirror translate`: OUT/caricature_frames.npz (vertices (F, n, 3) cm) and an animated,
-    textured (when the avatar is) OUT/caricature.glb. Returns a summary."""
-    from magicmirror.formats.glb_animation import write_animated_glb
-
-    avatar_dir, out_dir = Path(avatar_dir), Path(out_dir)
-    rig = load_blendshapes(avatar_dir / "blendshapes.npz")
-    weights, fps = read_weights_json(weights_json, rig.names)
-    translator = Translator.create(rig.face_model, weights_dir, strength=strength, shape_style=shape_style)
-    frames = translate_weights(translator, rig, weights, strength)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = out_dir / (CARICATURE_FRAMES + ".part.npz")
-    np.savez_compressed(tmp, vertices=frames.astype(np.float32), fps=np.float32(fps))
-    tmp.replace(out_dir / CARICATURE_FRAMES)
-    tex = _texture_from_folder(avatar_dir)
-    extra = {} if tex is None else {"texture": tex[0], "uv": tex[1], "triangle_uv": tex[2]}
-    write_animated_glb(out_dir / CARICATURE_ANIMATED_GLB, frames, rig.triangles, fps, **extra)
-    return {"frames": int(len(frames)), "fps": fps, "n_vertices": int(frames.shape[1]),
-            "shape_style": translator.shape_style,
-            "textured": tex is not None, "out": str(out_dir)}
