@@ -12,6 +12,10 @@ as expressions (the issue's permanent scowl). Per video and avatar:
 - on the expressive clips (d3, d18), the correlations of jawOpen, mouthSmile and eyeBlink with
   their landmark signals (tracking.signals; target ≥ 0.8, as bench.tracking measures them).
 Avatars: builtin-pack builds (no texture) of the fixture photo sets.
+
+Where a weight is at >= 0.95 on more than 5 % of a video's frames, the JSON lists those frames
+(saturated_frames), and LOOKED_AT says what the video shows there (the frames were cut out and
+looked at): a real full expression, which the 5 % line cannot tell from an over-fit, or an over-fit.
 """
 
 from __future__ import annotations
@@ -42,6 +46,25 @@ AVATAR_SETS = ("facegeo_S1_lab", "facegeo_S3_man_phone", "hrn_armie_hammer", "ph
 SKIP = ("short_hamilton_clip.mp4",)  # an audience of small faces: no one face on every frame
 EXPRESSIVE = ("liveportrait/d3.mp4", "liveportrait/d18.mp4")
 NEUTRAL_MAX, SATURATED, SATURATED_MAX, CORRELATION_MIN = 0.15, 0.95, 0.05, 0.8
+# what the saturated frames show (frames cut from the video and looked at, with the tracked weights
+# written on them); "real": a full expression held that long, "over-fit": the weight is not what the face does
+LOOKED_AT = {
+    "liveportrait/d0.mp4": ("real", "a broad grin, teeth shown, held from frame 24 to 65 of 78 (mouthSmile "
+                                    "0.9-1.0; unbounded, the fit asks 1.05 of the pack's smile)"),
+    "liveportrait/d14.mp4": ("real", "both eyes closed for long stretches (frames 16-20, 109-112, 133-134, "
+                                     "169-188, 285, 347, 371, 457); the right eye reads only 0.2-0.6 on most of them"),
+    "liveportrait/d13.mp4": ("over-fit", "a toothy smile: mouthSmile at 1.0 is fair, but mouthShrugUpper and "
+                                         "mouthRollLower at 1.0 beside it (on 10 % and 8 % of the frames) are not "
+                                         "what the lips do"),
+    "liveportrait/d9.mp4": ("over-fit", "a closed, pressed-lip smile read as mouthShrugUpper 1.0 (the pack's "
+                                        "shrug moves the lip 3.6 mm at most)"),
+    "mead_spectre/M030_level_3_angry_016.mp4": ("over-fit", "talking with the mouth open and rounded: "
+                                                            "mouthFunnel 1.0 opens it, jawOpen stays at 0.1"),
+    "lrs3_spectre_lowres/0Fi83BHQsMA_00002.mp4": ("over-fit", "a profile (about 75° of yaw, 41 frames): the "
+                                                              "far side's landmarks are guesses (mouthLeft, mouthStretchLeft)"),
+    "metrical_tracker/wojtek.mp4": ("over-fit", "a head turned about 45°: mouthStretchLeft on the far side, "
+                                                "7.8 % of the frames until the tracker faded the edge-on landmarks"),
+}
 
 
 def build_avatars(folder: Path) -> dict[str, object]:
@@ -64,10 +87,20 @@ def figures(weights: np.ndarray, lost: np.ndarray, times: np.ndarray) -> dict:
     first = ok & (times - times[0] < 1.0)
     medians = np.median(weights[first], axis=0) if first.any() else np.zeros(52)
     saturated = (weights[ok] >= SATURATED).mean(axis=0)
-    return {"neutral_median_max": round(float(medians.max()), 4),
-            "neutral_worst": APPLE_NAMES[int(np.argmax(medians))],
-            "saturated_fraction_max": round(float(saturated.max()), 4),
-            "saturated_worst": APPLE_NAMES[int(np.argmax(saturated))]}
+    worst = int(np.argmax(saturated))
+    out = {"neutral_median_max": round(float(medians.max()), 4),
+           "neutral_worst": APPLE_NAMES[int(np.argmax(medians))],
+           "saturated_fraction_max": round(float(saturated.max()), 4),
+           "saturated_worst": APPLE_NAMES[worst]}
+    if saturated[worst] > SATURATED_MAX:
+        out["saturated_frames"] = frame_ranges(np.flatnonzero(ok & (weights[:, worst] >= SATURATED)))
+    return out
+
+
+def frame_ranges(frames: np.ndarray) -> str:
+    """Sorted frame indices -> "3-7, 12, 20-24"."""
+    runs = np.split(frames, np.flatnonzero(np.diff(frames) > 1) + 1) if len(frames) else []
+    return ", ".join(f"{r[0]}-{r[-1]}" if len(r) > 1 else f"{r[0]}" for r in runs)
 
 
 def correlations(weights: np.ndarray, lost: np.ndarray, marks: list) -> dict:
@@ -106,6 +139,8 @@ def run_video(path: Path, avatars: dict, max_frames: int) -> dict:
     rel = str(path.relative_to(VIDEOS))
     if rel in EXPRESSIVE:
         out["correlation_now"] = correlations(take.weights, take.lost, video.marks)
+    if rel in LOOKED_AT:
+        out["looked_at"] = dict(zip(("verdict", "seen"), LOOKED_AT[rel], strict=True))
     return out
 
 
@@ -115,13 +150,17 @@ def summarize(per_video: dict) -> dict:
     now_saturated = max(v["now"]["saturated_fraction_max"] for v in done.values())
     before = [b for v in done.values() for b in v["before"].values()]
     corr = [c for v in done.values() for c in v.get("correlation_now", {}).values() if c is not None]
+    over = {k: v.get("looked_at", {}).get("verdict", "not looked at") for k, v in done.items()
+            if v["now"]["saturated_fraction_max"] > SATURATED_MAX}
     return {
         "videos": len(done), "avatars": len(AVATAR_SETS), "pairs": len(done) * len(AVATAR_SETS),
         "now": {"neutral_median_max": now_neutral, "saturated_fraction_max": now_saturated,
                 "pairs_meeting_both": sum(v["now"]["neutral_median_max"] <= NEUTRAL_MAX and
                                           v["now"]["saturated_fraction_max"] <= SATURATED_MAX
                                           for v in done.values()) * len(AVATAR_SETS),
-                "correlation_min": min(corr) if corr else None},
+                "correlation_min": min(corr) if corr else None,
+                "saturated_over_max": {"videos": len(over), "real": sorted(k for k, v in over.items() if v == "real"),
+                                       "not_real": sorted(k for k, v in over.items() if v != "real")}},
         "before": {"neutral_median_max": max(b["neutral_median_max"] for b in before),
                    "saturated_fraction_max": max(b["saturated_fraction_max"] for b in before),
                    "pairs_meeting_both": sum(b["neutral_median_max"] <= NEUTRAL_MAX and

@@ -21,7 +21,8 @@ a still face's (1 px at an IOD of 78 px) reads as motion, and smoothing then doe
 E_spa: λ_j = ½·μ_spa·spa_scale_j; the default scales (EYE_SPA_SCALE) favour eyeBlink for the lids.
 E_fea weights: the lid margins, which perception.eyes re-draws with the iris model, weigh
 eyelid_weight = 3 and the two rings around them (whose points the pack's eyeBlink drags along
-more than the skin moves in a real blink) eye_halo_weight = 0.1.
+more than the skin moves in a real blink) eye_halo_weight = 0.1; on a turned head each weight
+fades out where its surface turns edge-on to the camera (pose_weights).
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
 lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
@@ -119,6 +120,7 @@ class TrackerSettings:
     eye_halo_weight: float = 0.1
     poor_error_iod: float = 0.05
     reject_error_iod: float = 0.25
+    edge_on_cos: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -166,8 +168,7 @@ class Tracker:
         c = reliability_weights(len(self.base), self.settings.oval_weight, self.settings.eyelid_weight,
                                 self.settings.eye_halo_weight)
         self.c = c * (FEA_WEIGHT_SUM / c.sum())
-        self.c2 = np.tile(self.c, 2)
-        self.c2_32 = self.c2.astype(np.float32)
+        self.normals = landmark_normals(model)
         self.basis32 = self.basis.astype(np.float32)
         self.basis_flat = self.basis32.reshape(-1, self.k)                               # (3L, k)
         # (k, L): where each shape moves the landmarks (image-plane size of its delta), rows sum to 1
@@ -211,18 +212,19 @@ class Tracker:
             if state.w2 is not None:
                 prior = state.w1 + (1.0 - s.sm_damping) * (state.w1 - state.w2)
         scale = 100.0 / iod
+        c = self.pose_weights(R, t)
         R0, t0 = R, t
-        R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.pose_iterations)
+        R, t = refine_pose(self.landmark_points(w), u, c, K, R, t, s.pose_iterations)
         mu = None
         if prior is not None and s.mu_sm > 0:
             mu = np.full(self.k, s.mu_sm)
             if s.sm_motion_iod > 0 and state.u1 is not None:
                 mu = mu / (1.0 + (self._shape_motion(w, R0, t0, R, t, u, state.u1, K, scale)
                                   / s.sm_motion_iod) ** 2)
-        system = self._frame_system(w, R, t, K, scale, mu)
+        system = self._frame_system(w, R, t, K, scale, mu, c)
         for i in range(s.alternations):
             if i and s.later_pose_iterations:
-                R, t = refine_pose(self.landmark_points(w), u, self.c, K, R, t, s.later_pose_iterations)
+                R, t = refine_pose(self.landmark_points(w), u, c, K, R, t, s.later_pose_iterations)
             w, R, t = self._solve_weights(w, R, t, u, K, scale, prior, gray, system)
         fitted = project(self.landmark_points(w) @ R.T + t, K)
         err = float(np.linalg.norm(fitted - u, axis=1).mean() / iod)
@@ -241,7 +243,20 @@ class Tracker:
         rigid = project(X @ R.T + t, K) - project(X @ R0.T + t0, K)
         return self.footprint @ (np.linalg.norm(u - u1 - rigid, axis=1) * scale)
 
-    def _frame_system(self, w, R, t, K, scale, mu) -> _FrameSystem:
+    def pose_weights(self, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """(L,) E_fea weights at pose R (3, 3), t (3,) cm: c, fading linearly to 0 where the neutral
+        surface at a landmark turns from facing the camera at a cosine of edge_on_cos (78°) to
+        edge-on and beyond (the cosine between its normal and the line of sight). On a turned head
+        that is the far side, which the detector can only guess: at full weight it pulled that
+        side's shapes to their limit (wojtek at ~45° of yaw: mouthStretchLeft at ≥ 0.95 on 7.8 % of
+        the frames, 5.0 % faded). A frontal face fades ~40 of the 468, most at the oval. 0 turns it off."""
+        if self.settings.edge_on_cos <= 0:
+            return self.c
+        cam = self.base @ R.T + t
+        facing = -np.einsum("ld,ld->l", self.normals @ R.T, cam) / np.linalg.norm(cam, axis=1)
+        return self.c * np.clip(facing / self.settings.edge_on_cos, 0.0, 1.0)
+
+    def _frame_system(self, w, R, t, K, scale, mu, c) -> _FrameSystem:
         """Jacobians and Gram blocks at (w, R, t), built once per frame: later alternations move
         the pose and weights little, so they only refresh the residual."""
         L = len(self.base)
@@ -259,8 +274,9 @@ class Tracker:
         Aw[L:] -= py * rb[2]
         Aw *= np.tile(iz, (2, 1))
         Ap = pose_jacobian(q, cam, K) * scale                                             # (2L, 6)
-        Awc = Aw * self.c2_32[:, None]
-        Apc = Ap * self.c2[:, None]
+        c2 = np.tile(c, 2)
+        Awc = Aw * c2.astype(np.float32)[:, None]
+        Apc = Ap * c2[:, None]
         G = (Awc.T @ Aw).astype(np.float64)
         S = None
         if mu is not None:
@@ -301,6 +317,15 @@ class Tracker:
     def _lost(self, state: TrackerState) -> tuple[FrameResult, TrackerState]:
         return FrameResult(True, "lost"), replace(TrackerState(), lost_frames=state.lost_frames + 1,
                                                   frames=state.frames + 1)
+
+
+def landmark_normals(model: BlendshapeModel) -> np.ndarray:
+    """(L, 3) float64 unit outward normals of the neutral surface b0 at the model's landmarks, model frame."""
+    from magicmirror.reconstruction.mesh_ops import vertex_normals
+
+    corners = vertex_normals(model.b0.astype(np.float64), model.triangles)[model.triangles[model.landmark_triangles]]
+    n = np.einsum("lcd,lc->ld", corners, model.landmark_barycentric)
+    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
 
 
 def default_camera(width: int, height: int, focal: float | None = None) -> np.ndarray:

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -125,3 +127,38 @@ def test_motion_adaptive_smoothing_does_not_hold_a_blink_back(model):
     free = _half_crossing(model, TrackerSettings(mu_sm=0.0))
     assert _half_crossing(model, TrackerSettings()) - free <= 1.0
     assert _half_crossing(model, TrackerSettings(sm_motion_iod=0.0)) - free > 1.0
+
+
+def test_pose_weights_fade_the_far_side_of_a_turned_head(model):
+    """Frontal: every landmark whose surface faces the camera keeps its E_fea weight. Turned 60°
+    about the vertical: the near side keeps most of its weights, the far side loses most of them."""
+    import cv2
+
+    tracker = Tracker(model)
+    frontal, far = np.diag([1.0, -1.0, -1.0]), np.array([0.0, 0.0, 1e6])  # far: the view is orthographic
+    facing = tracker.normals[:, 2] >= tracker.settings.edge_on_cos
+    np.testing.assert_allclose(tracker.pose_weights(frontal, far)[facing], tracker.c[facing], rtol=1e-9)
+    turned = tracker.pose_weights(frontal @ cv2.Rodrigues(np.array([0.0, np.radians(60), 0.0]))[0], far)
+    x = tracker.base[:, 0]
+    sides = [turned[x > 1.0].sum() / tracker.c[x > 1.0].sum(), turned[x < -1.0].sum() / tracker.c[x < -1.0].sum()]
+    assert min(sides) < 0.5 and max(sides) > 0.9
+    assert np.all(turned <= tracker.c) and np.all(turned >= 0)
+
+
+def test_far_side_guesses_do_not_pull_the_weights(model):
+    """A head turning to ±50° whose far-side landmarks are guessed (pulled 4 % IOD towards the
+    face's centre, as a detector places what it cannot see): weighting by how the surface faces the
+    camera keeps the weights closer to the truth than uniform weights do."""
+    seq = make_sequence(model, frames=90, noise_px=0.5, max_yaw_deg=50.0, seed=4)
+    marks = seq.landmarks.copy()
+    normals = Tracker(model).normals
+    for f in range(len(marks)):
+        hidden = -(normals @ seq.R[f].T)[:, 2] < 0.3
+        centre = marks[f, :, :2].mean(axis=0)
+        iod = np.linalg.norm(marks[f, 263, :2] - marks[f, 33, :2])
+        pull = centre - marks[f, hidden, :2]
+        marks[f, hidden, :2] += 0.04 * iod * pull / np.linalg.norm(pull, axis=1, keepdims=True)
+    guessed = dataclasses.replace(seq, landmarks=marks)
+    mae = {floor: errors(run(Tracker(model, TrackerSettings(edge_on_cos=floor)), guessed), seq)[0]
+           for floor in (0.0, 0.2)}
+    assert mae[0.2] < 0.8 * mae[0.0]
