@@ -17,15 +17,16 @@ from dataclasses import dataclass, field
 # Own origin only. blob: is needed for images and the webcam recording the page makes itself
 # (three.js' GLTFLoader fetches a GLB's textures from object URLs: without blob: in connect-src
 # the live caricature showed untextured). The page's protobuf code is generated ahead of time
-# (@bufbuild/protoc-gen-es), so no script needs eval.
-CSP = ("default-src 'self'; script-src 'self'; img-src 'self' blob:; "
+# (@bufbuild/protoc-gen-es), so no script needs eval; 'wasm-unsafe-eval' lets it compile
+# WebAssembly only (meshoptimizer, which simplifies the live view's head: clients/web/src/livemesh.ts).
+SCRIPT_SRC = "script-src 'self' 'wasm-unsafe-eval'"
+CSP = (f"default-src 'self'; {SCRIPT_SRC}; img-src 'self' blob:; "
        "media-src 'self' blob:; connect-src 'self' blob:; "
        "worker-src 'self' blob:; object-src 'none'; base-uri 'none'; form-action 'self'; "
        "frame-ancestors 'none'")
 # FastAPI's /docs and /redoc pages bootstrap with an inline script and style: allowed there
 # (still nothing from another origin), nowhere else.
-DOCS_CSP = CSP.replace("script-src 'self'", "script-src 'self' 'unsafe-inline'; "
-                       "style-src 'self' 'unsafe-inline'")
+DOCS_CSP = CSP.replace(SCRIPT_SRC, "script-src 'self' 'unsafe-inline'; style-src 'self' 'unsafe-inline'")
 DOCS_PATHS = ("/docs", "/redoc")
 HEADERS = [(b"x-content-type-options", b"nosniff"), (b"x-frame-options", b"DENY"),
            (b"referrer-policy", b"no-referrer"), (b"cross-origin-opener-policy", b"same-origin")]

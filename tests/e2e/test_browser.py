@@ -14,7 +14,10 @@ import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
+import cv2
+import numpy as np
 import pytest
+from scipy import ndimage
 
 from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats.gltf_builder import parse_glb, read_accessor
@@ -262,6 +265,36 @@ def test_4_live_with_calibrate_strength_style_reconnect_and_record(session, stac
     assert m["results_per_s"] >= 5, f"only {m['results_per_s']:.1f} results per second (load {m['load']})"
 
 
+LIVE_BACKGROUND = (32, 36, 40)  # the 3D view's clear colour, 0x202428 (viewer.ts), as drawn
+
+
+def background_inside_outline(rgb: np.ndarray, background=LIVE_BACKGROUND, tolerance: int = 3) -> tuple[int, int]:
+    """(background-coloured pixels enclosed by what is drawn, pixels drawn) of an (h, w, 3) uint8
+    canvas: the drawn pixels' outline is filled (its holes closed), and the background-coloured
+    pixels inside it counted. The canvas is not antialiased, so the background is exact there."""
+    background_px = np.abs(rgb.astype(np.int16) - np.asarray(background, np.int16)).max(axis=2) <= tolerance
+    inside = ndimage.binary_fill_holes(~background_px)
+    return int((inside & background_px).sum()), int((~background_px).sum())
+
+
+def test_4b_the_live_head_shows_no_background_inside_its_outline(session):
+    page, _ = session
+    ring = np.zeros((40, 40, 3), np.uint8) + np.asarray(LIVE_BACKGROUND, np.uint8)
+    ring[5:35, 5:35], ring[15:25, 15:25] = 200, LIVE_BACKGROUND
+    assert background_inside_outline(ring) == (100, 900 - 100), "the check finds a hole"
+    enclosed = []
+    for _ in range(8):  # frames 0.3 s apart: the tracked face talks and turns meanwhile
+        time.sleep(0.3)
+        w, h, px = page.evaluate("(() => { const p = window.mm.viewer.canvasPixels();"
+                                 " return [p.width, p.height, Array.from(p.rgba)]; })()")
+        rgb = np.asarray(px, np.uint8).reshape(h, w, 4)[::-1, :, :3]
+        holes, drawn = background_inside_outline(rgb)
+        assert drawn > 0.05 * w * h, f"the head covers only {drawn} of {w * h} pixels"
+        enclosed.append(holes)
+    cv2.imwrite(str(SCREENSHOTS / "live-canvas.png"), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    assert enclosed == [0] * len(enclosed), f"background pixels inside the head's outline: {enclosed}"
+
+
 def test_5_stop_resets_then_start_again(session):
     page, _ = session
     page.click("#live-stop")
@@ -326,7 +359,7 @@ def test_8_no_request_leaves_the_machine(session, stack):
 
 def test_8b_the_page_runs_under_its_own_content_security_policy(browser, stack):
     """Signed in, the gallery's thumbnail and the chosen avatar's 3D preview load with the CSP
-    enforced: no script, image, texture or socket is refused."""
+    enforced: no script, image, texture or socket is refused, and WebAssembly compiles."""
     context = browser.new_context(viewport={"width": 1280, "height": 900})
     page = context.new_page()
     refused, errors = [], []
@@ -339,6 +372,8 @@ def test_8b_the_page_runs_under_its_own_content_security_policy(browser, stack):
         page.locator("#gallery .card .choose").first.click()
         time.sleep(5)  # the preview loads the GLB and its textures (blob: URLs)
         assert refused == [] and errors == [], (refused, errors)
+        # The live view simplifies the head with meshoptimizer's WebAssembly: the policy lets it compile.
+        assert page.evaluate("WebAssembly.compile(new Uint8Array([0, 97, 115, 109, 1, 0, 0, 0])).then(() => true)")
     finally:
         context.close()
 

@@ -41,13 +41,15 @@ export function restFace(positions: ArrayLike<number>, sourceVertex: ArrayLike<n
 }
 
 /** Writes the followed positions into out (n*3): rest + the weighted face displacements, with
- * face (nFace*3, centimetres, the live wire's unit) scaled by cmToUnit into rest's units. */
+ * face (nFace*3, centimetres, the live wire's unit) scaled by cmToUnit into rest's units. With
+ * `only` (vertex indices), just those vertices are written (the ones a live index draws). */
 export function applyFollow(out: Float32Array, rest: ArrayLike<number>, map: FollowMap, face: ArrayLike<number>,
-  faceRest: ArrayLike<number>, cmToUnit: number) {
-  const n = out.length / 3;
+  faceRest: ArrayLike<number>, cmToUnit: number, only: ArrayLike<number> | null = null) {
   const { k, index, weight } = map;
   if (face.length < map.nFace * 3) return;
-  for (let i = 0; i < n; i++) {
+  const n = only ? only.length : out.length / 3;
+  for (let m = 0; m < n; m++) {
+    const i = only ? only[m] : m;
     let dx = 0, dy = 0, dz = 0;
     for (let c = 0; c < k; c++) {
       const w = weight[i * k + c];

@@ -4,6 +4,7 @@ import { GLTFLoader } from "three/examples/jsm/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { PresentQueue, RateMeter } from "./metrics";
 import { applyFollow, followMap, gazeInfluences, restFace, type FollowExtras, type FollowMap } from "./follow";
+import { liveIndex, VertexNormals, vertexLight, type LiveIndex, type VertexLights } from "./livemesh";
 
 const CM_TO_M = 0.01;
 /** Where the browser rasterizes WebGL on the CPU (no GPU), the cost of a frame grows with its
@@ -11,6 +12,34 @@ const CM_TO_M = 0.01;
  * pixels (400 × 300) and scaled up. Measured in headless Chromium on 2 cores, browser CPU per
  * result: 33–36 ms at 596 × 447, 30 ms at 400 × 300, 23 ms at 298 × 224. */
 const SOFTWARE_MAX_PIXELS = 400 * 300;
+
+/** Where WebGL runs in software, the live head is lit per vertex (vertexLight: the same Lambert
+ * light as the GLB's metal-free, rough material gets from the scene, in the vertices' colours) and
+ * drawn unlit with its texture. bench.live_view, SwiftShader's CPU per frame at load 12–17, four
+ * alternating runs each: 13.2–16.6 ms (median 13.5) against 13.7–17.3 ms (15.4) for per-pixel
+ * Lambert; the PBR material: 17–21 ms. */
+function vertexLitOf(mesh: THREE.Mesh): THREE.Material {
+  const m = (Array.isArray(mesh.material) ? mesh.material[0] : mesh.material) as THREE.MeshStandardMaterial;
+  const n = mesh.geometry.getAttribute("position").count;
+  const colour = new THREE.BufferAttribute(new Float32Array(n * 3).fill(1), 3);
+  colour.setUsage(THREE.DynamicDrawUsage);
+  mesh.geometry.setAttribute("color", colour);
+  const basic = new THREE.MeshBasicMaterial({ map: m.map ?? null, color: m.color ?? 0xffffff, side: m.side,
+    vertexColors: true, transparent: m.transparent, opacity: m.opacity, alphaTest: m.alphaTest });
+  m.dispose();
+  return basic;
+}
+
+/** A face-only GLB's material in software WebGL: Lambert, per pixel (the face moves every vertex
+ * itself; three.js computes its normals). */
+function lambertOf(material: THREE.Material | THREE.Material[]): THREE.Material {
+  const m = (Array.isArray(material) ? material[0] : material) as THREE.MeshStandardMaterial;
+  if (!m.isMeshStandardMaterial) return m;
+  const lambert = new THREE.MeshLambertMaterial({ map: m.map, color: m.color, side: m.side,
+    transparent: m.transparent, opacity: m.opacity, alphaTest: m.alphaTest });
+  m.dispose();
+  return lambert;
+}
 
 export class Viewer {
   private renderer: THREE.WebGLRenderer;
@@ -21,8 +50,10 @@ export class Viewer {
   private mesh: THREE.Mesh | null = null;
   /** For each GLB vertex, the model vertex it copies (UV seams split vertices in the GLB). */
   private sourceVertex: Int32Array | null = null;
-  /** A whole-head avatar's parts (head, eyes, teeth, tongue): each follows the face's vertices. */
-  private parts: { mesh: THREE.Mesh; rest: Float32Array; map: FollowMap; targets: string[] }[] = [];
+  /** A whole-head avatar's parts (head, eyes, teeth, tongue): each follows the face's vertices,
+   * drawn through its simplified live index (livemesh.ts). */
+  private parts: { mesh: THREE.Mesh; rest: Float32Array; map: FollowMap; targets: string[]; live: LiveIndex;
+    normals: VertexNormals }[] = [];
   private faceRest: Float32Array | null = null;
   private names: string[] = [];
   renders = 0;
@@ -33,6 +64,12 @@ export class Viewer {
   private renderPending = false;
   private pending = new PresentQueue<{ vertices: Float32Array | null; rotation: number[] | null;
     weights: number[] | null }>(2);
+
+  /** Software WebGL and a whole head: its parts are lit per vertex (vertexLitOf). */
+  private vertexLit = false;
+  private lights: VertexLights;
+  private turn = new THREE.Matrix4();
+  private turn3 = new THREE.Matrix3();
 
   /** The WebGL renderer's name (e.g. "SwiftShader", "llvmpipe" when there is no GPU). */
   readonly glRenderer: string;
@@ -52,10 +89,15 @@ export class Viewer {
     this.controls = new OrbitControls(this.camera, canvas);
     this.controls.addEventListener("change", () => this.requestRender());
     this.scene.background = new THREE.Color(0x202428);
-    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x404040, 2.0));
+    const sky = new THREE.HemisphereLight(0xffffff, 0x404040, 2.0);
     const key = new THREE.DirectionalLight(0xffffff, 1.5);
     key.position.set(0.3, 0.4, 1);
-    this.scene.add(key, this.head);
+    this.scene.add(sky, key, this.head);
+    const rgb = (c: THREE.Color, k: number): [number, number, number] => [c.r * k, c.g * k, c.b * k];
+    const unit = (v: THREE.Vector3): [number, number, number] => v.clone().normalize().toArray();
+    this.lights = { sky: rgb(sky.color, sky.intensity), ground: rgb(sky.groundColor, sky.intensity),
+      up: unit(sky.position), direct: rgb(key.color, key.intensity),
+      direction: unit(key.position.clone().sub(key.target.position)) };
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.resize();
   }
@@ -110,7 +152,11 @@ export class Viewer {
     (mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
     const extras = (mesh.userData ?? {}) as FollowExtras;
     this.sourceVertex = extras.sourceVertex ? Int32Array.from(extras.sourceVertex) : null;
-    this.setupParts(meshes);
+    await this.setupParts(meshes);
+    this.vertexLit = this.software && this.parts.length > 0;
+    if (this.software) {
+      for (const m of meshes) m.material = this.vertexLit ? vertexLitOf(m) : lambertOf(m.material);
+    }
     const pos = mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
     pos.setUsage(THREE.DynamicDrawUsage);
     this.head.clear();
@@ -120,29 +166,54 @@ export class Viewer {
     this.camera.position.set(0, 0, r * 4.5);
     this.controls.target.set(0, 0, 0);
     this.controls.update();
+    if (this.vertexLit) this.lightParts();
     this.requestRender();
   }
 
-  /** Follow maps of a whole-head GLB's meshes; the eyes keep their gaze morph targets. */
-  private setupParts(meshes: THREE.Mesh[]) {
+  /** Follow maps and live indices of a whole-head GLB's meshes; the eyes keep only their gaze
+   * morph targets (the follow map moves every part with the face). */
+  private async setupParts(meshes: THREE.Mesh[]) {
     this.parts = [];
     this.faceRest = null;
     for (const m of meshes) {
       const extras = (m.userData ?? {}) as FollowExtras;
       const map = followMap(extras);
-      if (!map) continue;
-      const pos = m.geometry.getAttribute("position") as THREE.BufferAttribute;
+      const g = m.geometry;
+      if (!map || !extras.sourceVertex || !g.index) continue;
+      const pos = g.getAttribute("position") as THREE.BufferAttribute;
       pos.setUsage(THREE.DynamicDrawUsage);
+      (g.getAttribute("normal") as THREE.BufferAttribute | undefined)?.setUsage(THREE.DynamicDrawUsage);
       const rest = Float32Array.from(pos.array as Float32Array);
-      if (!this.faceRest && extras.sourceVertex) this.faceRest = restFace(rest, extras.sourceVertex, map.nFace);
-      const targets = extras.targetNames ?? [];
-      if (m !== meshes[0] && !targets.some((t) => t.startsWith("eyeLook"))) {
-        m.geometry.morphAttributes = {};
-        (m as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences = undefined;
+      const targets = this.keepGazeTargets(m, extras.targetNames ?? []);
+      const source = Int32Array.from(extras.sourceVertex);
+      let locked: Uint8Array | null = null;
+      if (!this.faceRest) {  // the head: its first nFace model vertices are the face's
+        this.faceRest = restFace(rest, source, map.nFace);
+        // The face's own vertices stay: their detail is the expression.
+        locked = Uint8Array.from(source, (s) => (s < map.nFace ? 1 : 0));
       }
-      this.parts.push({ mesh: m, rest, map, targets });
+      const live = await liveIndex(Uint32Array.from(g.index.array), rest, locked);
+      g.setIndex(Array.from(live.index));
+      this.parts.push({ mesh: m, rest, map, targets, live, normals: new VertexNormals(source) });
     }
     if (!this.faceRest) this.parts = [];
+  }
+
+  /** Drops a part's morph targets other than eyeLook* (the head's were dropped on load): the
+   * names of those kept. */
+  private keepGazeTargets(m: THREE.Mesh, names: string[]): string[] {
+    const morph = m.geometry.morphAttributes as Record<string, (THREE.BufferAttribute | THREE.InterleavedBufferAttribute)[]>;
+    const keep = Object.keys(morph).length ? names.flatMap((t, i) => (t.startsWith("eyeLook") ? [i] : [])) : [];
+    const mesh = m as unknown as { morphTargetInfluences?: number[]; morphTargetDictionary?: Record<string, number> };
+    mesh.morphTargetInfluences = undefined;
+    mesh.morphTargetDictionary = undefined;
+    if (keep.length) {
+      for (const key of Object.keys(morph)) morph[key] = keep.map((i) => morph[key][i]);
+      m.updateMorphTargets();
+    } else {
+      m.geometry.morphAttributes = {};
+    }
+    return keep.map((i) => names[i]);
   }
 
   /** The live session's blendshape names (the order of each result's weights). */
@@ -162,10 +233,13 @@ export class Viewer {
     if (!this.mesh) return;
     if (vertices && this.parts.length && this.faceRest) {
       for (const p of this.parts) {
-        const pos = p.mesh.geometry.getAttribute("position") as THREE.BufferAttribute;
-        applyFollow(pos.array as Float32Array, p.rest, p.map, vertices, this.faceRest, CM_TO_M);
+        const g = p.mesh.geometry;
+        const pos = g.getAttribute("position") as THREE.BufferAttribute;
+        const normal = g.getAttribute("normal") as THREE.BufferAttribute;
+        applyFollow(pos.array as Float32Array, p.rest, p.map, vertices, this.faceRest, CM_TO_M, p.live.used);
+        p.normals.compute(pos.array, p.live.index, p.live.used, normal.array as Float32Array);
         pos.needsUpdate = true;
-        p.mesh.geometry.computeVertexNormals();
+        normal.needsUpdate = true;
         const influences = (p.mesh as unknown as { morphTargetInfluences?: number[] }).morphTargetInfluences;
         if (influences && weights) gazeInfluences(p.targets, this.names, weights).forEach((w, i) => { influences[i] = w; });
       }
@@ -199,6 +273,28 @@ export class Viewer {
       }
       this.head.quaternion.setFromRotationMatrix(m);
     }
+    if (this.vertexLit) this.lightParts();
+  }
+
+  /** The parts' vertex colours from their normals as the head is turned now. */
+  private lightParts() {
+    this.head.updateMatrixWorld(true);
+    for (const p of this.parts) {
+      this.turn3.setFromMatrix4(this.turn.extractRotation(p.mesh.matrixWorld));
+      const colour = p.mesh.geometry.getAttribute("color") as THREE.BufferAttribute;
+      const normal = p.mesh.geometry.getAttribute("normal") as THREE.BufferAttribute;
+      vertexLight(normal.array, p.live.used, this.turn3.elements, this.lights, colour.array as Float32Array);
+      colour.needsUpdate = true;
+    }
+  }
+
+  /** The whole drawing buffer as last drawn: RGBA rows, bottom row first (WebGL's order). */
+  canvasPixels(): { width: number; height: number; rgba: Uint8Array } {
+    const gl = this.renderer.getContext();
+    const width = gl.drawingBufferWidth, height = gl.drawingBufferHeight;
+    const rgba = new Uint8Array(4 * width * height);
+    gl.readPixels(0, 0, width, height, gl.RGBA, gl.UNSIGNED_BYTE, rgba);
+    return { width, height, rgba };
   }
 
   snapshotPixels(): Uint8Array {

@@ -87,7 +87,10 @@ def test_every_answer_has_the_security_headers(client):
         csp = h["content-security-policy"]
         assert "frame-ancestors 'none'" in csp and "default-src 'self'" in csp and "http" not in csp
         assert "connect-src 'self' blob:" in csp  # GLTFLoader fetches GLB textures from blob: URLs
+        assert "'unsafe-eval'" not in csp
         assert "server" not in h
+    page_csp = client.get("/healthz").headers["content-security-policy"]
+    assert "script-src 'self' 'wasm-unsafe-eval';" in page_csp  # WebAssembly (meshoptimizer), not eval
 
 
 @pytest.mark.parametrize("suffix", [":jobs", ":events", "/x", "%00", "A" * 1000, ""])
