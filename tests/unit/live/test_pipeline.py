@@ -9,19 +9,20 @@ import numpy as np
 import pytest
 
 from magicmirror.facemodel.arkit import ArkitMap
-from magicmirror.infra.proto_gen import live_pb2 as pb
 from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
 from magicmirror.live.wire import decode_vertices
+from magicmirror.proto_gen import live_pb2 as pb
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
 def pipeline_parts():
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.tracker import Tracker
 
     try:
-        landmarker = create_landmarker(threads=1)
+        landmarker = create_landmarker(get_settings().model_dir, threads=1)
     except Exception as exc:  # model files not fetched
         pytest.skip(f"perception models unavailable: {exc}")
     model = builtin_blendshapes()
@@ -138,7 +139,7 @@ def test_shape_style_control_and_checkpoint():
 
 
 def test_the_live_translator_switches_shape_style_mid_session():
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
     from services.tracking.main import make_translator
     from services.tracking.settings import LiveServiceSettings
 
