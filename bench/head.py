@@ -199,9 +199,9 @@ def one_set(name: str, size: int) -> dict:
 
     photos = sorted(p for p in (MULTIVIEW / name).iterdir() if p.suffix.lower() in (".png", ".jpg"))[:5]
     with tempfile.TemporaryDirectory() as tmp:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         doc = build_avatar(photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model="builtin"))
-        build_s = time.perf_counter() - t0
+        build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         glbs = {f: (Path(tmp) / "avatar" / f) for f in ("regular.glb", "caricature.glb")}
         sizes = {f: round(p.stat().st_size / 1e6, 3) for f, p in glbs.items() if p.exists()}
         errors = ({f: validate_gltf(p)["issues"]["numErrors"] for f, p in glbs.items() if p.exists()}
@@ -220,6 +220,7 @@ def one_set(name: str, size: int) -> dict:
     values = [v["iou"] for v in ious if v["iou"] is not None]
     return {"photos": [p.name for p in photos], "image_size": list(images[0].shape[1::-1]),
             "build_total_s": round(build_s, 2), "build_timings_s": doc["timings_s"],
+            "build_total_cpu_s": round(build_cpu_s, 2), "build_timings_cpu_s": doc["timings_cpu_s"],
             "silhouette": {"per_view": ious, "median": round(float(np.median(values)), 4) if values else None,
                            "worst": round(float(np.min(values)), 4) if values else None,
                            "views_used": doc["head"]["silhouette_views"],

@@ -45,20 +45,23 @@ def run(pack: str, photos: list[Path], runs: int, work: Path) -> dict:
 
     load_face_model(pack, get_settings().ict_files())  # building the ICT cache is set-up, not part of a build
     landmarker = create_landmarker(get_settings().model_dir, threads=1)
-    stage_times, walls, cpus, docs = [], [], [], []
+    stage_times, stage_cpus, walls, cpus, docs = [], [], [], [], []
     for i in range(runs):
         t0, c0 = time.perf_counter(), time.process_time()
         doc = build_avatar(photos, work / f"{pack}{i}", get_settings().installation(), BuildOptions(face_model=pack), landmarker=landmarker)
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
         stage_times.append(doc["timings_s"])
+        stage_cpus.append(doc["timings_cpu_s"])
         docs.append(doc)
     stages = {k: float(np.median([t.get(k, 0.0) for t in stage_times])) for k in stage_times[0]}
+    stages_cpu = {k: float(np.median([t.get(k, 0.0) for t in stage_cpus])) for k in stage_cpus[0]}
     last = docs[-1]
     return {"pack": pack, "n_vertices": last["n_vertices"], "runs": runs,
             "wall_s_median": float(np.median(walls)), "wall_s_all": [round(w, 3) for w in walls],
             "cpu_s_median": float(np.median(cpus)),
             "stages_s_median": {k: round(v, 3) for k, v in stages.items()},
+            "stages_cpu_s_median": {k: round(v, 3) for k, v in stages_cpu.items()},
             "reprojection_error_iod_before": last["reprojection_error_iod_before"],
             "reprojection_error_iod_after": last["reprojection_error_iod_after"],
             "photo_consistency_before": last["photo_consistency_before"],
@@ -86,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"budget {BUDGET_S:.0f} s for builtin); error/IOD {r['reprojection_error_iod_before']:.4f} -> "
                   f"{r['reprojection_error_iod_after']:.4f}")
             for stage, s in r["stages_s_median"].items():
-                print(f"  {stage:>18s} {s:7.3f} s")
+                print(f"  {stage:>18s} {s:7.3f} s  (CPU {r['stages_cpu_s_median'].get(stage, float('nan')):.3f} s)")
     path = write_result("static_modeling", {
         "what": "magicmirror avatar build, 5 views of FaceGeo S1 lab resized to 1024x1024, style none",
         "budget_s": BUDGET_S, "threads": 1, "results": results,

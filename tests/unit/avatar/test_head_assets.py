@@ -76,3 +76,15 @@ def test_takes_animate_every_part_and_blending_covers_every_part(rig):
         base, far = read_accessor(*parse_glb(regular), index), read_accessor(*parse_glb(caricature), index)
         assert np.abs(far - base).max() > 1e-3
         np.testing.assert_allclose(pos, 0.5 * (base + far), atol=1e-6)
+
+
+def test_part_targets_are_each_face_delta_followed_plus_the_parts_own(rig):
+    from magicmirror.avatar.head_assets import _part_deltas
+
+    model, assets = rig
+    names, deltas = tuple(model.expression_names), model.expression_modes
+    for part in assets.head.parts:
+        got_names, got = _part_deltas(part, deltas, names, keep_all=True)
+        for i, name in enumerate(names):
+            want = part.follow(deltas[i]) + part.targets.get(name, 0.0)
+            np.testing.assert_array_equal(got[got_names.index(name)], want)  # bit-exact: the same sums
