@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from magicmirror.facemodel.arkit import ArkitMap
+from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap
 from magicmirror.live.pipeline import FailureCap, SessionFailed, TrackingPipeline
 from magicmirror.live.wire import decode_vertices
 from magicmirror.proto_gen import live_pb2 as pb
@@ -56,8 +56,16 @@ def test_newest_frame_is_tracked_and_older_ones_counted(pipeline_parts, astronau
     v = decode_vertices(result.vertices, result.vertex_encoding)
     model = pipeline_parts[0]
     assert len(result.weights) == 52  # Apple's, whatever the rig's names; the split pairs merged by mean
-    rig_weights = ArkitMap.of(model.names).weights_from_apple(np.array(result.weights)).astype(np.float32)
-    assert np.allclose(v, model.evaluate(rig_weights), atol=0.05)
+    apple = np.array(result.weights)
+    rig_weights = ArkitMap.of(model.names).weights_from_apple(apple).astype(np.float32)
+    # A rig pair Apple names once (cheekPuff_L/_R) comes back as its mean: each side can differ
+    # from it by at most min(mean, 1 - mean), moving vertices by at most that times its delta.
+    split = 0.0
+    for j, name in enumerate(APPLE_NAMES):
+        if name not in model.names and f"{name}_L" in model.names:
+            sides = [model.names.index(f"{name}_{s}") for s in "LR"]
+            split += min(apple[j], 1 - apple[j]) * sum(np.abs(model.deltas[i]).max() for i in sides)
+    assert np.abs(v - model.evaluate(rig_weights)).max() <= 0.01 + split
     assert p.checkpoint() == {"last_index": 3, "dropped": 1, "mode": pb.MODE_REGULAR, "strength": 0.5,
                               "shape_style": -1.0}
 
