@@ -201,12 +201,13 @@ class Translator:
         Without a style, the trained mapping's own policy (apply_strength)."""
         if self._offset is None:
             return apply_strength(x, y, strength, self._triangles, self._edges)
-        apply_strength(x[:1], x[:1], strength)  # validates the range
+        if not 0.0 <= strength <= 2.0:
+            apply_strength(x, y, strength)  # raises apply_strength's InputError
         if strength <= 0.0:
             return x.copy()
         y = y + self._offset
         full = (x + strength * (y - x)).astype(np.float32)
-        if self._guard.clean_strength(x, y, strength) >= strength:
+        if self._guard.is_clean(x, y, strength):
             return full
         base = x + strength * self._identity_change
         if self._guard.clean_strength(x, base, 1.0) < 1.0:

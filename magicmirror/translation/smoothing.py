@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 
@@ -124,9 +125,48 @@ def _fold_limit(e1: np.ndarray, e2: np.ndarray, f1: np.ndarray, f2: np.ndarray, 
     return float(limits.min()) if len(limits) else float("inf")
 
 
+@numba.njit(cache=True, nogil=True)
+def _path_is_clean(x, y, s, triangles, edges, max_ratio_sq):  # pragma: no cover - compiled
+    """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
+    length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
+    for k in range(edges.shape[0]):
+        i, j = edges[k, 0], edges[k, 1]
+        ee = 0.0
+        gg = 0.0
+        for a in range(3):
+            e = x[j, a] - x[i, a]
+            g = e + s * ((y[j, a] - y[i, a]) - e)
+            ee += e * e
+            gg += g * g
+        if gg > max_ratio_sq * ee:  # a squared length is convex in s': longest at an end
+            return False
+    for t in range(triangles.shape[0]):
+        p, q, r = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        e1x, e1y, e1z = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], x[q, 2] - x[p, 2]
+        e2x, e2y, e2z = x[r, 0] - x[p, 0], x[r, 1] - x[p, 1], x[r, 2] - x[p, 2]
+        f1x, f1y, f1z = y[q, 0] - y[p, 0] - e1x, y[q, 1] - y[p, 1] - e1y, y[q, 2] - y[p, 2] - e1z
+        f2x, f2y, f2z = y[r, 0] - y[p, 0] - e2x, y[r, 1] - y[p, 1] - e2y, y[r, 2] - y[p, 2] - e2z
+        nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+        a = nx * nx + ny * ny + nz * nz
+        if a <= 0.0:
+            continue  # a degenerate triangle of x has no orientation to lose (fold_limit's rule)
+        bx = e1y * f2z - e1z * f2y + f1y * e2z - f1z * e2y
+        by = e1z * f2x - e1x * f2z + f1z * e2x - f1x * e2z
+        bz = e1x * f2y - e1y * f2x + f1x * e2y - f1y * e2x
+        b = bx * nx + by * ny + bz * nz
+        c = (f1y * f2z - f1z * f2y) * nx + (f1z * f2x - f1x * f2z) * ny + (f1x * f2y - f1y * f2x) * nz
+        if a + s * (b + s * c) <= 0.0:
+            return False
+        if c > 0.0 and -b > 0.0 and -b < 2.0 * c * s and 4.0 * a * c - b * b <= 0.0:
+            return False  # the vertex of a convex q within (0, s) reaches zero
+    return True
+
+
 class MeshGuard:
-    """fold_limit and edge_limit for one mesh with its difference operators built once (sparse
-    (f, n) and (e, n) matrices: a frame's check is a few sparse products, not fancy indexing).
+    """Clean-path tests for one mesh: is_clean compiled (one pass over edges and triangles, no
+    temporaries: the per-frame test of a styled caricature), fold_limit and edge_limit through
+    difference operators built once (sparse (f, n) and (e, n) matrices; only frames that are not
+    clean solve for the limits).
 
     clean_strength(x, y, s): s when x + s'(y − x) neither folds a triangle of x nor grows an edge
     past MAX_EDGE_RATIO × its length for any s' ≤ s, else FOLD_MARGIN of the way to the first.
@@ -140,26 +180,16 @@ class MeshGuard:
             return sp.csr_matrix((np.r_[np.ones(len(a)), -np.ones(len(a))], (np.r_[rows, rows], np.r_[b, a])),
                                  shape=(len(a), n_vertices))
         t = np.asarray(triangles)
+        self._triangles = np.ascontiguousarray(t, np.int64)
+        self._edges = np.ascontiguousarray(edges, np.int64)
         self._e1, self._e2 = difference(t[:, 0], t[:, 1]), difference(t[:, 0], t[:, 2])
         self._edge = difference(edges[:, 0], edges[:, 1])
 
     def is_clean(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> bool:
         """Whether x + s'(y − x) is clean for every s' in [0, strength] (no root solving)."""
-        x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular
-        e, de = self._edge @ x, self._edge @ d
-        grown = e + strength * de
-        if np.any(np.einsum("ij,ij->i", grown, grown) > MAX_EDGE_RATIO**2 * np.einsum("ij,ij->i", e, e)):
-            return False
-        e1, e2, f1, f2 = self._e1 @ x, self._e2 @ x, self._e1 @ d, self._e2 @ d
-        n0 = _cross(e1, e2)
-        a = np.einsum("ij,ij->i", n0, n0)
-        b = np.einsum("ij,ij->i", _cross(e1, f2) + _cross(f1, e2), n0)
-        c = np.einsum("ij,ij->i", _cross(f1, f2), n0)
-        if np.any(a + strength * (b + strength * c) <= 0):
-            return False
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inside = (c > 0) & (-b > 0) & (-b < 2 * c * strength)  # the vertex of a convex q within (0, s)
-        return not np.any(inside & (4 * a * c - b * b <= 0))
+        return bool(_path_is_clean(np.ascontiguousarray(regular, np.float64),
+                                   np.ascontiguousarray(caricature, np.float64), float(strength),
+                                   self._triangles, self._edges, MAX_EDGE_RATIO**2))
 
     def fold_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
         x, d = np.asarray(regular, np.float64), np.asarray(caricature, np.float64) - regular

@@ -100,6 +100,29 @@ def test_mesh_guard_matches_the_reference_limits(builtin, people):
     assert guard.clean_strength(x, y, 0.5 * limit) == 0.5 * limit
 
 
+def test_compiled_clean_test_agrees_with_the_limits_on_expressive_frames(builtin, people):
+    """is_clean (compiled, the per-frame test) says clean exactly where the solved limits
+    (fold_limit, edge_limit: numpy, per triangle and edge) lie beyond the strength, on frames with
+    expressions pushed through a doubled deviation (some fold, some overstretch, some stay clean)."""
+    edges = edges_from_triangles(builtin.triangles)
+    guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
+    rng = np.random.default_rng(3)
+    verdicts = []
+    for b in people:
+        x = b + np.tensordot(rng.uniform(0.0, 1.0, len(builtin.expression_modes)) * (rng.random(
+            len(builtin.expression_modes)) < 0.1), builtin.expression_modes, 1).astype(np.float32)
+        y = x + 2.0 * (b - builtin.neutral) + rng.normal(0.0, 0.05, x.shape).astype(np.float32)
+        limit = min(fold_limit(x, y, builtin.triangles), edge_limit(x, y, edges, 3.0))
+        for s in (0.25, 0.5, 1.0, 1.5, 2.0):
+            if abs(limit - s) > 1e-6:
+                assert guard.is_clean(x, y, s) == (limit > s), (limit, s)
+                verdicts.append(limit > s)
+    assert 0 < sum(verdicts) < len(verdicts)  # both verdicts were exercised
+    degenerate = builtin.triangles.copy()
+    degenerate[0, 2] = degenerate[0, 1]  # a triangle with no orientation on x cannot fold
+    assert MeshGuard(degenerate, edges, builtin.n_vertices).is_clean(builtin.neutral, builtin.neutral, 1.0)
+
+
 def test_translator_serves_every_style_clean_up_to_strength_two(builtin):
     test = regular_test_set(builtin, DataConfig(test_identities=3, test_expressions=6))
     edges = edges_from_triangles(builtin.triangles)
