@@ -47,8 +47,8 @@ def step_timings(frames) -> dict:
     from magicmirror.live.pipeline import TrackingPipeline
     from magicmirror.perception import VideoFaceTracker, create_landmarker
     from magicmirror.tracking.tracker import Tracker
+    from services.common.settings import LiveServiceSettings
     from services.tracking.main import make_translator, warm_up
-    from services.tracking.settings import LiveServiceSettings
 
     model = builtin_blendshapes()
     translate = make_translator(model, LiveServiceSettings(threads=1))

@@ -1,4 +1,12 @@
-"""One settings object for the library's command-line and the services (environment prefix MM_)."""
+"""The library side of the settings tree (pydantic-settings, environment prefix MM_): what the
+command line, and through the services every build, reads from the environment.
+
+Nothing is read at import time: the CLI calls `get_settings()` when a command runs; the services
+build their own settings (services/common/settings.py, subclasses of this one) at start-up and
+pass what the library needs (model_dir, IctFiles, an Installation) explicitly.
+Every variable is in docs/settings.md; tests/unit/test_settings.py keeps that table and these
+fields the same.
+"""
 
 from __future__ import annotations
 
@@ -14,39 +22,41 @@ from magicmirror.facemodel.library import IctFiles
 if TYPE_CHECKING:
     from magicmirror.avatar.build import Installation
 
+REPO = Path(__file__).resolve().parents[1]
+
 
 def _default_cache() -> Path:
     return Path.home() / ".cache" / "magicmirror"
 
 
 class Settings(BaseSettings):
-    model_config = SettingsConfigDict(env_prefix="MM_", extra="ignore")
+    """Where the installation's files are, a photo's pixel limit, static modeling's λ_reg."""
 
-    env: str = Field("development", description="development | production")
-    cache_dir: Path = Field(default_factory=_default_cache, description="model files, built packs")
-    data_dir: Path = Field(Path("var/data"), description="avatars, jobs, embedded Redis files")
-    port: int = 8000
-    host: str = "127.0.0.1"
-    redis_url: str | None = Field(None, validation_alias="REDIS_URL")
-    ict_path: Path = Path(__file__).resolve().parents[1].parent / "shared/models/ict-facekit-light/ict_facekit_light.npz"
-    max_image_pixels: int = 40_000_000
-    max_upload_bytes: int = 25_000_000
+    model_config = SettingsConfigDict(env_prefix="MM_", extra="ignore", populate_by_name=True)
+
+    cache_dir: Path = Field(default_factory=_default_cache,
+                            description="model files, built face-model packs, trained translator weights")
+    ict_path: Path = Field(REPO.parent / "shared/models/ict-facekit-light/ict_facekit_light.npz",
+                           description="the ICT-FaceKit Light .npz (face model 'ict'); absent: builtin only")
+    max_photo_pixels: int = Field(40_000_000, validation_alias="MM_LIMIT_MAX_PHOTO_PIXELS",
+                                  description="pixels per photo, from its header before any pixel is "
+                                              "decoded (decompression bombs): uploads, builds, the CLI")
     reconstruction_lambda_reg: float = Field(0.02, description="static modeling Eq. 2 λ_reg (per working px²)")
 
     @property
     def model_dir(self) -> Path:
         return self.cache_dir / "models"
 
+    def ict_files(self) -> IctFiles:
+        """The ICT-FaceKit source (MM_ICT_PATH) and its built pack (MM_CACHE_DIR/packs/ict.npz)."""
+        return IctFiles(source=Path(self.ict_path), pack=Path(self.cache_dir) / "packs" / "ict.npz")
+
     def installation(self) -> Installation:
         """What an avatar build reads from this installation (magicmirror.avatar.build)."""
         from magicmirror.avatar.build import Installation
 
         return Installation(model_dir=self.model_dir, cache_dir=Path(self.cache_dir), ict=self.ict_files(),
-                            max_image_pixels=self.max_image_pixels, lambda_reg=self.reconstruction_lambda_reg)
-
-    def ict_files(self) -> IctFiles:
-        """The ICT-FaceKit source (MM_ICT_PATH) and its built pack (MM_CACHE_DIR/packs/ict.npz)."""
-        return IctFiles(source=Path(self.ict_path), pack=Path(self.cache_dir) / "packs" / "ict.npz")
+                            max_photo_pixels=self.max_photo_pixels, lambda_reg=self.reconstruction_lambda_reg)
 
 
 @lru_cache

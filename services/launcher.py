@@ -22,7 +22,7 @@ from pathlib import Path
 import httpx
 
 from services.common.logging import configure_logging
-from services.common.settings import GatewaySettings
+from services.common.settings import GatewaySettings, LauncherSettings
 from services.platform.connection import Backoff
 from services.platform.redis_server import EmbeddedRedis
 
@@ -124,31 +124,29 @@ def startup_banner(url: str, dev_key: str | None, services: list[str], key_path:
 
 def main() -> int:
     try:
-        settings = GatewaySettings()  # validates keys: refuses the development default in production
+        settings = LauncherSettings()  # validates keys: refuses the development default in production
     except ValueError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     os.umask(0o077)  # every file this system writes (and its children's: Redis, services) is private
     keys = settings.key_map()  # makes the data folder's development key on the first run
     configure_logging("launcher", settings.log_level, secrets=tuple(keys))
-    workers = int(os.environ.get("MM_WORKERS", "1"))
     settings.data_dir.mkdir(parents=True, exist_ok=True, mode=0o700)
     os.chmod(settings.data_dir, 0o700)
     servers: list[EmbeddedRedis] = []
     env = dict(os.environ)
     if not settings.redis_url:
-        port = int(os.environ.get("MM_REDIS_PORT", "0"))
-        servers.append(EmbeddedRedis(settings.redis_dir, port=port).start())
+        servers.append(EmbeddedRedis(settings.redis_dir, port=settings.redis_port, binary=settings.redis_server).start())
         env["REDIS_URL"] = servers[0].url
         log.info("embedded Redis on port %d, persistence in %s", servers[0].port, settings.redis_dir)
         if not settings.live_redis_url:
-            servers.append(EmbeddedRedis(settings.live_redis_dir, persistent=False).start())
+            servers.append(EmbeddedRedis(settings.live_redis_dir, persistent=False, binary=settings.redis_server).start())
             env["LIVE_REDIS_URL"] = servers[-1].url
             log.info("embedded live-bus Redis on port %d (memory only)", servers[-1].port)
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    children = plan_children(settings, env, workers)
+    children = plan_children(settings, env, settings.workers)
     try:
         for child in children:
             child.start()

@@ -58,13 +58,13 @@ class Installation:
     """What the installation gives a build (the caller reads it from settings:
     magicmirror.settings.Settings.installation()): model_dir, the perception model files;
     cache_dir, built packs and trained translator weights; ict, the ICT-FaceKit files (None:
-    builtin only); max_image_pixels, a photo's decode limit; lambda_reg, static modeling's Eq. 2
+    builtin only); max_photo_pixels, a photo's decode limit; lambda_reg, static modeling's Eq. 2
     λ_reg (per working px²)."""
 
     model_dir: Path
     cache_dir: Path
     ict: IctFiles | None
-    max_image_pixels: int
+    max_photo_pixels: int
     lambda_reg: float
 
 
@@ -250,7 +250,7 @@ def build_avatar(photos: list[Path], out_dir: Path, installation: Installation, 
     photos = [Path(p) for p in photos]
     names = [_photo_name(p) for p in photos]
     check_photo_count(names)
-    images = [read_image(p, installation.max_image_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
+    images = [read_image(p, installation.max_photo_pixels, max_side=MAX_PHOTO_SIDE) for p in photos]
     warnings = check_sizes([(im.shape[1], im.shape[0]) for im in images], names)
     model = load_face_model(options.face_model or default_face_model_name(installation.ict), installation.ict)
 

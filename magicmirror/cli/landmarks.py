@@ -48,7 +48,7 @@ def _check_overlay(path: Path | None, kind: str) -> None:
 
 def _image_frames(path: Path, landmarker, canonical, overlay: Path | None) -> tuple[int, int, list]:
     from magicmirror.media import draw_faces, read_image
-    image = read_image(path, max_pixels=get_settings().max_image_pixels)
+    image = read_image(path, max_pixels=get_settings().max_photo_pixels)
     h, w = image.shape[:2]
     faces = landmarker.detect(image)
     K = default_camera(w, h, focal=max(w, h))  # the longer side: portrait photos too

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import signal
 
+from services.common.settings import LiveServiceSettings
 from services.platform.connection import connect, wait_for_redis
 from services.platform.ownership import LeaseTiming
 from services.platform.runtime import Instance, Role
-from services.tracking.settings import LiveServiceSettings
 
 
 def serve(role: Role, settings: LiveServiceSettings) -> int:

@@ -87,7 +87,7 @@ ready yet, 413 too large or too many, 422 unusable input, 429 rate limit (see `R
 |---|---|
 | photos per avatar | {lim.min_photos}–{lim.max_photos} |
 | bytes per photo | {lim.max_photo_bytes:,} |
-| pixels per photo | {lim.max_photo_pixels:,} |
+| pixels per photo | {settings.max_photo_pixels:,} |
 | bytes per video | {lim.max_video_bytes:,} |
 | video length | {lim.max_video_seconds:g} s |
 | pixels per video frame | {lim.max_video_pixels:,} |

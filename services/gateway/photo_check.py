@@ -9,10 +9,9 @@ from __future__ import annotations
 
 import math
 import threading
+from pathlib import Path
 
 import numpy as np
-
-from magicmirror.settings import get_settings
 
 _lock = threading.RLock()  # check_photo holds it while the landmarker is created
 _landmarker = None
@@ -20,13 +19,13 @@ _landmarker = None
 TRAGION_R, TRAGION_L, FOREHEAD, CHIN = 234, 454, 10, 152
 
 
-def _get_landmarker():
+def _get_landmarker(model_dir: Path):
     global _landmarker
     with _lock:
         if _landmarker is None:
             from magicmirror.perception import create_landmarker
 
-            _landmarker = create_landmarker(get_settings().model_dir, threads=1)
+            _landmarker = create_landmarker(model_dir, threads=1)
         return _landmarker
 
 
@@ -42,10 +41,10 @@ def head_angles(landmarks: np.ndarray) -> tuple[float, float]:
     return yaw, pitch
 
 
-def check_photo(image: np.ndarray) -> dict:
+def check_photo(image: np.ndarray, model_dir: Path) -> dict:
     """(h, w, 3) uint8 RGB -> {face_found, faces, yaw_deg, pitch_deg, message}."""
     with _lock:
-        faces = _get_landmarker().detect(image)
+        faces = _get_landmarker(model_dir).detect(image)
     if not faces:
         return {"face_found": False, "faces": 0, "yaw_deg": None, "pitch_deg": None,
                 "message": "no face found: face the camera in good light, with the whole head in view"}

@@ -6,6 +6,7 @@ import logging
 import queue
 import threading
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import redis
@@ -14,12 +15,11 @@ from magicmirror.errors import MagicMirrorError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
 from magicmirror.live.pipeline import TrackingPipeline
 from magicmirror.perception.face import Roi
-from magicmirror.settings import get_settings
 from services.common.live_service import serve
 from services.common.logging import configure_logging
+from services.common.settings import LiveServiceSettings, live_service_settings
 from services.platform import bus
 from services.platform.runtime import Role
-from services.tracking.settings import LiveServiceSettings, live_service_settings
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +43,8 @@ class LandmarkerPool:
     loading (measured 0.7–1.2 s on the busy 2-core machine, a third of the 3 s takeover budget).
     take() hands out a ready one and builds its replacement on a background thread."""
 
-    def __init__(self, threads: int, spares: int = 1) -> None:
+    def __init__(self, model_dir: Path, threads: int, spares: int = 1) -> None:
+        self.model_dir = model_dir
         self.threads = threads
         self._ready: queue.SimpleQueue = queue.SimpleQueue()
         for _ in range(spares):
@@ -52,7 +53,7 @@ class LandmarkerPool:
     def _build(self):
         from magicmirror.perception import create_landmarker
 
-        landmarker = create_landmarker(get_settings().model_dir, threads=self.threads)
+        landmarker = create_landmarker(self.model_dir, threads=self.threads)
         warm_up(landmarker)
         return landmarker
 
@@ -73,7 +74,7 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
     from magicmirror.translation.serving import weights_dir_for
 
     try:
-        weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
+        weights = weights_dir_for(model.face_model, settings.cache_dir)  # ICT's are trained into the cache
         translator = Translator.create(model.face_model, weights, threads=settings.threads, neutral=model.b0)
     except MagicMirrorError as exc:  # no trained weights for this face model: regular only
         log.warning("no translator for face model %s (%s); serving regular meshes", model.face_model, exc)
@@ -145,7 +146,7 @@ def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSe
 def main() -> int:
     settings = live_service_settings()
     configure_logging("tracking", settings.log_level)
-    landmarkers = LandmarkerPool(settings.threads)
+    landmarkers = LandmarkerPool(settings.model_dir, settings.threads)
     warm_up_tracking()
     if settings.translate_inline:
         warm_up_translation(settings)

@@ -9,10 +9,10 @@ from magicmirror.errors import InputError
 from magicmirror.live.pipeline import TranslationPipeline
 from services.common.live_service import serve
 from services.common.logging import configure_logging
+from services.common.settings import LiveServiceSettings, live_service_settings
 from services.platform import bus
 from services.platform.runtime import Role
 from services.tracking.main import cached_model, make_translator
-from services.tracking.settings import LiveServiceSettings, live_service_settings
 
 
 def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSettings) -> TranslationPipeline:

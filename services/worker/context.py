@@ -1,4 +1,4 @@
-"""What a job handler gets: its job, storage, the avatar records and a progress reporter."""
+"""What a job handler gets: its job, storage, the avatar records, the worker's settings and a progress reporter."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+from services.common.settings import WorkerSettings
 from services.platform.avatars import AvatarStore
 from services.platform.connection import UNAVAILABLE
 from services.platform.jobs import Job
@@ -21,6 +22,7 @@ class JobContext:
     queue: JobQueue
     storage: LocalStorage
     avatars: AvatarStore
+    settings: WorkerSettings
 
     @property
     def job(self) -> Job:

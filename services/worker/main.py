@@ -101,7 +101,7 @@ class Worker:
     def run_claim(self, claim: Claim) -> None:
         job = claim.job
         handler = self.handlers.get(job.kind)
-        ctx = JobContext(claim, self.queue, self.storage, self.avatars)
+        ctx = JobContext(claim, self.queue, self.storage, self.avatars, self.settings)
         if handler is None:
             self._finish(lambda: self.queue.fail(claim, f"no worker handles jobs of kind {job.kind!r}", False))
             return

@@ -17,9 +17,7 @@ from PIL import Image
 
 from bench.testing_avatar import make_builtin_avatar
 from magicmirror.proto_gen import live_pb2 as pb
-from services.common.settings import CommonSettings, Limits
-from services.gateway.routes import live as live_route
-from services.gateway.routes.live import LiveGatewaySettings
+from services.common.settings import GatewaySettings, Limits, LiveLimits, env_names
 from services.platform.avatars import AvatarState
 from tests.unit.services.conftest import auth, png_bytes
 
@@ -45,7 +43,6 @@ ENFORCED = {
     "MM_MAX_ATTEMPTS": ("tests/integration/faults/test_storage_failures.py", "test_disk_full_at_publish_fails_the_job_with_the_reason_after_its_retries"),
     "MM_VISIBILITY_TIMEOUT_S": ("tests/integration/test_queue_faults.py", "test_worker_killed_mid_job_job_completes_on_a_new_worker"),
 }
-CLASSES = {"MM_LIMIT_": Limits, "MM_LIVE_": LiveGatewaySettings, "MM_": CommonSettings}
 
 
 def documented() -> dict[str, str]:
@@ -53,15 +50,15 @@ def documented() -> dict[str, str]:
 
 
 def settings_class(env: str):
-    prefix = next(p for p in CLASSES if env.startswith(p))
-    return CLASSES[prefix], env[len(prefix):].lower()
+    """(the settings class that reads env, its field)."""
+    return env_names(GatewaySettings)[env]
 
 
 def test_the_doc_lists_every_limit_with_its_real_default_and_name(monkeypatch):
     rows = documented()
     assert set(rows) == set(ENFORCED), set(rows) ^ set(ENFORCED)
-    limit_fields = {f"MM_LIMIT_{f.upper()}" for f in Limits.model_fields}
-    live_fields = {f"MM_LIVE_{f.upper()}" for f in LiveGatewaySettings.model_fields if f.startswith("max_")}
+    limit_fields = set(env_names(Limits)) | {"MM_LIMIT_MAX_PHOTO_PIXELS"}
+    live_fields = {env for env in env_names(LiveLimits) if env.startswith("MM_LIVE_MAX_")}
     assert limit_fields | live_fields <= set(rows), "a limit in the settings is not documented"
     for env, default in rows.items():
         cls, field = settings_class(env)
@@ -119,9 +116,7 @@ def test_video_bytes_and_pixels(make_client, tmp_path):
 @pytest.fixture
 def live_limit(monkeypatch):
     monkeypatch.setenv("MM_LIVE_MAX_MESSAGE_BYTES", "5000")
-    live_route.live_settings.cache_clear()
-    yield 5000
-    live_route.live_settings.cache_clear()
+    return 5000
 
 
 def test_websocket_message_size_is_the_setting(make_client, live_limit):

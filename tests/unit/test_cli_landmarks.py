@@ -107,7 +107,7 @@ def test_bad_input_exits_2_with_a_message(case, tmp_path, astronaut_png, capsys)
 def test_bomb_exits_2(tmp_path, capsys, monkeypatch):
     from magicmirror.settings import get_settings
 
-    monkeypatch.setenv("MM_MAX_IMAGE_PIXELS", "1000")
+    monkeypatch.setenv("MM_LIMIT_MAX_PHOTO_PIXELS", "1000")
     get_settings.cache_clear()
     try:
         big = tmp_path / "big.png"
@@ -115,5 +115,5 @@ def test_bomb_exits_2(tmp_path, capsys, monkeypatch):
         assert main(["landmarks", str(big), "--json", str(tmp_path / "o.json")]) == 2
         assert "over the limit of 1,000" in capsys.readouterr().err
     finally:
-        monkeypatch.delenv("MM_MAX_IMAGE_PIXELS")
+        monkeypatch.delenv("MM_LIMIT_MAX_PHOTO_PIXELS")
         get_settings.cache_clear()

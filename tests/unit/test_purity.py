@@ -170,7 +170,8 @@ def _guarded_first_party_imports(path: Path) -> list[str]:
     for node in ast.walk(ast.parse(path.read_text())):
         if not isinstance(node, ast.Try):
             continue
-        caught = {ast.unparse(h.type) for h in node.handlers if h.type is not None}
+        caught = {ast.unparse(t) for h in node.handlers if h.type is not None
+                  for t in (h.type.elts if isinstance(h.type, ast.Tuple) else [h.type])}
         if not caught & {"ImportError", "ModuleNotFoundError"}:
             continue
         for inner in (n for stmt in node.body for n in ast.walk(stmt)):

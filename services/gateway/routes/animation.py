@@ -48,7 +48,6 @@ def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) 
     """The avatar's caricature.glb translated again in `shape_style` (None when the avatar has no
     rig); Unprocessable for an unknown style, Conflict without translation weights."""
     from magicmirror.errors import InputError
-    from magicmirror.settings import get_settings
     from magicmirror.translation.avatar import caricature_avatar
     from magicmirror.translation.serving import weights_dir_for
     from magicmirror.translation.styles import get_style
@@ -63,7 +62,7 @@ def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) 
     with tempfile.TemporaryDirectory() as tmp:
         try:
             path = caricature_avatar(avatar_dir=rig.parent, out_dir=Path(tmp), shape_style=shape_style,
-                                     weights_dir=weights_dir_for(avatar.face_model, get_settings().cache_dir))
+                                     weights_dir=weights_dir_for(avatar.face_model, services.settings.cache_dir))
         except InputError as exc:
             raise Conflict(f"avatar {avatar.avatar_id}: {exc}") from None
         if path is None:

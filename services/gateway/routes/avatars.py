@@ -10,7 +10,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
 from magicmirror.media.images import decode_image
-from magicmirror.settings import get_settings
+from services.common.settings import GatewaySettings
 from services.gateway.assets import asset_response
 from services.gateway.deps import ServicesDep, TenantDep
 from services.gateway.errors import NotFound, TooLarge, Unprocessable
@@ -50,9 +50,9 @@ def style_names() -> list[str]:
     return ["none", "random", *NAMED_STYLES, "reference"]
 
 
-def face_models() -> list[str]:
+def face_models(settings: GatewaySettings) -> list[str]:
     """Face models this installation can build with: builtin always, ICT-FaceKit when present."""
-    return ["builtin"] + (["ict"] if get_settings().ict_files().present() else [])
+    return ["builtin"] + (["ict"] if settings.ict_files().present() else [])
 
 
 def _check_shape_style(shape_style: str) -> None:
@@ -62,12 +62,12 @@ def _check_shape_style(shape_style: str) -> None:
         raise Unprocessable(f"shape_style: {shape_style[:40]!r} is not one of {', '.join(shape_style_names())}")
 
 
-def _check_options(style: str, face_model: str, texture_size: int) -> None:
+def _check_options(settings: GatewaySettings, style: str, face_model: str, texture_size: int) -> None:
     if not re.fullmatch(r"[A-Za-z0-9_-]{1,40}", style) or style not in style_names():
         raise Unprocessable(f"style: {style[:40]!r} is not one of {', '.join(style_names())}")
-    if face_model not in face_models():
+    if face_model not in face_models(settings):
         raise Unprocessable(f"face_model: {face_model[:40]!r} is not available here; use one of "
-                            f"{', '.join(face_models())}")
+                            f"{', '.join(face_models(settings))}")
     if texture_size not in TEXTURE_SIZES:
         raise Unprocessable(f"texture_size: use one of {', '.join(map(str, TEXTURE_SIZES))}")
 
@@ -85,7 +85,7 @@ def _validated_reference(services: ServicesDep, style: str, reference: UploadFil
     name = f"reference ({reference.filename or 'unnamed'})"
     data = read_upload(reference, limits.max_photo_bytes, name)
     with services.decode_slots:
-        decode_image(data, max_pixels=limits.max_photo_pixels, name=name, max_side=VALIDATION_SIDE)
+        decode_image(data, max_pixels=services.settings.max_photo_pixels, name=name, max_side=VALIDATION_SIDE)
     return f"reference{safe_suffix(reference.filename, '.img')}", data
 
 
@@ -102,7 +102,7 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
         name = f"photo {i + 1} ({upload.filename or 'unnamed'})"
         data = read_upload(upload, limits.max_photo_bytes, name)
         with services.decode_slots:
-            image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name,
+            image = decode_image(data, max_pixels=services.settings.max_photo_pixels, name=name,
                                  max_side=VALIDATION_SIDE)
         if min(image.shape[:2]) < 64:
             raise Unprocessable(f"{name}: {image.shape[1]}x{image.shape[0]} pixels is too small; "
@@ -127,7 +127,7 @@ async def create_avatar(
     shape_style: Annotated[str, Form(description="caricature shape style of caricature.glb (`magicmirror "
                                                  "styles`); empty: classic")] = "",
 ) -> AvatarCreated:
-    _check_options(style, face_model, texture_size)
+    _check_options(services.settings, style, face_model, texture_size)
     _check_shape_style(shape_style)
     validated = await run_in_threadpool(_validated_photos, services, photos)
     style_image = await run_in_threadpool(_validated_reference, services, style, reference)

@@ -12,16 +12,13 @@ from __future__ import annotations
 
 import time
 import uuid
-from functools import lru_cache
 from pathlib import Path
 
 import redis.asyncio as aioredis
 from fastapi import APIRouter, Query, WebSocket, WebSocketDisconnect
 from fastapi.responses import PlainTextResponse
-from pydantic import Field
-from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from magicmirror.live.wire import Limits, error_message
+from magicmirror.live.wire import error_message
 from magicmirror.proto_gen import live_pb2 as pb
 from services.gateway.bridge import Bridge
 from services.gateway.deps import ServicesDep, TenantDep
@@ -31,30 +28,6 @@ from services.platform import bus, keys
 from services.platform.avatars import AvatarState
 
 router = APIRouter(tags=["live"])
-
-
-class LiveGatewaySettings(BaseSettings):
-    """Live-session limits the gateway enforces (environment prefix MM_LIVE_)."""
-
-    model_config = SettingsConfigDict(env_prefix="MM_LIVE_", extra="ignore")
-
-    max_message_bytes: int = Field(1_000_000, description="largest accepted client message")
-    max_width: int = 1920
-    max_height: int = 1920
-    translation: str = Field("inline", description="inline: tracking translates; service: the "
-                             "translation service does (see docs/architecture-live.md)")
-    no_owner_s: float = Field(3.0, description="end a session no service has held for this long")
-    # Half of one tracking instance's 8: a tenant at its cap leaves room for another tenant.
-    max_sessions_per_tenant: int = Field(4, description="open live sessions one tenant may hold; "
-                                         "keep it below the tracking services' total capacity")
-
-    def limits(self) -> Limits:
-        return Limits(self.max_message_bytes, self.max_width, self.max_height)
-
-
-@lru_cache
-def live_settings() -> LiveGatewaySettings:
-    return LiveGatewaySettings()
 
 
 async def _refuse(ws: WebSocket, code: int, close_code: int, text: str) -> None:
@@ -131,7 +104,7 @@ async def live_session(websocket: WebSocket, avatar_id: str,
                        vertices: str = Query("f16", pattern="^(f16|f32)$",
                                              description="vertex encoding of results")) -> None:
     services = websocket.app.state.services
-    settings = live_settings()
+    settings = services.settings.live
     await websocket.accept()
     tenant, why = await _session_tenant(websocket, ticket)
     if tenant is None:
@@ -153,7 +126,7 @@ async def live_session(websocket: WebSocket, avatar_id: str,
         vertex_encoding=pb.VERTEX_FLOAT16 if vertices == "f16" else pb.VERTEX_FLOAT32,
         translation=settings.translation, created_ms=int(time.time() * 1000))
     r = aioredis.from_url(services.settings.require_live_redis_url(), socket_connect_timeout=2.0)
-    bridge = Bridge(r, info, settings.limits(), websocket.send_bytes, _receiver(websocket),
+    bridge = Bridge(r, info, settings.wire_limits(), websocket.send_bytes, _receiver(websocket),
                     no_owner_s=settings.no_owner_s)
     try:
         if not await bridge.admit(settings.max_sessions_per_tenant):

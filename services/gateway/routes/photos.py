@@ -26,7 +26,7 @@ async def check(services: ServicesDep, tenant: TenantDep,
         name = f"photo ({photo.filename or 'unnamed'})"
         data = read_upload(photo, limits.max_photo_bytes, name)
         with services.decode_slots:  # the landmarker finds a face as well at 1280 as at 6000
-            image = decode_image(data, max_pixels=limits.max_photo_pixels, name=name, max_side=1280)
-        return check_photo(image)
+            image = decode_image(data, max_pixels=services.settings.max_photo_pixels, name=name, max_side=1280)
+        return check_photo(image, services.settings.model_dir)
 
     return PhotoCheck(**await run_in_threadpool(run))

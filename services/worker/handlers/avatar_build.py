@@ -11,7 +11,6 @@ import logging
 
 from magicmirror.avatar import BuildOptions, build_avatar
 from magicmirror.errors import InputError
-from magicmirror.settings import get_settings
 from services.platform.avatars import AvatarState
 from services.worker.context import Handler, JobContext
 
@@ -70,7 +69,7 @@ class AvatarBuildHandler(Handler):
             reported[0] = max(reported[0], 0.98 * overall_progress(stage, fraction))
             ctx.progress(stage, reported[0])
 
-        doc = build_avatar(photos, out, get_settings().installation(), options, progress=progress)
+        doc = build_avatar(photos, out, ctx.settings.installation(), options, progress=progress)
         assets = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted while building: publish nothing

@@ -21,7 +21,6 @@ import numpy as np
 
 from magicmirror.errors import InputError, MagicMirrorError
 from magicmirror.media.video import iter_frames, probe_video
-from magicmirror.settings import get_settings
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
@@ -30,16 +29,16 @@ GREY = np.full((8, 8, 3), 200, np.uint8)
 RIGS = ("caricature.glb", "regular.glb")
 
 
-def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
+def caricature_frames(model, weights: np.ndarray, cache_dir: Path) -> tuple[np.ndarray, bool]:
     """(F, k) weights in the rig's names -> ((F, n, 3) float32 cm vertices, translated?): the
-    caricature where a trained translator exists for the face model, else the regular face F(w)."""
-    try:
-        from magicmirror.translation.avatar import translate_weights
-        from magicmirror.translation.serving import Translator, weights_dir_for
+    caricature where a trained translator exists for the face model (ICT's are trained into
+    cache_dir), else the regular face F(w)."""
+    from magicmirror.translation.avatar import translate_weights
+    from magicmirror.translation.serving import Translator, weights_dir_for
 
-        weights_dir = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's: in the cache
-        translator = Translator.create(model.face_model, weights_dir, threads=1)
-    except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
+    try:
+        translator = Translator.create(model.face_model, weights_dir_for(model.face_model, cache_dir), threads=1)
+    except (MagicMirrorError, FileNotFoundError) as exc:
         log.warning("no caricature translator for %s (%s); the preview uses the regular face",
                     model.face_model, exc)
         return model.evaluate(weights.astype(np.float32)).astype(np.float32), False
@@ -73,14 +72,14 @@ def track_options(avatar_dir: Path, args: dict):
     return VideoTrackOptions(calibrate_at_s=float(at), focal_ratio=avatar_focal_ratio(doc))
 
 
-def track_counted(video: Path, options, progress):
+def track_counted(video: Path, model_dir: Path, options, progress):
     """offline.track.track_video after the video's rate and length are counted (InputError over the
     limits): the gateway checked too, but a job can reach the queue by another way, and a 120 s
     stream declared as 0 s must not cost minutes of tracking here."""
     from magicmirror.offline.track import track_video
 
     probe_video(video, name="video")
-    return track_video(video, get_settings().model_dir, options, progress)
+    return track_video(video, model_dir, options, progress)
 
 
 def animated_rig(avatar_dir: Path, take) -> bytes:
@@ -115,12 +114,12 @@ class VideoHandler(Handler):
             raise InputError("the avatar's blendshapes or the uploaded video are missing from storage")
         avatar_dir = blendshapes.parent
         model = load_blendshapes(blendshapes)
-        take, _, _ = track_counted(video, track_options(avatar_dir, job.args),
+        take, _, _ = track_counted(video, ctx.settings.model_dir, track_options(avatar_dir, job.args),
                                    lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
         if take.lost.all():
             raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
         ctx.progress("translating", 0.6)
-        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights))
+        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights), ctx.settings.cache_dir)
         staging = ctx.staging()
         ctx.progress("writing weights", 0.66)
         takes.write_json(take, staging / "weights.json")
@@ -129,7 +128,7 @@ class VideoHandler(Handler):
         (staging / "caricature_animated.glb").write_bytes(animated_rig(avatar_dir, take))
         write_preview(staging / "preview.mp4", (rgb for _, _, rgb in iter_frames(video)), frames,
                       take.rotations, take.fps, model.triangles, avatar_texture(avatar_dir, load_face_model(
-                          model.face_model, get_settings().ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
+                          model.face_model, ctx.settings.ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing

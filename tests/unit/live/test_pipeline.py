@@ -140,8 +140,8 @@ def test_shape_style_control_and_checkpoint():
 
 def test_the_live_translator_switches_shape_style_mid_session():
     from magicmirror.facemodel.library import builtin_blendshapes
+    from services.common.settings import LiveServiceSettings
     from services.tracking.main import make_translator
-    from services.tracking.settings import LiveServiceSettings
 
     model = builtin_blendshapes()
     translate = make_translator(model, LiveServiceSettings(threads=1))

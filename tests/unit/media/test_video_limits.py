@@ -72,4 +72,4 @@ def test_the_worker_refuses_them_before_tracking(tmp_path, make, monkeypatch):
 
     monkeypatch.setattr(perception, "create_landmarker", no_model)
     with pytest.raises(InputError, match="longer than 60 s|over the limit of 60"):
-        track_counted(make(tmp_path), VideoTrackOptions(), lambda *a: None)
+        track_counted(make(tmp_path), tmp_path / "models", VideoTrackOptions(), lambda *a: None)

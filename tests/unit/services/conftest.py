@@ -23,10 +23,11 @@ def make_client(redis_server, tmp_path):
         # Every request here comes from one address ("testclient"), and the isolation tests send
         # hundreds of bad keys on purpose: throttling is tested on its own (test_security.py).
         limits.setdefault("auth_failures_per_minute", 0)
+        pixels = {"max_photo_pixels": limits.pop("max_photo_pixels")} if "max_photo_pixels" in limits else {}
         settings = GatewaySettings(
             redis_url=redis_server.url, data_dir=tmp_path / "data", env="development",
             api_keys=f"{KEYS['a']}:tenant-a,{KEYS['b']}:tenant-b",
-            limits=Limits(**limits), web_dist=tmp_path / "no-web",
+            limits=Limits(**limits), web_dist=tmp_path / "no-web", **pixels,
         )
         client = TestClient(create_app(settings))
         client.__enter__()

@@ -25,9 +25,8 @@ from websockets.asyncio.client import connect
 from bench.loadgen import frame_message
 from bench.testing_avatar import make_builtin_avatar
 from magicmirror.proto_gen import live_pb2 as pb
-from services.common.settings import GatewaySettings
+from services.common.settings import GatewaySettings, LiveLimits
 from services.gateway.app import create_app
-from services.gateway.routes.live import live_settings
 from services.platform import bus
 from services.platform.connection import connect as redis_connect
 from services.platform.ownership import LeaseTiming
@@ -56,7 +55,6 @@ def rig(redis_server, tmp_path, monkeypatch):
     """(gateway port, Redis client, service instance, {tenant: avatar id})."""
     for name in ("MM_LIVE_MAX_SESSIONS_PER_TENANT", "MM_LIVE_NO_OWNER_S"):
         monkeypatch.delenv(name, raising=False)
-    live_settings.cache_clear()
     r = redis_connect(redis_server.url)
     r.flushall()
     settings = GatewaySettings(redis_url=redis_server.url, data_dir=tmp_path / "data", env="development",
@@ -83,7 +81,6 @@ def rig(redis_server, tmp_path, monkeypatch):
     instance.stop()
     service.join(5)
     server.should_exit = True
-    live_settings.cache_clear()
     r.close()
     raw.close()
 
@@ -112,7 +109,7 @@ def _open_keys_without_expiry(r) -> list[str]:
 
 async def _round(port: int, r, instance: Instance, avatars: dict[str, str]) -> dict:
     url = f"ws://127.0.0.1:{port}/v1/avatars/{{}}/live"
-    cap = live_settings().max_sessions_per_tenant
+    cap = LiveLimits().max_sessions_per_tenant
     sockets = []
     for tenant in "ab":
         for i in range(cap):
@@ -145,7 +142,7 @@ async def _round(port: int, r, instance: Instance, avatars: dict[str, str]) -> d
 
 def test_dropped_sessions_free_their_slots_and_tenants_do_not_starve(rig):
     port, r, instance, avatars = rig
-    cap = live_settings().max_sessions_per_tenant
+    cap = LiveLimits().max_sessions_per_tenant
     assert 2 * cap <= CAPACITY, "a tenant's cap must leave room for another tenant"
     rounds = [asyncio.run(_round(port, r, instance, avatars)) for _ in range(ROUNDS)]
     freed = [x["freed_s"] for x in rounds]
