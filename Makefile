@@ -102,8 +102,10 @@ bench: $(DEV_STAMP) models
 train: $(TRAIN_STAMP) models
 	$(PY) -m magicmirror.cli.main train --face-model builtin
 
+# ruff (with the line limit) and mypy (magicmirror/ and services/, config in pyproject.toml); `make test` runs both.
 lint: $(DEV_STAMP)
 	$(VENV)/bin/ruff check magicmirror services tests bench clients/python
+	$(PY) -m mypy
 
 clean:
 	rm -rf $(VENV) $(WEB)/node_modules $(WEB)/dist
