@@ -2,51 +2,31 @@
 
 E(R, t, w) = E_fea + μ_flow·E_flow + Σ_j λ_j·w_j + Σ_j μ_j·(w_j − p_j)²,  0 ≤ w ≤ 1.
 
-E_sm: p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)) is the prediction. With a constant
-μ_j = μ_sm and sm_damping = 0 this is the paper's Eq. 9, μ_sm·‖w(k−2) − 2w(k−1) + w‖² (kept as
-settings: sm_motion_iod = 0, sm_damping = 0). A constant weight trades jitter for lag: on real
-clips (bench/results/tracking.json, "smoothing_tradeoff", medians of 8 clips) Eq. 9 (μ_sm = 100)
-lowered near-still jitter by 12 % at 1.45 frames of lag, and μ_sm = 300 with damping 0.5 (the
-previous default) by 49 % at 2 frames. The default makes the weight motion-adaptive, as the
-One-Euro filter adapts its cut-off: μ_j = μ_sm / (1 + (v_j / sm_motion_iod)²), v_j the non-rigid landmark motion since the last frame (the detected motion
-less what the pose change explains) averaged over the landmarks shape j moves, in %IOD. Still
-landmarks (MediaPipe's frame-to-frame noise on a still face is ~0.3 %IOD a point) hold the weights
-firmly (μ_sm = 1000); a moving part of the face releases its own shapes at once, so a blink is not
-held back by a still mouth. Measured: 55 % less jitter on near-still frames (40 % on the worst of
-8 clips) at 0.37 frame lag (0.6 on the worst); a synthetic eyeBlink step lags 0.02 frame (2.7
-frames with the same μ_sm held constant). μ_sm = 2000 lowers jitter more (61 %) but lags d3 by 1.5
-frames, in jawForward and eyeLook*, which the landmarks hardly determine. Landmark noise far above
-a still face's (1 px at an IOD of 78 px) reads as motion, and smoothing then does little (5 %).
-
-E_spa: λ_j = ½·μ_spa·spa_scale_j; the default scales (EYE_SPA_SCALE) favour eyeBlink for the lids.
-E_fea weights: the lid margins, which perception.eyes re-draws with the iris model, weigh
-eyelid_weight = 3 and the two rings around them (whose points the pack's eyeBlink drags along
-more than the skin moves in a real blink) eye_halo_weight = 0.1; on a turned head each weight
-fades out where its surface turns edge-on to the camera (pose_weights).
+- E_fea: the landmarks' x, y residual (MediaPipe's z is relative and unreliable), in per cent of
+  the inter-ocular distance (IOD), with reliability weights c_i scaled so Σ c_i = 75 (the size of
+  a classic sparse landmark set): E_fea ≈ 75·(mean residual in %IOD)², independent of image size.
+  The face oval (sliding along the silhouette), the lid margins (re-drawn by perception.eyes) and
+  the rings around them have their own weights; on a turned head each fades where its surface
+  turns edge-on to the camera (pose_weights).
+- E_spa: λ_j = ½·μ_spa·spa_scale_j (EYE_SPA_SCALE favours eyeBlink for the lids).
+- E_sm: p = w(k−1) + (1 − sm_damping)·(w(k−1) − w(k−2)) is the prediction; the weight is
+  motion-adaptive, as the One-Euro filter's cut-off: μ_j = μ_sm / (1 + (v_j / sm_motion_iod)²),
+  v_j the non-rigid landmark motion (what the pose change does not explain) over the landmarks
+  shape j moves. A still face holds its weights; a moving part releases its own shapes at once.
+  sm_motion_iod = 0 and sm_damping = 0 give the paper's Eq. 9.
+- E_flow: off by default (μ_flow = 0).
 
 Solver: pose by Gauss-Newton with w fixed, then w by warm-started shooting (coordinate-descent
-lasso, magicmirror.tracking.lasso) on the problem linearized at the current w; alternated
-`alternations` times, warm-started from the previous frame. With pose_in_weight_step (default)
-the weight step minimizes the 6 pose parameters out of the linearized problem (a Schur
-complement) and moves the pose with the weights: holding the pose fixed, as the paper writes,
-converges slowly because pose and expression are coupled (noise-free synthetic data, 3
-alternations: 0.30° mean rotation error holding the pose, 0.075° with it, the rest being the L1
-bias; 0.001° with μ_spa = 0). So after the frame's first pose step, later alternations need no
-separate pose step (later_pose_iterations = 0 gave the same accuracy at 2/3 of the cost). E_fea uses the x, y of the landmarks
-only (MediaPipe's z is relative and unreliable).
-
-Units (the paper does not state its own): a landmark residual is measured in per cent of the
-inter-ocular distance (IOD, outer eye corners of the detected landmarks), and the reliability
-weights c_i (face-oval points, which slide along the silhouette, weigh oval_weight) are scaled so
-Σ c_i = 75, the size of a classic sparse landmark set. So E_fea ≈ 75·(mean residual in %IOD)²,
-independent of image size; μ_spa = 10 (the paper's) then costs a full-strength blendshape as much
-as a 0.37 %IOD mean misfit. The paper's μ_sm = 0.001 has no measurable effect in these units. μ_flow defaults to 0: measured with a frame-sampled albedo, E_flow did not improve the fit
-or the weights on real clips and doubles the cost (bench/results/tracking.json, "flow").
+lasso, magicmirror.tracking.lasso) on the problem linearized at the current w, alternated
+`alternations` times and warm-started from the previous frame. With pose_in_weight_step the
+weight step eliminates the 6 pose parameters (a Schur complement) and moves the pose with the
+weights, because pose and expression are coupled. Why each default is what it is, with the
+measurements: docs/tracking.md.
 
 Frames and units: docs/conventions.md. State is passed in and out; a Tracker holds only what is
 constant for one blendshape model and one set of settings, so one Tracker serves many sessions.
 Run with BLAS limited to one thread (threadpoolctl): the products are small, and BLAS threads
-only contend with each other and with other sessions (10–100× slower on a loaded machine).
+only contend with each other and with other sessions.
 """
 
 from __future__ import annotations
