@@ -9,6 +9,7 @@ from __future__ import annotations
 from magicmirror.facemodel.blendshapes import save_blendshapes
 from magicmirror.facemodel.library import builtin_blendshapes
 from services.platform.avatars import Avatar, AvatarState, AvatarStore
+from services.platform.layout import avatar_prefix
 
 
 def make_builtin_avatar(r, storage, tenant: str, state: AvatarState = AvatarState.ready) -> Avatar:
@@ -19,6 +20,6 @@ def make_builtin_avatar(r, storage, tenant: str, state: AvatarState = AvatarStat
     if state == AvatarState.ready:
         staging = storage.staging_dir(f"live-test-{avatar.avatar_id}")
         save_blendshapes(model, staging / "blendshapes.npz")
-        storage.publish_folder(staging, f"avatars/{avatar.avatar_id}")
+        storage.publish_folder(staging, avatar_prefix(avatar.avatar_id))
     AvatarStore(r).create(avatar)
     return avatar

@@ -17,10 +17,9 @@ from typing import TYPE_CHECKING
 from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from magicmirror.facemodel.library import IctFiles
-
 if TYPE_CHECKING:
     from magicmirror.avatar.build import Installation
+    from magicmirror.facemodel.library import IctFiles
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -49,6 +48,8 @@ class Settings(BaseSettings):
 
     def ict_files(self) -> IctFiles:
         """The ICT-FaceKit source (MM_ICT_PATH) and its built pack (MM_CACHE_DIR/packs/ict.npz)."""
+        from magicmirror.facemodel.library import IctFiles  # settings stay light to import
+
         return IctFiles(source=Path(self.ict_path), pack=Path(self.cache_dir) / "packs" / "ict.npz")
 
     def installation(self) -> Installation:

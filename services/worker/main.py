@@ -25,6 +25,7 @@ from services.common.settings import WorkerSettings, worker_settings
 from services.platform.avatars import AvatarStore
 from services.platform.connection import UNAVAILABLE, Backoff, connect
 from services.platform.jobs import JobState
+from services.platform.layout import upload_prefix
 from services.platform.queue import Claim, JobQueue, LeaseLost
 from services.platform.storage import LocalStorage, StorageError
 from services.worker.context import Handler, JobContext
@@ -134,7 +135,7 @@ class Worker:
             log.warning("job %s finished here but another worker owns it now", job.job_id)
             return
         if not self.settings.keep_uploads:  # the faces are personal data: kept no longer than needed
-            self.storage.delete_prefix(f"uploads/{job.job_id}")
+            self.storage.delete_prefix(upload_prefix(job.job_id))
         log.info("job %s done in %.2f s", job.job_id, time.monotonic() - started)
 
     def _record_failure(self, ctx: JobContext, handler: Handler, exc: Exception) -> None:

@@ -18,9 +18,10 @@ from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.formats.take import TakeError
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
-from services.gateway.routes.avatars import avatar_prefix, owned_avatar
+from services.gateway.routes.avatars import owned_avatar
 from services.gateway.schemas import MAX_TAKE_BYTES, MAX_TAKE_FRAMES, TakeIn
 from services.platform.avatars import Avatar, AvatarState
+from services.platform.layout import avatar_file
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 GLB = {"caricature": ("caricature.glb", "regular.glb"), "regular": ("regular.glb",)}
@@ -39,7 +40,7 @@ def take_arrays(take: TakeIn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None
 
 
 def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
-    path = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/{name}") \
+    path = services.storage.local_path(avatar_file(avatar.avatar_id, name)) \
         if name in avatar.assets else None
     return None if path is None else path.read_bytes()
 
@@ -56,7 +57,7 @@ def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) 
         get_style(shape_style)
     except InputError as exc:
         raise Unprocessable(f"shape_style: {exc}") from None
-    rig = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/blendshapes.npz")
+    rig = services.storage.local_path(avatar_file(avatar.avatar_id, "blendshapes.npz"))
     if rig is None:
         return None
     with tempfile.TemporaryDirectory() as tmp:

@@ -24,7 +24,9 @@ from services.gateway.schemas import (
 )
 from services.gateway.uploads import read_upload, safe_suffix
 from services.platform.avatars import Avatar
+from services.platform.job_args import DEFAULT_STYLE, MAX_SEED, AvatarBuildArgs
 from services.platform.jobs import Job
+from services.platform.layout import avatar_prefix, job_prefix, upload_prefix
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 
@@ -32,14 +34,6 @@ TEXTURE_SIZES = (256, 512, 1024, 2048, 4096)
 # The gateway only checks that a photo decodes and is big enough: it decodes at most this long a
 # side (a 40-Mpx JPEG at 1/8 scale), the worker decodes what the build uses.
 VALIDATION_SIDE = 1024
-
-
-def avatar_prefix(avatar_id: str) -> str:
-    return f"avatars/{avatar_id}"
-
-
-def upload_prefix(job_id: str) -> str:
-    return f"uploads/{job_id}"
 
 
 def style_names() -> list[str]:
@@ -118,10 +112,11 @@ async def create_avatar(
     request: Request, services: ServicesDep, tenant: TenantDep,
     photos: Annotated[list[UploadFile], File(description="2–12 photos (JPEG, PNG, WebP, ...)")],
     style: Annotated[str, Form(description="caricature texture style: none, random (uses seed), "
-                                           "a named style, or reference (with `reference`)")] = "random",
+                                           "a named style, or reference (with `reference`)")] = DEFAULT_STYLE,
     reference: Annotated[UploadFile | None, File(description="style=reference: an image whose "
                                                              "look the texture takes on")] = None,
-    seed: Annotated[int | None, Form(ge=0, le=2**31 - 1)] = None,
+    seed: Annotated[int | None, Form(ge=0, le=MAX_SEED, description="style=random: without it a random "
+                                                                     "seed is chosen and recorded in the job")] = None,
     face_model: Annotated[str, Form()] = "builtin",
     texture_size: Annotated[int, Form()] = 1024,
     shape_style: Annotated[str, Form(description="caricature shape style of caricature.glb (`magicmirror "
@@ -132,15 +127,15 @@ async def create_avatar(
     validated = await run_in_threadpool(_validated_photos, services, photos)
     style_image = await run_in_threadpool(_validated_reference, services, style, reference)
     created = await run_in_threadpool(_enqueue_build, services, tenant, validated, style_image,
-                                      {"style": style, "seed": seed, "face_model": face_model,
-                                       "texture_size": texture_size, "shape_style": shape_style or None})
+                                      AvatarBuildArgs(photos=[], style=style, seed=seed, face_model=face_model,
+                                                      texture_size=texture_size, shape_style=shape_style or None))
     request.app.state.metrics.jobs_created.labels("avatar.build").inc()
     return created
 
 
 def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, bytes]],
-                   reference: tuple[str, bytes] | None, options: dict) -> AvatarCreated:
-    avatar = Avatar(tenant=tenant, face_model=options["face_model"], style=options["style"])
+                   reference: tuple[str, bytes] | None, options: AvatarBuildArgs) -> AvatarCreated:
+    avatar = Avatar(tenant=tenant, face_model=options.face_model, style=options.style)
     job = Job(kind="avatar.build", tenant=tenant, avatar_id=avatar.avatar_id,
               max_attempts=services.settings.max_attempts)
     prefix = upload_prefix(job.job_id)
@@ -149,9 +144,9 @@ def _enqueue_build(services: ServicesDep, tenant: str, photos: list[tuple[str, b
         for name, data in photos + ([reference] if reference else []):
             (staging / name).write_bytes(data)
         services.storage.publish_folder(staging, prefix)
-        job.args = {"photos": [f"{prefix}/{name}" for name, _ in photos], **options}
-        if reference:
-            job.args["reference"] = f"{prefix}/{reference[0]}"
+        job.args = options.model_copy(update={
+            "photos": [f"{prefix}/{name}" for name, _ in photos],
+            "reference": f"{prefix}/{reference[0]}" if reference else None}).with_seed().model_dump()
         avatar.job_id = job.job_id
         services.avatars.create(avatar)
         services.avatars.add_job(avatar.avatar_id, job.job_id)
@@ -224,5 +219,5 @@ def delete_avatar(avatar_id: str, services: ServicesDep, tenant: TenantDep) -> N
     for job_id in job_ids:
         services.queue.jobs.delete(job_id)
         services.storage.delete_prefix(upload_prefix(job_id))
-        services.storage.delete_prefix(f"jobs/{job_id}")
+        services.storage.delete_prefix(job_prefix(job_id))
     services.storage.delete_prefix(avatar_prefix(avatar_id))

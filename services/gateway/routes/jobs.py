@@ -15,13 +15,10 @@ from services.gateway.errors import NotFound
 from services.gateway.schemas import JobView
 from services.platform.connection import UNAVAILABLE
 from services.platform.jobs import Job, events_key
+from services.platform.layout import job_prefix
 
 router = APIRouter(prefix="/v1/jobs", tags=["jobs"])
 KEEPALIVE_S = 15
-
-
-def job_prefix(job_id: str) -> str:
-    return f"jobs/{job_id}"
 
 
 def owned_job(services: Services, tenant: str, job_id: str) -> Job:

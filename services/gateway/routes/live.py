@@ -26,6 +26,7 @@ from services.gateway.schemas import LiveTicket
 from services.gateway.security import client_address, key_refusal
 from services.platform import bus, keys
 from services.platform.avatars import AvatarState
+from services.platform.layout import avatar_file
 
 router = APIRouter(tags=["live"])
 
@@ -117,7 +118,7 @@ async def live_session(websocket: WebSocket, avatar_id: str,
                "session when the job is done" if avatar.state == AvatarState.building else
                f"avatar {avatar_id} failed to build ({avatar.error}); build it again")
         return await _refuse(websocket, pb.Error.AVATAR_NOT_READY, 4409, why)
-    path = services.storage.local_path(f"avatars/{avatar_id}/blendshapes.npz")
+    path = services.storage.local_path(avatar_file(avatar_id, "blendshapes.npz"))
     if path is None or not path.is_file():
         return await _refuse(websocket, pb.Error.AVATAR_NOT_READY, 4409,
                              f"avatar {avatar_id} has no blendshapes.npz; build it again")

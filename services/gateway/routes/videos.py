@@ -12,11 +12,13 @@ from magicmirror.errors import InputError
 from magicmirror.media.video import open_video, probe_video
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
-from services.gateway.routes.avatars import owned_avatar, upload_prefix
+from services.gateway.routes.avatars import owned_avatar
 from services.gateway.schemas import JobCreated
 from services.gateway.uploads import safe_suffix, save_upload
 from services.platform.avatars import AvatarState
+from services.platform.job_args import VideoTranslateArgs
 from services.platform.jobs import Job
+from services.platform.layout import upload_prefix
 
 router = APIRouter(prefix="/v1/avatars", tags=["videos"])
 
@@ -63,8 +65,8 @@ def _store_and_enqueue(services: Services, tenant: str, avatar_id: str, video: U
             raise TooLarge(str(exc)) from None
         prefix = upload_prefix(job.job_id)
         services.storage.publish_folder(staging, prefix)
-        job.args = {"video": f"{prefix}/{name}", "avatar_id": avatar_id,
-                    "fps": info.fps, "frames": info.frame_count, "calibrate_at": calibrate_at}
+        job.args = VideoTranslateArgs(video=f"{prefix}/{name}", avatar_id=avatar_id, fps=info.fps,
+                                      frames=info.frame_count, calibrate_at=calibrate_at).model_dump()
         services.avatars.add_job(avatar_id, job.job_id)
         services.queue.enqueue(job)
     except BaseException:

@@ -2,7 +2,7 @@
 
 The science is `magicmirror.avatar.build_avatar`; this handler only forwards progress, builds in
 the job's staging folder, publishes it as `avatars/<id>/` in one rename and updates the avatar
-record. Args: photos (storage keys), style, seed, face_model, texture_size.
+record. Args: services.platform.job_args.AvatarBuildArgs.
 """
 
 from __future__ import annotations
@@ -12,6 +12,8 @@ import logging
 from magicmirror.avatar import BuildOptions, build_avatar
 from magicmirror.errors import InputError
 from services.platform.avatars import AvatarState
+from services.platform.job_args import AvatarBuildArgs
+from services.platform.layout import avatar_prefix
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
@@ -20,10 +22,6 @@ log = logging.getLogger(__name__)
 # the build first reports them ("write" starts before "caricature", which runs inside it).
 STAGES = {"landmarks": 0.05, "coarse_fit": 0.10, "lighting": 0.05, "refinement": 0.35,
           "blendshapes": 0.10, "texture": 0.25, "write": 0.02, "caricature": 0.08}
-
-
-def avatar_prefix(avatar_id: str) -> str:
-    return f"avatars/{avatar_id}"
 
 
 def overall_progress(stage: str, fraction: float) -> float:
@@ -44,22 +42,21 @@ class AvatarBuildHandler(Handler):
         avatar_id = job.avatar_id or ""
         if ctx.avatars.get(avatar_id) is None:
             raise InputError(f"avatar {avatar_id} was deleted before it was built")
+        args = AvatarBuildArgs.model_validate(job.args)
         photos = []
-        for key in job.args.get("photos", []):
+        for key in args.photos:
             path = ctx.storage.local_path(key)
             if path is None:
                 raise InputError(f"uploaded photo {key} is missing from storage")
             photos.append(path)
-        style = job.args.get("style") or "none"
+        style = args.style
         if style == "reference":
-            reference = ctx.storage.local_path(job.args.get("reference", ""))
+            reference = ctx.storage.local_path(args.reference or "")
             if reference is None:
                 raise InputError("the uploaded style reference image is missing from storage")
             style = f"reference:{reference}"
-        options = BuildOptions(face_model=job.args.get("face_model") or None, style=style,
-                               seed=int(job.args.get("seed") or 0),
-                               texture_size=int(job.args.get("texture_size") or 1024),
-                               shape_style=job.args.get("shape_style") or None)
+        options = BuildOptions(face_model=args.face_model, style=style, seed=args.seed or 0,
+                               texture_size=args.texture_size, shape_style=args.shape_style)
         out = ctx.staging() / "avatar"
         ctx.progress("landmarks", 0.0)
         reported = [0.0]

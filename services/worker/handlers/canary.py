@@ -12,11 +12,12 @@ import json
 import time
 
 from magicmirror.errors import InputError
+from services.platform.layout import job_prefix
 from services.worker.context import Handler, JobContext
 
 
 def canary_prefix(job_id: str) -> str:
-    return f"jobs/{job_id}"
+    return job_prefix(job_id)
 
 
 def canary_payload(job_id: str, step: int) -> bytes:

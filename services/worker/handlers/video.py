@@ -18,9 +18,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from pydantic import ValidationError
 
 from magicmirror.errors import InputError, MagicMirrorError
 from magicmirror.media.video import iter_frames, probe_video
+from services.platform.job_args import VideoTranslateArgs
+from services.platform.layout import avatar_file, job_prefix
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
@@ -57,19 +60,16 @@ def avatar_texture(avatar_dir: Path, pack) -> tuple[np.ndarray, np.ndarray, np.n
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB), *uvs
 
 
-def track_options(avatar_dir: Path, args: dict):
+def track_options(avatar_dir: Path, calibrate_at: float):
     """The orchestrator's options for this job: the avatar's cameras' focal ratio (as `track
-    --avatar` takes it) and the job's calibrate_at."""
+    --avatar` takes it) and the job's calibrate_at (s, validated by VideoTranslateArgs)."""
     from magicmirror.offline.track import VideoTrackOptions, avatar_focal_ratio
 
     try:
         doc = json.loads((avatar_dir / "avatar.json").read_text())
     except (OSError, ValueError):
         doc = {}
-    at = args.get("calibrate_at", 0.0)
-    if isinstance(at, bool) or not isinstance(at, int | float) or not 0 <= at:
-        raise InputError(f"calibrate_at {at!r}: seconds from the video's start, ≥ 0")
-    return VideoTrackOptions(calibrate_at_s=float(at), focal_ratio=avatar_focal_ratio(doc))
+    return VideoTrackOptions(calibrate_at_s=calibrate_at, focal_ratio=avatar_focal_ratio(doc))
 
 
 def track_counted(video: Path, model_dir: Path, options, progress):
@@ -105,16 +105,20 @@ class VideoHandler(Handler):
         from magicmirror.formats import take as takes
         from magicmirror.offline.preview import write_preview
         job = ctx.job
-        avatar_id = job.args.get("avatar_id") or job.avatar_id
+        try:
+            args = VideoTranslateArgs.model_validate(job.args)
+        except ValidationError as exc:
+            raise InputError(f"video job arguments: {exc.errors()[0]['loc']} {exc.errors()[0]['msg']}") from None
+        avatar_id = args.avatar_id
         if ctx.avatars.get(avatar_id) is None:
             raise InputError(f"avatar {avatar_id} was deleted")
-        blendshapes = ctx.storage.local_path(f"avatars/{avatar_id}/blendshapes.npz")
-        video = ctx.storage.local_path(job.args.get("video", ""))
+        blendshapes = ctx.storage.local_path(avatar_file(avatar_id, "blendshapes.npz"))
+        video = ctx.storage.local_path(args.video)
         if blendshapes is None or video is None:
             raise InputError("the avatar's blendshapes or the uploaded video are missing from storage")
         avatar_dir = blendshapes.parent
         model = load_blendshapes(blendshapes)
-        take, _, _ = track_counted(video, ctx.settings.model_dir, track_options(avatar_dir, job.args),
+        take, _, _ = track_counted(video, ctx.settings.model_dir, track_options(avatar_dir, args.calibrate_at),
                                    lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
         if take.lost.all():
             raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
@@ -133,6 +137,6 @@ class VideoHandler(Handler):
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while the video was processed")
-        ctx.storage.publish_folder(staging, f"jobs/{job.job_id}")
-        return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": take.n_frames,
+        ctx.storage.publish_folder(staging, job_prefix(job.job_id))
+        return {"assets": assets, "prefix": job_prefix(job.job_id), "frames": take.n_frames,
                 "lost_frames": int(take.lost.sum()), "caricature": translated}

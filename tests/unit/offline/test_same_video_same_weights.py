@@ -18,6 +18,7 @@ from magicmirror.formats.glb import FaceMesh, write_glb
 from magicmirror.formats.gltf_builder import parse_glb
 from magicmirror.formats.gltf_validation import validate_gltf, validator_available
 from magicmirror.offline.preview import moov_before_mdat, probe_video
+from magicmirror.settings import Settings
 from services.platform.jobs import Job
 from services.platform.storage import LocalStorage
 
@@ -59,8 +60,9 @@ def run_video_job(storage: LocalStorage, avatar_id: str, video_key: str) -> dict
     from services.worker.handlers.video import VideoHandler
 
     job = Job(kind="video.translate", tenant="t", avatar_id=avatar_id,
-              args={"video": video_key, "avatar_id": avatar_id, "calibrate_at": 0.0})
+              args={"video": video_key, "avatar_id": avatar_id, "fps": 30.0, "frames": 0, "calibrate_at": 0.0})
     ctx = SimpleNamespace(job=job, storage=storage, avatars=SimpleNamespace(get=lambda _id: object()),
+                          settings=Settings(),
                           progress=lambda *_: None, staging=lambda: storage.staging_dir(job.job_id, 0))
     result = VideoHandler().run(ctx)
     return {name: storage.local_path(f"jobs/{job.job_id}/{name}") for name in result["assets"]}

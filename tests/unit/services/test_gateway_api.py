@@ -261,3 +261,20 @@ def test_reference_style_needs_and_stores_a_valid_reference_image(client, photos
     assert job.args["style"] == "reference" and job.args["reference"].endswith("/reference.jpg")
     assert client.app.state.services.storage.exists(job.args["reference"])
     assert len(job.args["photos"]) == 2
+
+
+def test_one_style_default_and_a_random_style_records_its_seed(client, photos):
+    """The REST default is the library's (BuildOptions.style); style=random without a seed gets a
+    random seed that the job records, so the build can be repeated."""
+    from magicmirror.avatar.build import BuildOptions
+
+    jobs = client.app.state.services.queue.jobs
+    plain = client.post("/v1/avatars", files=photos, headers=auth()).json()
+    assert jobs.get(plain["job_id"]).args["style"] == BuildOptions.style
+    seeds = set()
+    for _ in range(3):
+        ids = client.post("/v1/avatars", files=photos, data={"style": "random"}, headers=auth()).json()
+        seed = jobs.get(ids["job_id"]).args["seed"]
+        assert isinstance(seed, int) and 0 <= seed < 2**31
+        seeds.add(seed)
+    assert len(seeds) > 1  # 3 draws from 2^31 seeds: equal ones would mean a fixed seed

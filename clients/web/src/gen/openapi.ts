@@ -373,7 +373,10 @@ export interface components {
              * @description style=reference: an image whose look the texture takes on
              */
             reference?: string | null;
-            /** Seed */
+            /**
+             * Seed
+             * @description style=random: without it a random seed is chosen and recorded in the job
+             */
             seed?: number | null;
             /**
              * Shape Style
@@ -384,7 +387,7 @@ export interface components {
             /**
              * Style
              * @description caricature texture style: none, random (uses seed), a named style, or reference (with `reference`)
-             * @default random
+             * @default cel
              */
             style: string;
             /**
