@@ -18,10 +18,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+from pydantic import ValidationError
 
 from magicmirror.errors import InputError, MagicMirrorError
 from magicmirror.media.video import iter_frames, probe_video
-from magicmirror.settings import get_settings
+from services.platform.job_args import VideoTranslateArgs
+from services.platform.layout import avatar_file, job_prefix
 from services.worker.context import Handler, JobContext
 
 log = logging.getLogger(__name__)
@@ -30,16 +32,16 @@ GREY = np.full((8, 8, 3), 200, np.uint8)
 RIGS = ("caricature.glb", "regular.glb")
 
 
-def caricature_frames(model, weights: np.ndarray) -> tuple[np.ndarray, bool]:
+def caricature_frames(model, weights: np.ndarray, cache_dir: Path) -> tuple[np.ndarray, bool]:
     """(F, k) weights in the rig's names -> ((F, n, 3) float32 cm vertices, translated?): the
-    caricature where a trained translator exists for the face model, else the regular face F(w)."""
-    try:
-        from magicmirror.translation.avatar import translate_weights
-        from magicmirror.translation.serving import Translator, weights_dir_for
+    caricature where a trained translator exists for the face model (ICT's are trained into
+    cache_dir), else the regular face F(w)."""
+    from magicmirror.translation.avatar import translate_weights
+    from magicmirror.translation.serving import Translator, weights_dir_for
 
-        weights_dir = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's: in the cache
-        translator = Translator.create(model.face_model, weights_dir, threads=1)
-    except (ImportError, MagicMirrorError, FileNotFoundError) as exc:
+    try:
+        translator = Translator.create(model.face_model, weights_dir_for(model.face_model, cache_dir), threads=1)
+    except (MagicMirrorError, FileNotFoundError) as exc:
         log.warning("no caricature translator for %s (%s); the preview uses the regular face",
                     model.face_model, exc)
         return model.evaluate(weights.astype(np.float32)).astype(np.float32), False
@@ -58,29 +60,26 @@ def avatar_texture(avatar_dir: Path, pack) -> tuple[np.ndarray, np.ndarray, np.n
     return cv2.cvtColor(image, cv2.COLOR_BGR2RGB), *uvs
 
 
-def track_options(avatar_dir: Path, args: dict):
+def track_options(avatar_dir: Path, calibrate_at: float):
     """The orchestrator's options for this job: the avatar's cameras' focal ratio (as `track
-    --avatar` takes it) and the job's calibrate_at."""
+    --avatar` takes it) and the job's calibrate_at (s, validated by VideoTranslateArgs)."""
     from magicmirror.offline.track import VideoTrackOptions, avatar_focal_ratio
 
     try:
         doc = json.loads((avatar_dir / "avatar.json").read_text())
     except (OSError, ValueError):
         doc = {}
-    at = args.get("calibrate_at", 0.0)
-    if isinstance(at, bool) or not isinstance(at, int | float) or not 0 <= at:
-        raise InputError(f"calibrate_at {at!r}: seconds from the video's start, ≥ 0")
-    return VideoTrackOptions(calibrate_at_s=float(at), focal_ratio=avatar_focal_ratio(doc))
+    return VideoTrackOptions(calibrate_at_s=calibrate_at, focal_ratio=avatar_focal_ratio(doc))
 
 
-def track_counted(video: Path, options, progress):
+def track_counted(video: Path, model_dir: Path, options, progress):
     """offline.track.track_video after the video's rate and length are counted (InputError over the
     limits): the gateway checked too, but a job can reach the queue by another way, and a 120 s
     stream declared as 0 s must not cost minutes of tracking here."""
     from magicmirror.offline.track import track_video
 
     probe_video(video, name="video")
-    return track_video(video, get_settings().model_dir, options, progress)
+    return track_video(video, model_dir, options, progress)
 
 
 def animated_rig(avatar_dir: Path, take) -> bytes:
@@ -106,21 +105,25 @@ class VideoHandler(Handler):
         from magicmirror.formats import take as takes
         from magicmirror.offline.preview import write_preview
         job = ctx.job
-        avatar_id = job.args.get("avatar_id") or job.avatar_id
+        try:
+            args = VideoTranslateArgs.model_validate(job.args)
+        except ValidationError as exc:
+            raise InputError(f"video job arguments: {exc.errors()[0]['loc']} {exc.errors()[0]['msg']}") from None
+        avatar_id = args.avatar_id
         if ctx.avatars.get(avatar_id) is None:
             raise InputError(f"avatar {avatar_id} was deleted")
-        blendshapes = ctx.storage.local_path(f"avatars/{avatar_id}/blendshapes.npz")
-        video = ctx.storage.local_path(job.args.get("video", ""))
+        blendshapes = ctx.storage.local_path(avatar_file(avatar_id, "blendshapes.npz"))
+        video = ctx.storage.local_path(args.video)
         if blendshapes is None or video is None:
             raise InputError("the avatar's blendshapes or the uploaded video are missing from storage")
         avatar_dir = blendshapes.parent
         model = load_blendshapes(blendshapes)
-        take, _, _ = track_counted(video, track_options(avatar_dir, job.args),
+        take, _, _ = track_counted(video, ctx.settings.model_dir, track_options(avatar_dir, args.calibrate_at),
                                    lambda s, f: ctx.progress(s, 0.05 + 0.55 * f))
         if take.lost.all():
             raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
         ctx.progress("translating", 0.6)
-        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights))
+        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights), ctx.settings.cache_dir)
         staging = ctx.staging()
         ctx.progress("writing weights", 0.66)
         takes.write_json(take, staging / "weights.json")
@@ -129,11 +132,11 @@ class VideoHandler(Handler):
         (staging / "caricature_animated.glb").write_bytes(animated_rig(avatar_dir, take))
         write_preview(staging / "preview.mp4", (rgb for _, _, rgb in iter_frames(video)), frames,
                       take.rotations, take.fps, model.triangles, avatar_texture(avatar_dir, load_face_model(
-                          model.face_model, get_settings().ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
+                          model.face_model, ctx.settings.ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing
             raise InputError(f"avatar {avatar_id} was deleted while the video was processed")
-        ctx.storage.publish_folder(staging, f"jobs/{job.job_id}")
-        return {"assets": assets, "prefix": f"jobs/{job.job_id}", "frames": take.n_frames,
+        ctx.storage.publish_folder(staging, job_prefix(job.job_id))
+        return {"assets": assets, "prefix": job_prefix(job.job_id), "frames": take.n_frames,
                 "lost_frames": int(take.lost.sum()), "caricature": translated}
