@@ -142,5 +142,6 @@ def coverage_count(points: np.ndarray, triangles: np.ndarray, width: int, height
     corners = points[np.asarray(triangles, np.int64)]
     count = np.zeros(height * width, np.int32)
     if len(corners):
-        _count(*_setup(corners, width, height), width, count)
+        coef, boxes = _setup(corners, width, height)
+        _count(coef, boxes, width, count)
     return count.reshape(height, width)
