@@ -89,12 +89,15 @@ def main(argv: list[str] | None = None) -> int:
                   f"budget {BUDGET_S:.0f} s for builtin); error/IOD {r['reprojection_error_iod_before']:.4f} -> "
                   f"{r['reprojection_error_iod_after']:.4f}")
             for stage, s in r["stages_s_median"].items():
-                print(f"  {stage:>18s} {s:7.3f} s  (CPU {r['stages_cpu_s_median'].get(stage, float('nan')):.3f} s)")
+                cpu = r["stages_cpu_s_median"].get(stage)  # reconstruction's own stages are timed in wall only
+                print(f"  {stage:>18s} {s:7.3f} s" + (f"  (CPU {cpu:.3f} s)" if cpu is not None else ""))
     path = write_result("static_modeling", {
-        "what": "magicmirror avatar build, 5 views of FaceGeo S1 lab resized to 1024x1024, style none",
+        "what": "magicmirror avatar build, 5 views of FaceGeo S1 lab resized to 1024x1024, the default options (style cel, the whole head)",
         "budget_s": BUDGET_S, "threads": 1, "results": results,
         "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
-        "note": "wall includes reading photos, landmarks, static modeling and writing the folder; the "
+        "note": "wall includes reading photos, landmarks, static modeling, texture, the head and writing "
+                "the folder (caricature.glb and VRMs: stage caricature); stages_cpu_s_median: process time "
+                "per stage (avatar.json timings_cpu_s); the "
                 "machine is shared by several engineers (see load_average), so compare stages within one "
                 "run; cpu_s (process time) is less sensitive to the sharing"})
     print(f"wrote {path}")

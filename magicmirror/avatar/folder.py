@@ -1,7 +1,8 @@
 """The avatar folder: what a build writes and how to read it back.
 
 DIR/avatar.json    summary: face model, counts, names, per-view pose and visibility, cameras, errors,
-                   timings, warnings (schema below, AVATAR_SCHEMA_VERSION)
+                   timings (timings_s wall, timings_cpu_s process time, per stage), warnings (schema below,
+                   AVATAR_SCHEMA_VERSION)
 DIR/regular.glb    b0 with ARKit-named morph targets (mesh.extras.targetNames)
 DIR/regular.obj    b0 (+ regular.mtl)
 DIR/blendshapes.npz the BlendshapeModel (magicmirror.facemodel.blendshapes) for the other services
