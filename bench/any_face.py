@@ -51,21 +51,39 @@ NEUTRAL_MAX, SATURATED, SATURATED_MAX, CORRELATION_MIN = 0.15, 0.95, 0.05, 0.8
 # what the saturated frames show (frames cut from the video and looked at, with the tracked weights
 # written on them); "real": a full expression held that long, "over-fit": the weight is not what the face does
 LOOKED_AT = {
-    "liveportrait/d0.mp4": ("real", "a broad grin, teeth shown, held from frame 24 to 65 of 78 (mouthSmile "
-                                    "0.9-1.0; unbounded, the fit asks 1.05 of the pack's smile)"),
-    "liveportrait/d14.mp4": ("real", "both eyes closed for long stretches (frames 16-20, 109-112, 133-134, "
-                                     "169-188, 285, 347, 371, 457); the right eye reads only 0.2-0.6 on most of them"),
-    "liveportrait/d13.mp4": ("over-fit", "a toothy smile: mouthSmile at 1.0 is fair, but mouthShrugUpper and "
-                                         "mouthRollLower at 1.0 beside it (on 10 % and 8 % of the frames) are not "
-                                         "what the lips do"),
-    "liveportrait/d9.mp4": ("over-fit", "a closed, pressed-lip smile read as mouthShrugUpper 1.0 (the pack's "
-                                        "shrug moves the lip 3.6 mm at most)"),
-    "mead_spectre/M030_level_3_angry_016.mp4": ("over-fit", "talking with the mouth open and rounded: "
-                                                            "mouthFunnel 1.0 opens it, jawOpen stays at 0.1"),
-    "lrs3_spectre_lowres/0Fi83BHQsMA_00002.mp4": ("over-fit", "a profile (about 75° of yaw, 41 frames): the "
-                                                              "far side's landmarks are guesses (mouthLeft, mouthStretchLeft)"),
-    "metrical_tracker/wojtek.mp4": ("over-fit", "a head turned about 45°: mouthStretchLeft on the far side, "
-                                                "7.8 % of the frames until the tracker faded the edge-on landmarks"),
+    "liveportrait/d0.mp4": (
+        "real",
+        "a broad grin, teeth shown, held from frame 24 to 65 of 78 (mouthSmile "
+        "0.9-1.0; unbounded, the fit asks 1.05 of the pack's smile)",
+    ),
+    "liveportrait/d14.mp4": (
+        "real",
+        "both eyes closed for long stretches (frames 16-20, 109-112, 133-134, "
+        "169-188, 285, 347, 371, 457); the right eye reads only 0.2-0.6 on most of them",
+    ),
+    "liveportrait/d13.mp4": (
+        "over-fit",
+        "a toothy smile: mouthSmile at 1.0 is fair, but mouthShrugUpper and "
+        "mouthRollLower at 1.0 beside it (on 10 % and 8 % of the frames) are not "
+        "what the lips do",
+    ),
+    "liveportrait/d9.mp4": (
+        "over-fit",
+        "a closed, pressed-lip smile read as mouthShrugUpper 1.0 (the pack's shrug moves the lip 3.6 mm at most)",
+    ),
+    "mead_spectre/M030_level_3_angry_016.mp4": (
+        "over-fit",
+        "talking with the mouth open and rounded: mouthFunnel 1.0 opens it, jawOpen stays at 0.1",
+    ),
+    "lrs3_spectre_lowres/0Fi83BHQsMA_00002.mp4": (
+        "over-fit",
+        "a profile (about 75° of yaw, 41 frames): the far side's landmarks are guesses (mouthLeft, mouthStretchLeft)",
+    ),
+    "metrical_tracker/wojtek.mp4": (
+        "over-fit",
+        "a head turned about 45°: mouthStretchLeft on the far side, "
+        "7.8 % of the frames until the tracker faded the edge-on landmarks",
+    ),
 }
 
 
@@ -78,7 +96,12 @@ def build_avatars(folder: Path) -> dict[str, object]:
         photos = sorted(p for p in (FACES / "multiview" / name).iterdir()
                         if p.suffix.lower() in (".png", ".jpg", ".jpeg"))[:6]
         out = folder / name
-        build_avatar(photos, out, get_settings().installation(), BuildOptions(face_model="builtin", style="none", texture_size=256))
+        build_avatar(
+            photos,
+            out,
+            get_settings().installation(),
+            BuildOptions(face_model="builtin", style="none", texture_size=256),
+        )
         models[name] = read_blendshapes(out)
     return models
 

@@ -109,7 +109,9 @@ def clean_figures(translator: Translator, people: np.ndarray, test, model, edges
     along = distinctiveness(people, neutral, model.neutral)["along_mean"]
     folds = np.concatenate([flipped(people, neutral, model.triangles).ravel(),
                             flipped(test.vertices, expressive, model.triangles).ravel()])
-    ratio = max(float(edge_ratio(people, neutral, edges).max()), float(edge_ratio(test.vertices, expressive, edges).max()))
+    ratio = max(
+        float(edge_ratio(people, neutral, edges).max()), float(edge_ratio(test.vertices, expressive, edges).max())
+    )
     return {"folded_triangles": int(folds.sum()), "folded_share": float(folds.mean()),
             "max_edge_ratio": ratio, "along_mean": along}
 
@@ -140,14 +142,17 @@ def style_row(name: str, translator: Translator, people: np.ndarray, n_fixtures:
          "baseline_landmark_expression_change_correlation": land_row["expression_change_correlation"],
          "exaggeration": ours["exaggeration"], "identity_within_mean": ours["identity_within_mean"],
          "clean_at_strength_2": clean_figures(translator, people, test, model, edges)}
-    print(f"{name:10s} rank-1 {r['identification_rank1']:.3f} (fixtures {r['identification_rank1_fixtures']}, "
-          f"uncentred {r['identification_rank1_uncentred']:.3f} / {r['identification_rank1_uncentred_fixtures']}) along {r['along_mean']:.2f} (median "
-          f"{r['along_median']:.2f}) common {r['common_share']:.2f} share kept {r['style_share_mean']:.2f} | "
-          f"Θ {r['angle_correlation']:.3f} ΔΘ {r['expression_change_correlation']:.3f} vs "
-          f"{r['baseline_edfm_expression_change_correlation']:.3f} / "
-          f"{r['baseline_landmark_expression_change_correlation']:.3f} | s=2 folds "
-          f"{r['clean_at_strength_2']['folded_triangles']} edge {r['clean_at_strength_2']['max_edge_ratio']:.2f} "
-          f"along {r['clean_at_strength_2']['along_mean']:.2f}")
+    print(
+        f"{name:10s} rank-1 {r['identification_rank1']:.3f} (fixtures {r['identification_rank1_fixtures']}, "
+        f"uncentred {r['identification_rank1_uncentred']:.3f} / {r['identification_rank1_uncentred_fixtures']}) "
+        f"along {r['along_mean']:.2f} (median "
+        f"{r['along_median']:.2f}) common {r['common_share']:.2f} share kept {r['style_share_mean']:.2f} | "
+        f"Θ {r['angle_correlation']:.3f} ΔΘ {r['expression_change_correlation']:.3f} vs "
+        f"{r['baseline_edfm_expression_change_correlation']:.3f} / "
+        f"{r['baseline_landmark_expression_change_correlation']:.3f} | s=2 folds "
+        f"{r['clean_at_strength_2']['folded_triangles']} edge {r['clean_at_strength_2']['max_edge_ratio']:.2f} "
+        f"along {r['clean_at_strength_2']['along_mean']:.2f}"
+    )
     return r, caric
 
 

@@ -117,7 +117,9 @@ def log_ratios(found: dict[str, np.ndarray], mean_lm: np.ndarray) -> dict[str, n
     return {k: np.log(measure(procrustes_2d(v, mean_lm)) / ref) for k, v in found.items()}
 
 
-def pair_slopes(photo: dict[str, np.ndarray], cari: dict[str, np.ndarray], centre: np.ndarray) -> tuple[np.ndarray, int]:
+def pair_slopes(
+    photo: dict[str, np.ndarray], cari: dict[str, np.ndarray], centre: np.ndarray
+) -> tuple[np.ndarray, int]:
     """Per measure: Σ dp·dc / Σ dp² over the stylecarigan pairs (photo_N -> cari_N_*), deviations
     from the photos' mean log-ratio `centre`; and the number of pairs."""
     num, den, count = np.zeros(len(MEASURES)), np.zeros(len(MEASURES)), 0
@@ -164,9 +166,11 @@ def main() -> int:
     for i, (name, region, _, _) in enumerate(MEASURES):
         stats["caricatures"][name]["pair_slope"] = float(slopes[i])
         c, t = stats["caricatures"][name], stats["cartoons"][name]
-        print(f"{name:16s} {region:9s} photo {c['photo_ratio_mean']:.3f} | caricatures {c['caricature_ratio_mean']:.3f} "
-              f"common {c['common']:+.3f} spread {c['spread']:.2f} pair slope {slopes[i]:.2f} | cartoons "
-              f"{t['caricature_ratio_mean']:.3f} common {t['common']:+.3f} spread {t['spread']:.2f}")
+        print(
+            f"{name:16s} {region:9s} photo {c['photo_ratio_mean']:.3f} | caricatures {c['caricature_ratio_mean']:.3f} "
+            f"common {c['common']:+.3f} spread {c['spread']:.2f} pair slope {slopes[i]:.2f} | cartoons "
+            f"{t['caricature_ratio_mean']:.3f} common {t['common']:+.3f} spread {t['spread']:.2f}"
+        )
     facts = {"source": "bench/caricature_statistics.py on ../shared/fixtures/faces/caricatures "
                        "(docs/caricature-statistics.md)",
              "faces": {"caricature_images": len(cari_paths), **{g: len(k) for g, k in groups.items()},

@@ -3,7 +3,8 @@
 The real gateway, Redis and two tracking instances on loopback; one live session streams a real
 video at 15 fps for the whole run. Each round SIGKILLs the instance that owns the session and
 measures the gap in results around the kill (the longest time between consecutive results
-from 1 s before it until the replacement starts, and kill -> the result that ends that gap), then (3 s later) starts a replacement instance and lets the session settle.
+from 1 s before it until the replacement starts, and kill -> the result that ends that gap), then (3 s later)
+starts a replacement instance and lets the session settle.
 Acceptance (issue 19): p95 of the gap <= 2 s over 20 kills.
 """
 

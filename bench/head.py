@@ -155,7 +155,9 @@ def rig_closedness(assets, rig, size: int) -> dict:
     translator = Translator.create("builtin")
     translator.set_neutral(rig.b0)
     for s in STRENGTHS:
-        faces[f"caricature_{s:g}"] = tuple(translator.translate_batch(np.stack([rig.b0, rig.b0 + jaw]).astype(np.float32), s))
+        faces[f"caricature_{s:g}"] = tuple(
+            translator.translate_batch(np.stack([rig.b0, rig.b0 + jaw]).astype(np.float32), s)
+        )
     out = {}
     for name, (neutral, open_jaw) in faces.items():
         out[name] = {"weights_0": closedness(posed_parts(assets, neutral), tris, size, names),
@@ -200,7 +202,9 @@ def one_set(name: str, size: int) -> dict:
     photos = sorted(p for p in (MULTIVIEW / name).iterdir() if p.suffix.lower() in (".png", ".jpg"))[:5]
     with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        doc = build_avatar(photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model="builtin"))
+        doc = build_avatar(
+            photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model="builtin")
+        )
         build_s = time.perf_counter() - t0
         glbs = {f: (Path(tmp) / "avatar" / f) for f in ("regular.glb", "caricature.glb")}
         sizes = {f: round(p.stat().st_size / 1e6, 3) for f, p in glbs.items() if p.exists()}
@@ -247,9 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     print(f"gaze: {gaze}")
     for name, r in results.items():
         closed = {k: max(v["weights_0"]["worst_view"], v["jawOpen_1"]["worst_view"]) for k, v in r["closed"].items()}
-        print(f"{name}: IoU median {r['silhouette']['median']} worst {r['silhouette']['worst']}; "
-              f"closed worst bg px {closed}; eyeLookOut_L {r['eye_look_out_L_deg']} deg; "
-              f"texture {r['texture']}; build {r['build_total_s']} s; GLB {r['glb_mb']} MB, errors {r['validator_errors']}")
+        print(
+            f"{name}: IoU median {r['silhouette']['median']} worst {r['silhouette']['worst']}; "
+            f"closed worst bg px {closed}; eyeLookOut_L {r['eye_look_out_L_deg']} deg; "
+            f"texture {r['texture']}; build {r['build_total_s']} s; GLB {r['glb_mb']} MB, "
+            f"errors {r['validator_errors']}"
+        )
     print(f"wrote {path}")
     return 0
 

@@ -107,7 +107,9 @@ def measure(avatar: Path, seconds: float, shot: Path | None, setup: str = "", pa
             if setup:
                 page.evaluate(setup)
             time.sleep(2)  # steady state
-            counts = "[window.bench.viewer.renders, performance.now(), window.bench.spent.apply, window.bench.spent.render]"
+            counts = (
+                "[window.bench.viewer.renders, performance.now(), window.bench.spent.apply, window.bench.spent.render]"
+            )
             (d0, t0, a0, r0), c0, load0 = page.evaluate(counts), chromium_cpu_s(os.getpid()), os.getloadavg()[0]
             time.sleep(seconds)
             (d1, t1, a1, r1), c1, load1 = page.evaluate(counts), chromium_cpu_s(os.getpid()), os.getloadavg()[0]

@@ -48,7 +48,13 @@ def run(pack: str, photos: list[Path], runs: int, work: Path) -> dict:
     stage_times, walls, cpus, docs = [], [], [], []
     for i in range(runs):
         t0, c0 = time.perf_counter(), time.process_time()
-        doc = build_avatar(photos, work / f"{pack}{i}", get_settings().installation(), BuildOptions(face_model=pack), landmarker=landmarker)
+        doc = build_avatar(
+            photos,
+            work / f"{pack}{i}",
+            get_settings().installation(),
+            BuildOptions(face_model=pack),
+            landmarker=landmarker,
+        )
         walls.append(time.perf_counter() - t0)
         cpus.append(time.process_time() - c0)
         stage_times.append(doc["timings_s"])

@@ -82,8 +82,14 @@ def smoothing(model) -> dict:
         still = make_sequence(model, frames=80, noise_px=noise, still=True, seed=2)
         res = {}
         for label, mu in (("off", 0.0), ("on", TrackerSettings().mu_sm)):
-            W = np.array([r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), still.landmarks, still.K)[0]])[5:]
-            res[label] = {"mu_sm": mu, "jitter": float(np.abs(np.diff(W, axis=0)).mean()), "std": float(W.std(0).mean())}
+            W = np.array(
+                [r.weights for r in run(Tracker(model, TrackerSettings(mu_sm=mu)), still.landmarks, still.K)[0]]
+            )[5:]
+            res[label] = {
+                "mu_sm": mu,
+                "jitter": float(np.abs(np.diff(W, axis=0)).mean()),
+                "std": float(W.std(0).mean()),
+            }
         res["jitter_reduction"] = 1 - res["on"]["jitter"] / res["off"]["jitter"]
         out[f"noise_{noise}px"] = res
     out["step_lag_frames"] = {s: step_lag(model, s) for s in ("jawOpen", "mouthSmile_L", "eyeBlink_L")}
@@ -227,8 +233,12 @@ def near_still_jitter(model, marks, K) -> dict:
 
 def flow_on_off(model, marks, K, grays, first) -> dict:
     """E_flow with the first tracked frame's grey levels as albedo, against landmarks only."""
-    textured = dataclasses.replace(model, albedo=albedo_from_frame(model, first.weights, first.R, first.t, K,
-                                                                    grays[marks.index(next(m for m in marks if m is not None))]))
+    textured = dataclasses.replace(
+        model,
+        albedo=albedo_from_frame(
+            model, first.weights, first.R, first.t, K, grays[marks.index(next(m for m in marks if m is not None))]
+        ),
+    )
     sig = landmark_signals(np.array([m for m in marks if m is not None]))
     out = {}
     for mu in (0.0, 1.0):
@@ -238,7 +248,10 @@ def flow_on_off(model, marks, K, grays, first) -> dict:
         out[f"mu_flow={mu}"] = {
             "error_iod_mean": float(np.mean([res[i].error_iod for i in ok])),
             "fit_ms_median_cpu": float(np.median(cpu[ok])),
-            "correlation": {wn: _corr(W[:, model.names.index(wn)], s * sig[sn]) for wn, (sn, s) in WEIGHT_SIGNALS.items()}}
+            "correlation": {
+                wn: _corr(W[:, model.names.index(wn)], s * sig[sn]) for wn, (sn, s) in WEIGHT_SIGNALS.items()
+            },
+        }
     return out
 
 
@@ -256,8 +269,10 @@ def whole_step(face, frames: int = 120, rounds: int = 2) -> dict:
 
     rgbs = [cv2.resize(rgb, (640, 480)) for i, _, rgb in iter_frames(VIDEOS / "liveportrait/d12.mp4") if i < frames]
     K = default_camera(640, 480)
-    followers = {k: VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1, eyes=eyes), eyes_per_frame=n)
-                 for k, (eyes, n) in STEP_VARIANTS.items()}
+    followers = {
+        k: VideoFaceTracker(create_landmarker(get_settings().model_dir, threads=1, eyes=eyes), eyes_per_frame=n)
+        for k, (eyes, n) in STEP_VARIANTS.items()
+    }
     marks = [f[0].landmarks if (f := followers["default"].process(rgb)) else None for rgb in rgbs]
     tracker = Tracker(calibrated(face, [m for m in marks if m is not None], K))
     times = {k: [] for k in STEP_VARIANTS}

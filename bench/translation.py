@@ -12,7 +12,8 @@
   and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
 - ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
 `--face-model ict` scores instead a trained pack's weights from the cache (ours and both
-baselines, time) -> translation_quality_ict.json. `--ict-timing` times instead the per-frame translation of the ICT pack's architecture (9,409
+baselines, time) -> translation_quality_ict.json. `--ict-timing` times instead the per-frame translation of the
+ICT pack's architecture (9,409
 vertices, five poolings) with untrained networks: the cost depends on the graphs' sizes, not on the
 weights' values. It adds timing.ict_* to the existing JSON and skips, with the reason, without the pack.
 "Ours" is scored exactly as served: each person's neutral face anchors the codes (a session's b0;
@@ -185,14 +186,20 @@ def score_real(avatar: Path, weights_json: Path, weights: Path, ident) -> dict:
     f /= np.linalg.norm(f, axis=1, keepdims=True)
     sim = f @ f.T
     builtin = load_builtin()
-    r = {"avatar": str(avatar), "weights": str(weights_json), "frames": len(x),
-         "identity_coefficients": _identity_coefficient_stats(builtin, rig.b0),
-         "angle_correlation": angle_correlation(ti, to),
-         "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
-         "exaggeration": exaggeration_ratio(x, y, builtin.neutral),
-         "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean()),
-         "flipped_triangles": {str(s): _flipped_fraction(x, translate_weights(translator, rig, w, s), rig.triangles)
-                               for s in (1.0, 1.5, 2.0)}}
+    r = {
+        "avatar": str(avatar),
+        "weights": str(weights_json),
+        "frames": len(x),
+        "identity_coefficients": _identity_coefficient_stats(builtin, rig.b0),
+        "angle_correlation": angle_correlation(ti, to),
+        "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
+        "exaggeration": exaggeration_ratio(x, y, builtin.neutral),
+        "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean()),
+        "flipped_triangles": {
+            str(s): _flipped_fraction(x, translate_weights(translator, rig, w, s), rig.triangles)
+            for s in (1.0, 1.5, 2.0)
+        },
+    }
     print("real sequence", r)
     return r
 
@@ -366,16 +373,28 @@ def main(argv: list[str] | None = None) -> int:
     gain = max(1.5, rows[0]["exaggeration"])
     per_frame = score("ours, per-frame codes (paper)", x, translate_people(translator, test, anchored=False),
                       model, test, ident)
-    strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translate_people(translator, test, s),
-                                                           model, test, ident).items() if k != "method"}}
-                 for s in (0.0, 0.5, 1.5, 2.0)]
+    strengths = [
+        {
+            "strength": s,
+            **{
+                k: v
+                for k, v in score(
+                    f"ours, strength {s}", x, translate_people(translator, test, s), model, test, ident
+                ).items()
+                if k != "method"
+            },
+        }
+        for s in (0.0, 0.5, 1.5, 2.0)
+    ]
     seq = x[: test.identity.tolist().count(0)]
     translator.set_neutral(seq[0])
     translator.reset()
-    timing = {"translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
-              "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
-              "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
-              "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100)}
+    timing = {
+        "translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
+        "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
+        "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
+        "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100),
+    }
     timing["decoder_ms"] -= timing["encoder_g_ms"]
     # The machine is shared: the load average says how far these times are from an idle CPU.
     timing["load_average_1min"] = os.getloadavg()[0]
@@ -383,10 +402,14 @@ def main(argv: list[str] | None = None) -> int:
     if previous.is_file():  # the ICT figures come from --ict-timing runs: keep the last one
         timing |= {k: v for k, v in json.loads(previous.read_text()).get("timing", {}).items() if k.startswith("ict_")}
     print(timing)
-    result = {"description": "builtin pack (468 vertices); held-out generated identities "
-                             f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
-                             "real tracked sequences (--real) in real_sequences",
-              "methods": rows, "strength_sweep": strengths, "timing": timing}
+    result = {
+        "description": "builtin pack (468 vertices); held-out generated identities "
+        f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
+        "real tracked sequences (--real) in real_sequences",
+        "methods": rows,
+        "strength_sweep": strengths,
+        "timing": timing,
+    }
     result["real_sequences"] = [score_real(a, wj, args.weights, ident) for a, wj in args.real]
     ckpt = args.checkpoint or Path.home() / ".cache/magicmirror/translation/builtin/checkpoint.pt"
     if not args.quick and ckpt.is_file():

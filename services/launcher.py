@@ -136,11 +136,15 @@ def main() -> int:
     servers: list[EmbeddedRedis] = []
     env = dict(os.environ)
     if not settings.redis_url:
-        servers.append(EmbeddedRedis(settings.redis_dir, port=settings.redis_port, binary=settings.redis_server).start())
+        servers.append(
+            EmbeddedRedis(settings.redis_dir, port=settings.redis_port, binary=settings.redis_server).start()
+        )
         env["REDIS_URL"] = servers[0].url
         log.info("embedded Redis on port %d, persistence in %s", servers[0].port, settings.redis_dir)
         if not settings.live_redis_url:
-            servers.append(EmbeddedRedis(settings.live_redis_dir, persistent=False, binary=settings.redis_server).start())
+            servers.append(
+                EmbeddedRedis(settings.live_redis_dir, persistent=False, binary=settings.redis_server).start()
+            )
             env["LIVE_REDIS_URL"] = servers[-1].url
             log.info("embedded live-bus Redis on port %d (memory only)", servers[-1].port)
     stop = threading.Event()

@@ -42,7 +42,8 @@ ASSETS: dict[str, Asset] = {
         Asset("face_mesh_connections.py", _MEDIAPIPE, "mediapipe/python/solutions/face_mesh_connections.py",
               "cc7171e44d0612db38720cb2fd2516c395992cdd7457efe341543be6f3c22d87", "Apache-2.0 (MediaPipe)"),
         # Person probability from a 256×256 RGB image: only the person's pixels reach the texture.
-        Asset("selfie_segmentation.tflite", _MEDIAPIPE, "mediapipe/modules/selfie_segmentation/selfie_segmentation.tflite",
+        Asset("selfie_segmentation.tflite", _MEDIAPIPE,
+              "mediapipe/modules/selfie_segmentation/selfie_segmentation.tflite",
               "9ee168ec7c8f2a16c56fe8e1cfbc514974cbbb7e434051b455635f1bd1462f5c", "Apache-2.0 (MediaPipe)"),
     ]
 }

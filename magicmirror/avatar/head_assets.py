@@ -146,7 +146,9 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
         return HeadAssets(head, b0, None, uv, tri_uv, None, fit)
     uv, tri_uv = atlas_uv(head, texture.uv, texture.triangle_uv)
     face = texture.face_mask
-    skin = np.median(texture.photo_texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
+    skin = (
+        np.median(texture.photo_texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
+    )
     outline = _outline_colours(head, b0, triangles, texture)
     size = texture.texture.shape[0]
     tone = face_tone_map(texture.photo_texture, texture.texture, face) if texture.style != "none" else None

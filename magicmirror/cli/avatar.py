@@ -17,8 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--out", required=True, help="avatar folder to write (replaced atomically)")
     build.add_argument("--face-model", default=None,
                        help="builtin | ict | path to a pack .npz (default: ict when present, else builtin)")
-    build.add_argument("--style", default="cel",
-                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | none (photo texture); default cel")
+    build.add_argument("--style", default=None,
+                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | "
+                            "none (photo texture); default: the build's (cel)")
     build.add_argument("--seed", type=int, default=0, help="seed for the random style")
     build.add_argument("--shape-style", default=None,
                        help="caricature shape style of caricature.glb (`magicmirror styles`; default classic)")
@@ -34,7 +35,7 @@ def _build(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"{stage:>18s} {fraction * 100:5.1f}%", file=sys.stderr)
 
-    options = BuildOptions(face_model=args.face_model, style=args.style, seed=args.seed,
+    options = BuildOptions(face_model=args.face_model, style=args.style or BuildOptions.style, seed=args.seed,
                            texture_size=args.texture_size, shape_style=args.shape_style)
     doc = build_avatar(args.photos, args.out, get_settings().installation(), options, progress)
     for w in doc["warnings"]:

@@ -55,8 +55,11 @@ def cached_data(model: FaceModel, config, cache_dir: Path):
     from magicmirror.translation.data import DomainSet, TranslationData, generate
     from magicmirror.translation.export import triangles_checksum
 
-    key = hashlib.sha256(json.dumps([model.name, triangles_checksum(model.triangles),
-                                     float(np.abs(model.identity_modes).sum()), asdict(config)]).encode()).hexdigest()[:12]
+    key = hashlib.sha256(
+        json.dumps(
+            [model.name, triangles_checksum(model.triangles), float(np.abs(model.identity_modes).sum()), asdict(config)]
+        ).encode()
+    ).hexdigest()[:12]
     path = cache_dir / "translation" / f"data-{model.name}-{key}.npz"
     sets = [f.name for f in fields(TranslationData)]
     if path.is_file():

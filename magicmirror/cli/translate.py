@@ -39,7 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--avatar", required=True, help="avatar folder (blendshapes.npz)")
     p.add_argument("--weights", required=True, help="a take: tracking's weights.json or .csv")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--strength", type=float, default=1.0, help=f"exaggeration in [0, {MAX_STRENGTH:g}]; 1 = trained mapping")
+    p.add_argument(
+        "--strength", type=float, default=1.0, help=f"exaggeration in [0, {MAX_STRENGTH:g}]; 1 = trained mapping"
+    )
     p.add_argument("--shape-style", help="caricature shape style (`magicmirror styles`; default classic)")
     p.add_argument("--model-weights", help="translation weights folder (default: shipped / cache)")
     p.set_defaults(func=run)

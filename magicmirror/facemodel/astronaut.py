@@ -1,6 +1,7 @@
 """MediaPipe's 468 landmarks on scikit-image's public-domain astronaut photo: the builtin pack's source.
 
-Runs the LiteRT face-landmark model directly on a face crop that is refined from its own output (MediaPipe's tracking ROI: eyes level,
+Runs the LiteRT face-landmark model directly on a face crop that is refined from its own output (MediaPipe's
+tracking ROI: eyes level,
 box of all points x 1.5), which converges from a rough box in a few passes.
 """
 

@@ -132,12 +132,19 @@ def generate(raw_landmarks: np.ndarray, conn: Connections) -> FaceModel:
         landmark_triangles=tri_of,
         landmark_barycentric=bary,
         meta={
-            "name": "builtin", "units": "cm", "frame": "model: +X subject's left, +Y up, +Z to viewer",
+            "name": "builtin",
+            "units": "cm",
+            "frame": "model: +X subject's left, +Y up, +Z to viewer",
             "source": "MediaPipe face-mesh topology (Apache-2.0 edge lists); shape from the face-landmark "
-                      "model on skimage.data.astronaut() (public domain); modes authored by magicmirror",
+            "model on skimage.data.astronaut() (public domain); modes authored by magicmirror",
             "license": "MIT (magicmirror); topology Apache-2.0 (MediaPipe)",
-            "identity_names": id_names, "mirror_pairing": sigma.tolist(),
-            "neutralization_weights": neutral_weights, "regions": regions, "landmark_regions": regions, "contours": contours, "interocular_cm": INTEROCULAR_CM,
+            "identity_names": id_names,
+            "mirror_pairing": sigma.tolist(),
+            "neutralization_weights": neutral_weights,
+            "regions": regions,
+            "landmark_regions": regions,
+            "contours": contours,
+            "interocular_cm": INTEROCULAR_CM,
         },
     )
 

@@ -139,7 +139,10 @@ def _arch(centre: np.ndarray, axes: np.ndarray, y_edge: float, height: float, s:
             a, b, c, d = r * n + i, r * n + i + 1, r2 * n + i + 1, r2 * n + i
             u0, u1 = i / (n - 1), (i + 1) / (n - 1)
             tris += [[a, b, c], [a, c, d]]
-            uvs += [[(u0, gum_v[r]), (u1, gum_v[r]), (u1, gum_v[r2])], [(u0, gum_v[r]), (u1, gum_v[r2]), (u0, gum_v[r2])]]
+            uvs += [
+                [(u0, gum_v[r]), (u1, gum_v[r]), (u1, gum_v[r2])],
+                [(u0, gum_v[r]), (u1, gum_v[r2]), (u0, gum_v[r2])],
+            ]
     for i in (0, n - 1):  # end caps
         cap = [r * n + i for r in range(4)]
         tris += [[cap[0], cap[1], cap[2]], [cap[0], cap[2], cap[3]]]

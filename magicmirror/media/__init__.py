@@ -9,5 +9,14 @@ from magicmirror.media.kind import media_kind
 from magicmirror.media.overlay import draw_faces
 from magicmirror.media.video import VideoInfo, iter_frames, open_video
 
-__all__ = ["DEFAULT_MAX_PIXELS", "VideoInfo", "decode_image", "draw_faces", "is_image", "iter_frames", "media_kind", "open_video",
-           "read_image"]
+__all__ = [
+    "DEFAULT_MAX_PIXELS",
+    "VideoInfo",
+    "decode_image",
+    "draw_faces",
+    "is_image",
+    "iter_frames",
+    "media_kind",
+    "open_video",
+    "read_image",
+]

@@ -4,7 +4,8 @@ the worker's video job alike, so the same video gives the same weights on both p
 Per frame: video-mode landmarks (perception), then pose and weights (tracking.Tracker). The model
 tracked is the driver's own: the builtin pack with the identity of the person in the video (fitted
 to 40 of its frames, spread over the video) and their resting expression, fitted over a neutral
-window (the first second, or the one the user names: `--calibrate-at`, the job's `calibrate_at`). So the driver's neutral face gives near-zero weights,
+window (the first second, or the one the user names: `--calibrate-at`, the job's `calibrate_at`). So the
+driver's neutral face gives near-zero weights,
 and the weights (Apple's 52) drive anyone's avatar, not just the avatar of the person filmed.
 """
 

@@ -104,7 +104,9 @@ def hair_prior(points: np.ndarray, head: Head) -> np.ndarray:
     nape = shape.ear_centre[1] - 1.1 * shape.ear_axes[1]
     behind = points[..., 2] < shape.ear_centre[2] - 1.2 * shape.ear_axes[2]
     hair = (points[..., 1] > ear_top) | (behind & (points[..., 1] > nape))
-    near_ear = np.linalg.norm((np.abs(points) - np.abs(shape.ear_centre)) / (shape.ear_axes * [2.0, 1.2, 1.4]), axis=-1) < 1
+    near_ear = (
+        np.linalg.norm((np.abs(points) - np.abs(shape.ear_centre)) / (shape.ear_axes * [2.0, 1.2, 1.4]), axis=-1) < 1
+    )
     hair &= ~near_ear
     soft = cv2.GaussianBlur(hair.astype(np.float32), (0, 0), points.shape[0] / 120)
     return np.clip(soft, 0.0, 1.0)

@@ -46,7 +46,8 @@ class StyleParams:
     of the key light (0 = smooth) and shade: its strength; saturation: chroma gain; lines_image /
     lines_contour / lines_crease: ink of the XDoG image edges, the landmark contours and the mesh
     creases; brow: darkening of the brows; shadow_depth: the deepest the skin's own shading may go
-    below its median lightness (8-bit L; 0 = as photographed), so dark tones are left to the lines; ink (3,) uint8 RGB line colour; transfer: blend in [0, 1]
+    below its median lightness (8-bit L; 0 = as photographed), so dark tones are left to the lines; ink (3,)
+    uint8 RGB line colour; transfer: blend in [0, 1]
     towards the reference's Lab statistics (ref_mean, ref_std (3,), OpenCV 8-bit Lab)."""
 
     medium: str = "cel"

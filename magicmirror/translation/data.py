@@ -6,7 +6,8 @@ mixture (`identity_coefficients`), not the pack's N(0, 1) prior: faces reconstru
 photos have coefficients of rms ~2 and up to ~7, which N(0, 1) samples almost never reach.
 
 Caricature domain Y: other identities (a different random stream, so disjoint from X's), made
-caricatures by `exaggerate` (scaled back where it would fold a triangle): the deviation from the mean face is amplified with a global gain,
+caricatures by `exaggerate` (scaled back where it would fold a triangle): the deviation from the mean face is
+amplified with a global gain,
 per-region gains (nose, chin, jaw, forehead, cheeks, eyes, mouth, brows) and an anisotropic
 per-identity style, then curvature-driven: the difference of the Laplacian (differential
 coordinates) from the mean face's is amplified, which sharpens local features the way artists

@@ -309,7 +309,12 @@ def train_shape_cyclegan(model: FaceModel, vae_x: MeshVAE, vae_y: MeshVAE, regul
                              + L.angle_loss(L.polygon_angles(lm(fy)), L.polygon_angles(lm(y)))),
                      "pair": (L.contrastive_cosine((gx - g.mean_out).flatten(1), lx[ix], config.tau)
                               + L.contrastive_cosine((fy - f.mean_out).flatten(1), ly[iy], config.tau))}
-            total = terms["adv"] + config.mu_cyc * terms["cyc"] + config.mu_ang * terms["ang"] + config.mu_pair * terms["pair"]
+            total = (
+                terms["adv"]
+                + config.mu_cyc * terms["cyc"]
+                + config.mu_ang * terms["ang"]
+                + config.mu_pair * terms["pair"]
+            )
             opt_g.zero_grad()
             total.backward()
             opt_g.step()

@@ -2,7 +2,8 @@
 an S3-compatible backend would implement the same protocol (staging in a local folder, publishing
 by uploading under a fresh version prefix and switching a pointer) and is not included.
 
-Keys are slash-separated relative paths (avatars/<id>/regular.glb; the layout: services.platform.layout). Writers never expose a
+Keys are slash-separated relative paths (avatars/<id>/regular.glb; the layout: services.platform.layout).
+Writers never expose a
 half-written artifact: a file is written to a temporary name and renamed into place, and a set of
 files (an avatar folder) is built in a staging folder and renamed into place as a whole, so a
 reader sees either the previous complete set or the new complete set. Staging folders are named

@@ -137,7 +137,9 @@ def test_2_build_shows_its_stages_then_a_card_with_a_thumbnail(session, faces_di
     name.fill("Test person")
     name.press("Enter")
     page.wait_for_selector("text=Renamed to “Test person”")
-    page.wait_for_function("document.querySelector('#live-section [data-chosen]').textContent === 'Avatar: Test person'")
+    page.wait_for_function(
+        "document.querySelector('#live-section [data-chosen]').textContent === 'Avatar: Test person'"
+    )
     assert page.input_value("#gallery .card input.name") == "Test person"
     downloads = page.eval_on_selector_all("#gallery .card .downloads li", "ls => ls.map(l => l.textContent)")
     assert {"regular.glb", "caricature.glb", "regular.obj", "texture.png"} <= set(downloads), downloads
@@ -203,15 +205,27 @@ def test_4_live_with_calibrate_strength_style_reconnect_and_record(session, stac
           f"HUD '{hud}', load {m['load']}, CPU per result: browser {m['browser_ms']:.1f} ms, "
           f"services {m['services_ms']:.1f} ms")
     # Recorded, not asserted: the CI machine is shared, so the fps the HUD shows varies with the load.
-    (SCREENSHOTS / "e2e.json").write_text(json.dumps({
-        "results_per_s": round(m["results_per_s"], 2), "frames_drawn_per_s": round(m["frames_drawn_per_s"], 2),
-        "hud_fps": float(page.text_content("#hud-fps").split()[0]), "hud": hud,
-        "load_average_1min": m["load"], "cpus": os.cpu_count(),
-        "cpu_ms_per_result": {"browser": round(m["browser_ms"], 1), "services": round(m["services_ms"], 1)},
-        "browser": f"chromium {browser.version}", "webgl": page.evaluate(
-            "[window.mm.viewer.glRenderer, document.querySelector('#canvas3d').width,"
-            " document.querySelector('#canvas3d').height]"), "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())},
-        indent=1) + "\n")
+    (SCREENSHOTS / "e2e.json").write_text(
+        json.dumps(
+            {
+                "results_per_s": round(m["results_per_s"], 2),
+                "frames_drawn_per_s": round(m["frames_drawn_per_s"], 2),
+                "hud_fps": float(page.text_content("#hud-fps").split()[0]),
+                "hud": hud,
+                "load_average_1min": m["load"],
+                "cpus": os.cpu_count(),
+                "cpu_ms_per_result": {"browser": round(m["browser_ms"], 1), "services": round(m["services_ms"], 1)},
+                "browser": f"chromium {browser.version}",
+                "webgl": page.evaluate(
+                    "[window.mm.viewer.glRenderer, document.querySelector('#canvas3d').width,"
+                    " document.querySelector('#canvas3d').height]"
+                ),
+                "when": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            },
+            indent=1,
+        )
+        + "\n"
+    )
     assert sum(abs(x - y) for x, y in zip(a, b, strict=True)) > 0, "the 3D canvas did not change between frames"
     face = sum(1 for i in range(0, len(a), 4) if abs(a[i] - 32) + abs(a[i + 1] - 36) + abs(a[i + 2] - 40) > 30)
     assert face > 0.5 * len(a) / 4, "the centre of the 3D view is background, not the face"

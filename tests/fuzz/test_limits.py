@@ -29,19 +29,40 @@ ROW = re.compile(r"^\|[^|]+\|\s*`(MM_[A-Z_]+)`\s*\|\s*([0-9.]+)\s*\|", re.M)
 ENFORCED = {
     "MM_LIMIT_MIN_PHOTOS": ("tests/unit/services/test_gateway_api.py", "test_photo_counts_and_options_are_checked"),
     "MM_LIMIT_MAX_PHOTOS": ("tests/unit/services/test_gateway_api.py", "test_photo_counts_and_options_are_checked"),
-    "MM_LIMIT_MAX_PHOTO_BYTES": ("tests/unit/services/test_gateway_api.py", "test_byte_limits_per_photo_and_per_request"),
+    "MM_LIMIT_MAX_PHOTO_BYTES": (
+        "tests/unit/services/test_gateway_api.py",
+        "test_byte_limits_per_photo_and_per_request",
+    ),
     "MM_LIMIT_MAX_PHOTO_PIXELS": ("tests/fuzz/test_limits.py", "test_photo_pixel_limit_is_the_setting"),
     "MM_LIMIT_MAX_VIDEO_BYTES": ("tests/fuzz/test_limits.py", "test_video_bytes_and_pixels"),
-    "MM_LIMIT_MAX_VIDEO_SECONDS": ("tests/unit/services/test_gateway_api.py", "test_video_limits_and_bad_videos_for_a_ready_avatar"),
+    "MM_LIMIT_MAX_VIDEO_SECONDS": (
+        "tests/unit/services/test_gateway_api.py",
+        "test_video_limits_and_bad_videos_for_a_ready_avatar",
+    ),
     "MM_LIMIT_MAX_VIDEO_PIXELS": ("tests/fuzz/test_limits.py", "test_video_bytes_and_pixels"),
-    "MM_LIMIT_REQUESTS_PER_MINUTE": ("tests/unit/services/test_gateway_api.py", "test_rate_limit_per_key_answers_429_with_retry_after"),
-    "MM_LIMIT_AUTH_FAILURES_PER_MINUTE": ("tests/unit/services/test_security.py", "test_failed_keys_are_throttled_per_address_with_retry_after"),
+    "MM_LIMIT_REQUESTS_PER_MINUTE": (
+        "tests/unit/services/test_gateway_api.py",
+        "test_rate_limit_per_key_answers_429_with_retry_after",
+    ),
+    "MM_LIMIT_AUTH_FAILURES_PER_MINUTE": (
+        "tests/unit/services/test_security.py",
+        "test_failed_keys_are_throttled_per_address_with_retry_after",
+    ),
     "MM_LIVE_MAX_MESSAGE_BYTES": ("tests/fuzz/test_limits.py", "test_websocket_message_size_is_the_setting"),
     "MM_LIVE_MAX_WIDTH": ("tests/unit/live/test_wire.py", "test_frame_dimensions_over_limit"),
     "MM_LIVE_MAX_HEIGHT": ("tests/unit/live/test_wire.py", "test_frame_dimensions_over_limit"),
-    "MM_LIVE_MAX_SESSIONS_PER_TENANT": ("tests/unit/services/test_live_reaping.py", "test_dropped_sessions_free_their_slots_and_tenants_do_not_starve"),
-    "MM_MAX_ATTEMPTS": ("tests/integration/faults/test_storage_failures.py", "test_disk_full_at_publish_fails_the_job_with_the_reason_after_its_retries"),
-    "MM_VISIBILITY_TIMEOUT_S": ("tests/integration/test_queue_faults.py", "test_worker_killed_mid_job_job_completes_on_a_new_worker"),
+    "MM_LIVE_MAX_SESSIONS_PER_TENANT": (
+        "tests/unit/services/test_live_reaping.py",
+        "test_dropped_sessions_free_their_slots_and_tenants_do_not_starve",
+    ),
+    "MM_MAX_ATTEMPTS": (
+        "tests/integration/faults/test_storage_failures.py",
+        "test_disk_full_at_publish_fails_the_job_with_the_reason_after_its_retries",
+    ),
+    "MM_VISIBILITY_TIMEOUT_S": (
+        "tests/integration/test_queue_faults.py",
+        "test_worker_killed_mid_job_job_completes_on_a_new_worker",
+    ),
 }
 
 

@@ -130,19 +130,35 @@ def test_tenants_limits_and_bad_takes_answer_in_words(gateway_and_avatar):
                        headers={**stack.headers("a"), "content-type": "application/json"}, timeout=60)
     assert reply.status_code == 413 and "16.0 MB" in reply.json()["detail"]
     cases = {
-        "frames.1.weights: 2 values for 1 names": {"names": ["jawOpen"],
-                                                   "frames": [{"weights": [0.1]}, {"weights": [0.1, 0.2]}]},
+        "frames.1.weights: 2 values for 1 names": {
+            "names": ["jawOpen"],
+            "frames": [{"weights": [0.1]}, {"weights": [0.1, 0.2]}],
+        },
         "'notAShape' is not an ARKit blendshape name": {"names": ["notAShape"], "frames": [{"weights": [0.1]}]},
         "all lost": {"names": ["jawOpen"], "frames": [{"lost": True, "weights": None}]},
-        "frames.1.time": {"names": ["jawOpen"], "frames": [{"time": 0.5, "weights": [0.1]},
-                                                           {"time": 0.5, "weights": [0.1]}]},
+        "frames.1.time": {
+            "names": ["jawOpen"],
+            "frames": [{"time": 0.5, "weights": [0.1]}, {"time": 0.5, "weights": [0.1]}],
+        },
         "less than or equal to 1": {"names": ["jawOpen"], "frames": [{"weights": [1.5]}]},
-        "strength: Input should be less than or equal to 2": {"names": ["jawOpen"], "strength": 3,
-                                                              "frames": [{"weights": [0.1]}]},
-        "not a 3×3 rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],
-                                                                 "pose": {"rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}}]},
-        "pose.rotation": {"names": ["jawOpen"], "frames": [{"weights": [0.1],  # ragged: found by schemathesis
-                                                            "pose": {"rotation": [[], [0.0]]}}]},
+        "strength: Input should be less than or equal to 2": {
+            "names": ["jawOpen"],
+            "strength": 3,
+            "frames": [{"weights": [0.1]}],
+        },
+        "not a 3×3 rotation": {
+            "names": ["jawOpen"],
+            "frames": [{"weights": [0.1], "pose": {"rotation": [[2, 0, 0], [0, 1, 0], [0, 0, 1]]}}],
+        },
+        "pose.rotation": {
+            "names": ["jawOpen"],
+            "frames": [
+                {
+                    "weights": [0.1],  # ragged: found by schemathesis
+                    "pose": {"rotation": [[], [0.0]]},
+                }
+            ],
+        },
     }
     for needle, body in cases.items():
         reply = post(stack, avatar.avatar_id, body)

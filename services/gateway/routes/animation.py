@@ -95,16 +95,26 @@ def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float,
     raise Conflict(f"avatar {avatar.avatar_id} has no {' or '.join(GLB[rig])} to play the take on")
 
 
-@router.post("/{avatar_id}/animation", response_class=Response, responses={
-    200: {"content": {"model/gltf-binary": {}}, "description": "the animated GLB"},
-    401: {}, 404: {}, 409: {}, 413: {}, 422: {}},
+@router.post(
+    "/{avatar_id}/animation",
+    response_class=Response,
+    responses={
+        200: {"content": {"model/gltf-binary": {}}, "description": "the animated GLB"},
+        401: {},
+        404: {},
+        409: {},
+        413: {},
+        422: {},
+    },
     summary="A recorded take (weights JSON) as an animated GLB of the avatar",
     description="The body is the take's weights JSON (the format `magicmirror track --out` writes; "
-                "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
-                "(or regular.glb, `rig`; `strength` blends the two like the live slider; `shape_style` "
-                "translates the rig again in another caricature shape style) with one LINEAR "
-                f"animation of its ARKit-named morph weights and of the head's rotation and translation. At most {MAX_TAKE_FRAMES} frames and "
-                f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.")
+    "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
+    "(or regular.glb, `rig`; `strength` blends the two like the live slider; `shape_style` "
+    "translates the rig again in another caricature shape style) with one LINEAR "
+    f"animation of its ARKit-named morph weights and of the head's rotation and translation. "
+    f"At most {MAX_TAKE_FRAMES} frames and "
+    f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.",
+)
 async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, tenant: TenantDep) -> Response:
     avatar = owned_avatar(services, tenant, avatar_id)
     if avatar.state is not AvatarState.ready:

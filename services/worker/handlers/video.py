@@ -123,16 +123,26 @@ class VideoHandler(Handler):
         if take.lost.all():
             raise InputError("video: no face found in any frame (film the face, well lit, facing the camera)")
         ctx.progress("translating", 0.6)
-        frames, translated = caricature_frames(model, ArkitMap.of(model.names).weights_from_apple(take.weights), ctx.settings.cache_dir)
+        frames, translated = caricature_frames(
+            model, ArkitMap.of(model.names).weights_from_apple(take.weights), ctx.settings.cache_dir
+        )
         staging = ctx.staging()
         ctx.progress("writing weights", 0.66)
         takes.write_json(take, staging / "weights.json")
         takes.write_csv(take, staging / "weights.csv")
         ctx.progress("animated glb", 0.7)
         (staging / "caricature_animated.glb").write_bytes(animated_rig(avatar_dir, take))
-        write_preview(staging / "preview.mp4", (rgb for _, _, rgb in iter_frames(video)), frames,
-                      take.rotations, take.fps, model.triangles, avatar_texture(avatar_dir, load_face_model(
-                          model.face_model, ctx.settings.ict_files())), PREVIEW_HEIGHT, lambda f: ctx.progress("preview", 0.72 + 0.26 * f))
+        write_preview(
+            staging / "preview.mp4",
+            (rgb for _, _, rgb in iter_frames(video)),
+            frames,
+            take.rotations,
+            take.fps,
+            model.triangles,
+            avatar_texture(avatar_dir, load_face_model(model.face_model, ctx.settings.ict_files())),
+            PREVIEW_HEIGHT,
+            lambda f: ctx.progress("preview", 0.72 + 0.26 * f),
+        )
         assets = sorted(p.name for p in staging.iterdir() if p.is_file())
         ctx.progress("publishing", 0.99)
         if ctx.avatars.get(avatar_id) is None:  # deleted meanwhile: publish nothing

@@ -44,8 +44,13 @@ def _pack_or_skip(name: str) -> str:
 def test_acceptance(faces_dir, tmp_path, photo_set, pack):
     out = tmp_path / "avatar"
     stages: dict[str, list[float]] = {}
-    doc = build_avatar(_photos(faces_dir, photo_set), out, get_settings().installation(), BuildOptions(face_model=_pack_or_skip(pack)),
-                       progress=lambda s, f: stages.setdefault(s, []).append(f))
+    doc = build_avatar(
+        _photos(faces_dir, photo_set),
+        out,
+        get_settings().installation(),
+        BuildOptions(face_model=_pack_or_skip(pack)),
+        progress=lambda s, f: stages.setdefault(s, []).append(f),
+    )
     assert doc["refined"], doc["warnings"]
     assert doc["reprojection_error_iod_after"] <= 0.03
     assert doc["reprojection_error_iod_after"] < doc["reprojection_error_iod_before"]

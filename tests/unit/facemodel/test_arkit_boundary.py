@@ -43,7 +43,9 @@ def test_deltas_sum_split_pairs_so_the_merged_target_is_the_whole_shape():
     assert apple.shape == (52, 5, 3) and apple.dtype == np.float32
     whole = deltas[NAMES.index("cheekPuff_L")] + deltas[NAMES.index("cheekPuff_R")]
     np.testing.assert_allclose(apple[APPLE_NAMES.index("cheekPuff")], whole, atol=1e-6)
-    np.testing.assert_array_equal(apple[APPLE_NAMES.index("tongueOut")], 0)  # bit-exact: a rig without the shape gets a zero target
+    np.testing.assert_array_equal(
+        apple[APPLE_NAMES.index("tongueOut")], 0
+    )  # bit-exact: a rig without the shape gets a zero target
     # a face driven by Apple weights looks the same through either rig
     w = rng.uniform(size=52)
     w[APPLE_NAMES.index("tongueOut")] = 0

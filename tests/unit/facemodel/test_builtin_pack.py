@@ -154,7 +154,9 @@ def test_eye_blink_closes_the_eye(model):
     from magicmirror.facemodel.anatomy import build_anatomy
     from magicmirror.facemodel.builtin_generator import load_connections_cached
 
-    a = build_anatomy(load_connections_cached(get_settings().model_dir), model.neutral, np.asarray(model.meta["mirror_pairing"]))
+    a = build_anatomy(
+        load_connections_cached(get_settings().model_dir), model.neutral, np.asarray(model.meta["mirror_pairing"])
+    )
     v0 = model.neutral.astype(np.float64)
     blink = v0 + expr(model, "eyeBlink_L")
     wide = v0 + expr(model, "eyeWide_L")

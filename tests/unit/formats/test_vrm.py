@@ -65,8 +65,12 @@ def test_expressions_bind_every_mesh_that_has_the_shape():
     rng = np.random.default_rng(0)
     v = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], float)
     builder = GltfBuilder()
-    nodes = [add_face_mesh(builder, FaceMesh(v + i, np.array([[0, 1, 2]]), rng.normal(size=(2, 3, 3)),
-                                             ("eyeBlink_L", "jawOpen")), name) for i, name in enumerate(("head", "eye_L"))]
+    nodes = [
+        add_face_mesh(
+            builder, FaceMesh(v + i, np.array([[0, 1, 2]]), rng.normal(size=(2, 3, 3)), ("eyeBlink_L", "jawOpen")), name
+        )
+        for i, name in enumerate(("head", "eye_L"))
+    ]
     builder.doc["scenes"], builder.doc["scene"] = [{"nodes": nodes}], 0
     doc, _ = parse_glb(vrm_from_glb(builder.to_glb(), VrmMeta("two meshes")))
     binds = doc["extensions"]["VRMC_vrm"]["expressions"]["custom"]["eyeBlinkLeft"]["morphTargetBinds"]

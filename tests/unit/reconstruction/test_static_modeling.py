@@ -38,8 +38,16 @@ def scene(builtin):
     truth += field[:, None] * vertex_normals(truth, builtin.triangles)
     texture = cv2.normalize(cv2.GaussianBlur((rng.random((512, 512, 3)) * 255).astype(np.uint8), (0, 0), 3),
                             None, 0, 255, cv2.NORM_MINMAX)
-    cams = [ViewCamera(intrinsics(1.3, 640, 640), FRONTAL @ Rotation.from_euler("YX", [yaw, 5], degrees=True).as_matrix(),
-                       np.array([0.2, -0.4, 40.0]), 640, 640) for yaw in (-35, -12, 10, 30)]
+    cams = [
+        ViewCamera(
+            intrinsics(1.3, 640, 640),
+            FRONTAL @ Rotation.from_euler("YX", [yaw, 5], degrees=True).as_matrix(),
+            np.array([0.2, -0.4, 40.0]),
+            640,
+            640,
+        )
+        for yaw in (-35, -12, 10, 30)
+    ]
     images = [render(truth, builtin.triangles, builtin.uv, builtin.triangle_uv, texture, c, shading=False)[0]
               for c in cams]
     L = builtin.landmark_vertices(truth)

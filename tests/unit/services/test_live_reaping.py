@@ -135,8 +135,11 @@ async def _round(port: int, r, instance: Instance, avatars: dict[str, str]) -> d
         r.scard(bus.tenant_sessions_key(f"tenant-{t}")) for t in "ab")
         and not list(r.scan_iter("mm:live:session:*")), REAP_S + 5)
     await asyncio.sleep(0.3)  # let any late write land
-    state = {"workers": sorted(instance.workers), "sets": [sorted(r.smembers(bus.tenant_sessions_key(f"tenant-{t}"))) for t in "ab"],
-             "sessions": [(k, r.hgetall(k), r.ttl(k)) for k in r.scan_iter("mm:live:session:*")]}
+    state = {
+        "workers": sorted(instance.workers),
+        "sets": [sorted(r.smembers(bus.tenant_sessions_key(f"tenant-{t}"))) for t in "ab"],
+        "sessions": [(k, r.hgetall(k), r.ttl(k)) for k in r.scan_iter("mm:live:session:*")],
+    }
     return {"freed_s": freed, "leftover": _open_keys_without_expiry(r), "state": state}
 
 

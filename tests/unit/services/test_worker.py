@@ -33,7 +33,9 @@ def test_canary_job_publishes_its_files_and_finishes_done(worker):
     done = worker.queue.jobs.get(job.job_id)
     assert done.state is JobState.done and done.progress == 1.0
     assert sorted(done.result["assets"]) == ["manifest.json", "step_000.bin", "step_001.bin", "step_002.bin"]
-    assert worker.storage.list(f"jobs/{job.job_id}") == [f"jobs/{job.job_id}/{n}" for n in sorted(done.result["assets"])]
+    assert worker.storage.list(f"jobs/{job.job_id}") == [
+        f"jobs/{job.job_id}/{n}" for n in sorted(done.result["assets"])
+    ]
     assert worker.storage.staging_entries() == []
 
 

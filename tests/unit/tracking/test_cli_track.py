@@ -25,7 +25,9 @@ def avatar_dir(tmp_path):
     d = tmp_path / "avatar"
     d.mkdir()
     save_blendshapes(blendshapes_from_face_model(load_builtin()), d / "blendshapes.npz")
-    (d / "avatar.json").write_text(json.dumps({"views": [{"camera": {"K": [[800, 0, 256], [0, 800, 256], [0, 0, 1]], "width": 512}}]}))
+    (d / "avatar.json").write_text(
+        json.dumps({"views": [{"camera": {"K": [[800, 0, 256], [0, 800, 256], [0, 0, 1]], "width": 512}}]})
+    )
     return d
 
 

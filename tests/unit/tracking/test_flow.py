@@ -41,7 +41,9 @@ def test_flow_rows_match_finite_differences_of_the_image_term(model):
 def test_tracking_with_flow_on_stays_accurate(model):
     seq = make_sequence(model, frames=20, noise_px=1.0, seed=8)
     gray = textured_frame(1)
-    textured = dataclasses.replace(model, albedo=albedo_from_frame(model, seq.weights[0], seq.R[0], seq.t[0], seq.K, gray))
+    textured = dataclasses.replace(
+        model, albedo=albedo_from_frame(model, seq.weights[0], seq.R[0], seq.t[0], seq.K, gray)
+    )
     tracker = Tracker(textured, TrackerSettings(mu_flow=1.0))
     assert tracker.flow is not None
     state = tracker.new_state()

@@ -11,8 +11,10 @@ def eyes(upper: float, lower: float) -> np.ndarray:
     above and its lower lid `lower` px below the line through its corners."""
     lm = np.zeros((468, 3))
     # (outer corner x, inner corner x): the subject's right eye is on the image's left
-    for (outer, inner, up, lo), (xo, xi) in (((ls.EYE_OUTER_R, ls.EYE_INNER_R, ls.LID_UPPER_R, ls.LID_LOWER_R), (100.0, 130.0)),
-                                             ((ls.EYE_OUTER_L, ls.EYE_INNER_L, ls.LID_UPPER_L, ls.LID_LOWER_L), (200.0, 170.0))):
+    for (outer, inner, up, lo), (xo, xi) in (
+        ((ls.EYE_OUTER_R, ls.EYE_INNER_R, ls.LID_UPPER_R, ls.LID_LOWER_R), (100.0, 130.0)),
+        ((ls.EYE_OUTER_L, ls.EYE_INNER_L, ls.LID_UPPER_L, ls.LID_LOWER_L), (200.0, 170.0)),
+    ):
         lm[outer, :2], lm[inner, :2] = (xo, 100.0), (xi, 100.0)
         lm[list(up), :2] = ((xo + xi) / 2, 100.0 - upper)
         lm[list(lo), :2] = ((xo + xi) / 2, 100.0 + lower)

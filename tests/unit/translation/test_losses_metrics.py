@@ -45,7 +45,9 @@ def test_metrics_on_constructed_features():
     assert angle_correlation(theta, rng.permutation(theta.T).T) < 0.5
     person = np.repeat(np.arange(2), 5)
     neutral = np.tile([True, False, False, False, False], 2)
-    assert expression_change_correlation(theta, theta + 0.3 * (person[:, None] == 1), person, neutral) == pytest.approx(1.0)
+    assert expression_change_correlation(theta, theta + 0.3 * (person[:, None] == 1), person, neutral) == pytest.approx(
+        1.0
+    )
     mean = np.zeros((6, 3))
     v = rng.normal(size=(3, 6, 3))
     assert exaggeration_ratio(v, 1.7 * v, mean) == pytest.approx(1.7)
