@@ -7,7 +7,8 @@ skipped without ../shared) plus 200 generated identities (the training data's id
 stream of its own):
 - identification: each caricature's nearest regular face among all the people, by cosine of the
   similarity-aligned deviation from the mean face, each set centred on its own mean over people
-  (metrics.identification_ranks); rank-1 share, also per group and uncentred;
+  (metrics.identification_ranks); rank-1 share, also per group, and uncentred (the issue's plain
+  nearest neighbour: a style's common change stays in the descriptor); both must reach 95 %;
 - distinctiveness: the caricature's deviation along the person's own over the regular's, and the
   common part (the mean change over people) over the mean change;
 - styles differ: mean vertex distance between two styles' caricatures after similarity alignment;
@@ -15,7 +16,8 @@ stream of its own):
   bench.translation), with both baselines at the style's exaggeration;
 - clean: folded triangles and the longest edge over its regular length at strength 2, over the
   people's neutral faces and the expression set;
-- time: the per-frame translation for every style, and without a style (the trained mapping).
+- time: the per-frame translation (wall and thread-CPU medians) for every style, and without a
+  style (the trained mapping), interleaved in one run.
 Writes bench/results/caricature.json.
 """
 
@@ -30,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.common import RESULTS_DIR, median_ms, write_result
+from bench.common import RESULTS_DIR, write_result
 from bench.translation import _identity_net, ours_and_baselines
 from magicmirror.facemodel import load_builtin
 from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
@@ -113,11 +115,19 @@ def clean_figures(translator: Translator, people: np.ndarray, test, model, edges
             "max_edge_ratio": ratio, "along_mean": along}
 
 
-def frame_ms(translator: Translator, test, runs: int) -> float:
-    """Median ms of one translate() call (encode, G, anchor, smooth, decode, style offset, strength)."""
+def frame_ms(translator: Translator, test, runs: int) -> tuple[float, float]:
+    """Median wall and thread-CPU ms of one translate() call (encode, G, anchor, smooth, decode,
+    style offset, clean test, strength): the CPU time is what the frame costs when other work
+    shares the cores (the wall time then counts the waits too)."""
     translator.set_neutral(test.vertices[0])
-    frames = iter(np.resize(np.arange(min(len(test), 12)), runs + 20))
-    return median_ms(lambda: translator.translate(test.vertices[next(frames)]), runs)
+    frames = np.resize(np.arange(min(len(test), 12)), runs + 10)
+    times = np.empty((runs, 2))
+    for i, k in enumerate(frames):
+        wall, cpu = time.perf_counter(), time.thread_time()
+        translator.translate(test.vertices[k])
+        if i >= 10:  # the first calls warm the sessions up
+            times[i - 10] = time.perf_counter() - wall, time.thread_time() - cpu
+    return tuple(float(v) for v in np.median(times, axis=0) * 1e3)
 
 
 def style_row(name: str, translator: Translator, people: np.ndarray, n_fixtures: int, test, model, ident,
@@ -187,6 +197,10 @@ def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float)
     ok = {"identification_rank1_ge_0_95": all(r["identification_rank1"] >= 0.95 for r in rows),
           "identification_rank1_fixtures_ge_0_95": all(r["identification_rank1_fixtures"] is None or
                                                        r["identification_rank1_fixtures"] >= 0.95 for r in rows),
+          "identification_rank1_uncentred_ge_0_95": all(
+              r["identification_rank1_uncentred"] >= 0.95 and (r["identification_rank1_uncentred_fixtures"] is None or
+                                                                r["identification_rank1_uncentred_fixtures"] >= 0.95)
+              for r in rows),
           "along_own_deviation_ge_1_5": all(r["along_mean"] >= 1.5 for r in rows),
           "common_share_le_0_5": all(r["common_share"] <= 0.5 for r in rows),
           "styles_differ_ge_0_3_cm": min(distances.values()) >= 0.3,
@@ -202,8 +216,9 @@ def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float)
     return ok
 
 
-def timings(model, runs: int) -> tuple[dict[str, float], float]:
-    """({style: ms per frame}, the trained mapping's ms), interleaved so the load hits all alike."""
+def timings(model, runs: int) -> tuple[dict[str, tuple[float, float]], tuple[float, float]]:
+    """({style: (wall, CPU) ms per frame}, the trained mapping's), interleaved so the load hits all
+    alike."""
     test = regular_test_set(model, DataConfig())
     translators = {name: Translator.create("builtin", shape_style=name) for name in STYLES}
     trained = Translator.create("builtin")
@@ -212,20 +227,28 @@ def timings(model, runs: int) -> tuple[dict[str, float], float]:
     for _ in range(5):
         for name, t in [*translators.items(), ("", trained)]:
             rounds[name].append(frame_ms(t, test, runs // 5))
-    med = {name: float(np.median(v)) for name, v in rounds.items()}
+    med = {name: tuple(float(x) for x in np.median(v, axis=0)) for name, v in rounds.items()}
     return {name: med[name] for name in STYLES}, med[""]
+
+
+def add_timings(result: dict, per_style: dict[str, tuple[float, float]], trained: tuple[float, float],
+                load: float) -> None:
+    """The per-frame times into the result's rows, with the styled / unstyled CPU ratio."""
+    for row in result["styles"]:
+        row["translate_ms"], row["translate_cpu_ms"] = per_style[row["style"]]
+        row["translate_cpu_over_trained_mapping"] = row["translate_cpu_ms"] / trained[1]
+    result["trained_mapping_translate_ms"], result["trained_mapping_translate_cpu_ms"] = trained
+    result["load_average_1m_at_timing"] = load
+    print(f"per frame (load {load:.1f}), wall / CPU ms:", {k: tuple(round(x, 3) for x in v) for k, v in per_style.items()},
+          f"trained mapping {trained[0]:.3f} / {trained[1]:.3f} ms")
 
 
 def retime(model, load: float) -> int:
     path = RESULTS_DIR / "caricature.json"
     result = json.loads(path.read_text())
-    per_style, trained_ms = timings(model, 1000)
-    for row in result["styles"]:
-        row["translate_ms"] = per_style[row["style"]]
-    result["trained_mapping_translate_ms"], result["load_average_1m_at_timing"] = trained_ms, load
-    result["acceptance"]["translate_le_2_ms"] = all(v <= 2.0 for v in per_style.values())
-    print(f"per frame (load {load:.1f}):", {k: round(v, 3) for k, v in per_style.items()},
-          f"trained mapping {trained_ms:.3f} ms")
+    per_style, trained = timings(model, 1000)
+    add_timings(result, per_style, trained, load)
+    result["acceptance"]["translate_le_2_ms"] = all(v[0] <= 2.0 for v in per_style.values())
     result.pop("machine", None)
     print(write_result("caricature", result))
     return 0
@@ -254,10 +277,8 @@ def main(argv: list[str] | None = None) -> int:
         row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people,
                                            len(fixtures), test, model, ident, edges)
         rows.append(row)
-    per_style, trained_ms = timings(model, runs)
-    for row in rows:
-        row["translate_ms"] = per_style[row["style"]]
-    print("per frame:", {k: round(v, 3) for k, v in per_style.items()}, f"trained mapping {trained_ms:.3f} ms")
+    per_style, trained = timings(model, runs)
+    timing_load = os.getloadavg()[0]
     distances = style_distances(caricatures)
     agreement = artist_agreement(people, caricatures["classic"], model)
     print(f"classic vs the artists: common-shift correlation {agreement['common_correlation']:.2f}, "
@@ -268,8 +289,9 @@ def main(argv: list[str] | None = None) -> int:
               "expression_set": {"identities": int(test.identity.max() + 1), "shapes": len(test)},
               "styles": rows, "style_distances_cm": distances, "min_style_distance_cm": min(distances.values()),
               "classic_vs_artist_statistics": agreement,
-              "trained_mapping_translate_ms": trained_ms, "seconds": time.perf_counter() - t0,
-              "acceptance": acceptance(rows, distances, trained_ms)}
+              "seconds": time.perf_counter() - t0}
+    add_timings(result, per_style, trained, timing_load)
+    result["acceptance"] = acceptance(rows, distances, trained[0])
     if not args.quick:
         print(write_result("caricature", result))
     return 0

@@ -237,9 +237,10 @@ def ict_timing(runs: int) -> dict:
 
     from magicmirror.assets.packs import ict_pack_path, ict_source_path
     from magicmirror.facemodel import load_face_model
-    from magicmirror.translation.export import EncoderG, export_models
+    from magicmirror.translation.export import EncoderG, export_models, write_styles
     from magicmirror.translation.hierarchy import build_hierarchy
     from magicmirror.translation.networks import LatentMap
+    from magicmirror.translation.styles import style_names
     from magicmirror.translation.training import TrainConfig, train_vae
 
     if not (ict_pack_path().is_file() or ict_source_path().is_file()):
@@ -261,9 +262,19 @@ def ict_timing(runs: int) -> dict:
         weights = Path(tmp)
         export_models(weights, vae_x, vae_y, id_y, g, model.triangles, {"face_model": "ict", "mu_smo": 1e-3},
                       data.caricature_expr)
-        translator = Translator.create("ict", weights, threads=1, neutral=seq[0])
-        frame = iter(np.resize(np.arange(len(seq)), 10 * runs))
-        ms = median_ms(lambda: translator.translate(seq[next(frame)]), runs=runs)
+        write_styles(weights, model)
+        styled = {name: Translator.create("ict", weights, threads=1, neutral=seq[0], shape_style=name)
+                  for name in style_names()}
+        translator = Translator.create("ict", weights, threads=1)
+        translator.shape_style = None  # the trained mapping's own caricature: the graphs alone
+        translator.set_neutral(seq[0])
+        frame = iter(np.resize(np.arange(len(seq)), 10 * runs * (len(styled) + 1)))
+        rounds: dict[str, list[float]] = {name: [] for name in ["", *styled]}
+        for _ in range(5):  # interleaved, so the machine's load hits every style alike
+            for name, t in [("", translator), *styled.items()]:
+                rounds[name].append(median_ms(lambda t=t: t.translate(seq[next(frame)]), runs=max(1, runs // 5)))
+        ms = float(np.median(rounds[""]))
+        styled_ms = {name: float(np.median(rounds[name])) for name in styled}
         encoder_ms = median_ms(lambda: translator.encode(seq[1:2]), runs=runs)
         code = translator.encode(seq[1:2])
         decoder_ms = median_ms(lambda: translator.decode(code), runs=runs)
@@ -277,7 +288,7 @@ def ict_timing(runs: int) -> dict:
     hierarchy = build_hierarchy(model.neutral, model.triangles)
     detail = {"vertices": model.n_vertices, "pooling_sizes": list(hierarchy.sizes),
               "proxy_level": hierarchy.proxy_level(cfg.proxy_max_vertices),
-              "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "onnx_mb": sizes_mb,
+              "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "styled_ms": styled_ms, "onnx_mb": sizes_mb,
               "kernel_ms_per_run": kernels, "frames_cycled": len(seq), "runs": runs,
               "onnx_vs_pytorch_max_abs_cm": onnx_vs_torch,
               "load_average_1min": os.getloadavg()[0],

@@ -10,7 +10,8 @@ the caricature's identity is the session's shape style (magicmirror.translation.
 
 so the network brings the expression (what x_k adds to b0) and the style the person's caricature
 (c(b0) is what y is for the neutral face). The offset is computed once per session and style:
-every style costs the same per frame, one vector addition. Without a neutral face (the paper's
+every style costs the same per frame: one vector addition and one compiled pass over the mesh
+that checks the frame is clean (smoothing.MeshGuard.is_clean). Without a neutral face (the paper's
 per-frame codes) the output is the trained mapping's own, N(x).
 
 `Translator.create(name)` loads a weights folder (magicmirror.translation.export) once per process

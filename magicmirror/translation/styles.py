@@ -20,8 +20,8 @@ mouth, cheeks) get the largest gains, and the shifts caricatures share (a shorte
 forehead) are the common change. The other styles re-weight the same operator (axis and region
 gains) and bring their own common change (a longer or wider face, a big head with a small chin).
 
-A style costs nothing per frame: Translator computes c(b0) once per session and adds a fixed
-offset to the network's output (magicmirror.translation.serving). Shapes are (n, 3) float32
+A style adds one vector and one compiled clean test per frame: Translator computes c(b0) once per
+session and adds a fixed offset to the network's output (magicmirror.translation.serving). Shapes are (n, 3) float32
 centimetres in the model frame (docs/conventions.md).
 """
 
@@ -69,11 +69,15 @@ STYLES: dict[str, ShapeStyle] = {s.name: s for s in (
     ShapeStyle("wide_face", "horizontal features exaggerated most, a broader, squatter face",
                gain=2.0, axis_gains=(2.0, 0.3, 1.0),
                common={"face_width": 0.06, "jaw_width": 0.08, "mouth_width": 0.05, "face_height": -0.04}),
-    ShapeStyle("big_head", "big head, small chin: forehead, brows and eyes exaggerated, chin and jaw shrunk",
-               gain=2.0, region_gains={"forehead": 3.0, "brows": 2.0, "eyes": 2.0, "chin": 0.1, "jaw": 0.2,
-                                       "mouth": 0.4, "cheeks": 0.4, "nose": 0.6},
-               common={"forehead_height": 0.40, "chin_length": -0.45, "jaw_width": -0.18, "eye_height": 0.18,
-                       "eye_width": 0.10}),
+    # big_head's look is its common change; the person's deviation is exaggerated everywhere (damping
+    # the chin, jaw, mouth and nose deviations instead found 4 of the 14 photo avatars by plain nearest
+    # neighbour) and hardly in depth, the least certain part of a face reconstructed from photos
+    # (a depth axis gain of 1.5 found 3 of 14; 0.15 finds all 14 and sets the style furthest from classic).
+    ShapeStyle("big_head", "big head, small chin: a taller forehead, shorter chin, narrower jaw and bigger eyes, "
+               "the person's own deviations exaggerated most in the face's plane",
+               gain=2.5, axis_gains=(1.0, 1.0, 0.15),
+               common={"forehead_height": 0.60, "chin_length": -0.675, "jaw_width": -0.27, "eye_height": 0.27,
+                       "eye_width": 0.15}),
 )}
 
 
