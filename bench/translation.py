@@ -12,7 +12,8 @@
   and a VAE-only L_exp ablation (Fig. 12: reconstruction with and without L_exp);
 - ONNX vs PyTorch agreement, per-frame time (one thread), strength sweep plausibility.
 `--face-model ict` scores instead a trained pack's weights from the cache (ours and both
-baselines, time) -> translation_quality_ict.json. `--ict-timing` times instead the per-frame translation of the ICT pack's architecture (9,409
+baselines, time) -> translation_quality_ict.json. `--ict-timing` times instead the per-frame translation of the
+ICT pack's architecture (9,409
 vertices, five poolings) with untrained networks: the cost depends on the graphs' sizes, not on the
 weights' values. It adds timing.ict_* to the existing JSON and skips, with the reason, without the pack.
 "Ours" is scored exactly as served: each person's neutral face anchors the codes (a session's b0;
@@ -35,6 +36,7 @@ import onnxruntime as ort
 
 from bench.common import RESULTS_DIR, median_ms, write_result
 from magicmirror.facemodel import load_builtin
+from magicmirror.settings import get_settings
 from magicmirror.translation import landmarks as lmk
 from magicmirror.translation.baselines import LandmarkLaplacianBaseline, edfm
 from magicmirror.translation.data import DataConfig, generate
@@ -184,14 +186,20 @@ def score_real(avatar: Path, weights_json: Path, weights: Path, ident) -> dict:
     f /= np.linalg.norm(f, axis=1, keepdims=True)
     sim = f @ f.T
     builtin = load_builtin()
-    r = {"avatar": str(avatar), "weights": str(weights_json), "frames": len(x),
-         "identity_coefficients": _identity_coefficient_stats(builtin, rig.b0),
-         "angle_correlation": angle_correlation(ti, to),
-         "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
-         "exaggeration": exaggeration_ratio(x, y, builtin.neutral),
-         "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean()),
-         "flipped_triangles": {str(s): _flipped_fraction(x, translate_weights(translator, rig, w, s), rig.triangles)
-                               for s in (1.0, 1.5, 2.0)}}
+    r = {
+        "avatar": str(avatar),
+        "weights": str(weights_json),
+        "frames": len(x),
+        "identity_coefficients": _identity_coefficient_stats(builtin, rig.b0),
+        "angle_correlation": angle_correlation(ti, to),
+        "expression_change_correlation": float(np.corrcoef((ti - ti.mean(0)).ravel(), (to - to.mean(0)).ravel())[0, 1]),
+        "exaggeration": exaggeration_ratio(x, y, builtin.neutral),
+        "identity_within_mean": float(sim[np.triu_indices(len(f), 1)].mean()),
+        "flipped_triangles": {
+            str(s): _flipped_fraction(x, translate_weights(translator, rig, w, s), rig.triangles)
+            for s in (1.0, 1.5, 2.0)
+        },
+    }
     print("real sequence", r)
     return r
 
@@ -235,7 +243,6 @@ def ict_timing(runs: int) -> dict:
     expressions in turn."""
     import torch
 
-    from magicmirror.assets.packs import ict_pack_path, ict_source_path
     from magicmirror.facemodel import load_face_model
     from magicmirror.translation.export import EncoderG, export_models, write_styles
     from magicmirror.translation.hierarchy import build_hierarchy
@@ -243,10 +250,11 @@ def ict_timing(runs: int) -> dict:
     from magicmirror.translation.styles import style_names
     from magicmirror.translation.training import TrainConfig, train_vae
 
-    if not (ict_pack_path().is_file() or ict_source_path().is_file()):
-        return {"ict_skipped": f"no ICT pack at {ict_pack_path()} nor ICT-FaceKit source at {ict_source_path()}"}
+    ict = get_settings().ict_files()
+    if not ict.present():
+        return {"ict_skipped": f"no ICT pack at {ict.pack} nor ICT-FaceKit source at {ict.source}"}
     torch.set_num_threads(1)
-    model = load_face_model("ict")
+    model = load_face_model("ict", ict)
     data = generate(model, DataConfig(regular_identities=10, regular_expressions=6, caricature_base=60,
                                       caricature_expr_identities=10, caricature_expressions=6,
                                       test_identities=2, test_expressions=8))
@@ -302,7 +310,6 @@ def pack_quality(name: str, weights: Path | None, runs: int) -> int:
     -> bench/results/translation_quality_<name>.json. The training data come from the cache the
     training filled (the same DataConfig), so nothing is generated twice."""
     from magicmirror.cli.train import cached_data, resolve_face_model
-    from magicmirror.settings import get_settings
     from magicmirror.translation.serving import weights_dir_for
 
     cache = get_settings().cache_dir
@@ -377,16 +384,28 @@ def main(argv: list[str] | None = None) -> int:
     gain = max(1.5, rows[0]["exaggeration"])
     per_frame = score("ours, per-frame codes (paper)", x, translate_people(translator, test, anchored=False),
                       model, test, ident)
-    strengths = [{"strength": s, **{k: v for k, v in score(f"ours, strength {s}", x, translate_people(translator, test, s),
-                                                           model, test, ident).items() if k != "method"}}
-                 for s in (0.0, 0.5, 1.5, 2.0)]
+    strengths = [
+        {
+            "strength": s,
+            **{
+                k: v
+                for k, v in score(
+                    f"ours, strength {s}", x, translate_people(translator, test, s), model, test, ident
+                ).items()
+                if k != "method"
+            },
+        }
+        for s in (0.0, 0.5, 1.5, 2.0)
+    ]
     seq = x[: test.identity.tolist().count(0)]
     translator.set_neutral(seq[0])
     translator.reset()
-    timing = {"translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
-              "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
-              "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
-              "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100)}
+    timing = {
+        "translate_ms_median_1thread": median_ms(lambda: translator.translate(seq[0]), runs=100 if args.quick else 500),
+        "encoder_g_ms": median_ms(lambda: translator.encode(seq[:1]), runs=200),
+        "decoder_ms": median_ms(lambda: translator.decode(translator.encode(seq[:1])), runs=200),
+        "landmark_laplacian_baseline_ms": median_ms(lambda: base3d(seq[0]), runs=100),
+    }
     timing["decoder_ms"] -= timing["encoder_g_ms"]
     # The machine is shared: the load average says how far these times are from an idle CPU.
     timing["load_average_1min"] = os.getloadavg()[0]
@@ -394,10 +413,14 @@ def main(argv: list[str] | None = None) -> int:
     if previous.is_file():  # the ICT figures come from --ict-timing runs: keep the last one
         timing |= {k: v for k, v in json.loads(previous.read_text()).get("timing", {}).items() if k.startswith("ict_")}
     print(timing)
-    result = {"description": "builtin pack (468 vertices); held-out generated identities "
-                             f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
-                             "real tracked sequences (--real) in real_sequences",
-              "methods": rows, "strength_sweep": strengths, "timing": timing}
+    result = {
+        "description": "builtin pack (468 vertices); held-out generated identities "
+        f"({test.identity.max() + 1} people × {len(test) // (test.identity.max() + 1)} expressions); "
+        "real tracked sequences (--real) in real_sequences",
+        "methods": rows,
+        "strength_sweep": strengths,
+        "timing": timing,
+    }
     result["real_sequences"] = [score_real(a, wj, args.weights, ident) for a, wj in args.real]
     ckpt = args.checkpoint or Path.home() / ".cache/magicmirror/translation/builtin/checkpoint.pt"
     if not args.quick and ckpt.is_file():

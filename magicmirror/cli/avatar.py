@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from magicmirror.settings import get_settings
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("avatar", help="build an avatar from photos")
@@ -15,8 +17,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     build.add_argument("--out", required=True, help="avatar folder to write (replaced atomically)")
     build.add_argument("--face-model", default=None,
                        help="builtin | ict | path to a pack .npz (default: ict when present, else builtin)")
-    build.add_argument("--style", default="cel",
-                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | none (photo texture); default cel")
+    build.add_argument("--style", default=None,
+                       help="caricature texture style: NAME | random | reference:IMAGE | onnx:MODEL.onnx | "
+                            "none (photo texture); default: the build's (cel)")
     build.add_argument("--seed", type=int, default=0, help="seed for the random style")
     build.add_argument("--shape-style", default=None,
                        help="caricature shape style of caricature.glb (`magicmirror styles`; default classic)")
@@ -32,9 +35,9 @@ def _build(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"{stage:>18s} {fraction * 100:5.1f}%", file=sys.stderr)
 
-    options = BuildOptions(face_model=args.face_model, style=args.style, seed=args.seed,
+    options = BuildOptions(face_model=args.face_model, style=args.style or BuildOptions.style, seed=args.seed,
                            texture_size=args.texture_size, shape_style=args.shape_style)
-    doc = build_avatar(args.photos, args.out, options, progress)
+    doc = build_avatar(args.photos, args.out, get_settings().installation(), options, progress)
     for w in doc["warnings"]:
         print(f"warning: {w}", file=sys.stderr)
     print(json.dumps({k: doc[k] for k in ("face_model", "n_vertices", "n_blendshapes", "refined",

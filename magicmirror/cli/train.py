@@ -25,11 +25,9 @@ def resolve_face_model(name: str) -> FaceModel:
         return synthetic_face_model()
     if name.endswith(".npz"):
         return load_pack(Path(name))
-    try:
-        from magicmirror.facemodel import load_face_model
-    except ImportError as exc:
-        raise InputError(f"face model {name!r}: this build has no pack loader yet") from exc
-    return load_face_model(name)
+    from magicmirror.facemodel import load_face_model
+
+    return load_face_model(name, get_settings().ict_files())
 
 
 def load_caricature_folder(folder: Path, n_vertices: int) -> np.ndarray:
@@ -57,8 +55,11 @@ def cached_data(model: FaceModel, config, cache_dir: Path):
     from magicmirror.translation.data import DomainSet, TranslationData, generate
     from magicmirror.translation.export import triangles_checksum
 
-    key = hashlib.sha256(json.dumps([model.name, triangles_checksum(model.triangles),
-                                     float(np.abs(model.identity_modes).sum()), asdict(config)]).encode()).hexdigest()[:12]
+    key = hashlib.sha256(
+        json.dumps(
+            [model.name, triangles_checksum(model.triangles), float(np.abs(model.identity_modes).sum()), asdict(config)]
+        ).encode()
+    ).hexdigest()[:12]
     path = cache_dir / "translation" / f"data-{model.name}-{key}.npz"
     sets = [f.name for f in fields(TranslationData)]
     if path.is_file():

@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import signal
 
-from magicmirror.infra.connection import connect, wait_for_redis
-from magicmirror.live.ownership import LeaseTiming
-from magicmirror.live.runtime import Instance, Role
-from services.tracking.settings import LiveServiceSettings
+from services.common.settings import LiveServiceSettings
+from services.platform.connection import connect, wait_for_redis
+from services.platform.ownership import LeaseTiming
+from services.platform.runtime import Instance, Role
 
 
 def serve(role: Role, settings: LiveServiceSettings) -> int:

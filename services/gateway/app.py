@@ -10,11 +10,6 @@ from fastapi import FastAPI
 from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.connection import connect
-from magicmirror.infra.queue import JobQueue
-from magicmirror.infra.storage import LocalStorage
-from magicmirror.infra.tenants import ApiKeys, RateLimiter
 from services.common.settings import GatewaySettings
 from services.gateway.deps import Services
 from services.gateway.errors import install_error_handlers
@@ -25,6 +20,7 @@ from services.gateway.routes import (
     health,
     jobs,
     limits,
+    live,
     metrics,
     photos,
     videos,
@@ -32,6 +28,11 @@ from services.gateway.routes import (
 from services.gateway.schemas import MAX_TAKE_BYTES
 from services.gateway.security import AuthFirst, AuthThrottle, SecurityHeaders
 from services.gateway.uploads import BodyLimit
+from services.platform.avatars import AvatarStore
+from services.platform.connection import connect
+from services.platform.queue import JobQueue
+from services.platform.storage import LocalStorage
+from services.platform.tenants import ApiKeys, RateLimiter
 
 log = logging.getLogger("services.gateway")
 MB = 1_000_000
@@ -86,7 +87,7 @@ ready yet, 413 too large or too many, 422 unusable input, 429 rate limit (see `R
 |---|---|
 | photos per avatar | {lim.min_photos}–{lim.max_photos} |
 | bytes per photo | {lim.max_photo_bytes:,} |
-| pixels per photo | {lim.max_photo_pixels:,} |
+| pixels per photo | {settings.max_photo_pixels:,} |
 | bytes per video | {lim.max_video_bytes:,} |
 | video length | {lim.max_video_seconds:g} s |
 | pixels per video frame | {lim.max_video_pixels:,} |
@@ -95,17 +96,6 @@ ready yet, 413 too large or too many, 422 unusable input, 429 rate limit (see `R
 
 Jobs report `state` (queued, running, done, failed), `stage` and `progress`; follow them with
 `GET /v1/jobs/{{id}}/events` (server-sent events, resumable with `Last-Event-ID`)."""
-
-
-def include_live_routes(app: FastAPI) -> None:
-    """The live WebSocket route belongs to the live pipeline; mounted when that module exists."""
-    try:
-        from services.gateway.routes import live
-    except ModuleNotFoundError as exc:
-        if exc.name != "services.gateway.routes.live":
-            raise
-        return
-    app.include_router(live.router)
 
 
 def create_app(settings: GatewaySettings, services: Services | None = None) -> FastAPI:
@@ -130,9 +120,8 @@ def create_app(settings: GatewaySettings, services: Services | None = None) -> F
     app.state.auth_throttle = AuthThrottle(settings.limits.auth_failures_per_minute, 60.0)
     app.add_middleware(AuthFirst)  # outside BodyLimit: a refused request's body is never read
     app.add_middleware(SecurityHeaders)  # outermost: on every answer, refusals included
-    for module in (health, metrics, avatars, animation, videos, photos, jobs, limits, docs):
+    for module in (health, metrics, avatars, animation, videos, photos, jobs, limits, docs, live):
         app.include_router(module.router)
-    include_live_routes(app)
     _serve_web_client(app, settings)
     return app
 

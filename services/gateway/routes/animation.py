@@ -16,11 +16,12 @@ from magicmirror.facemodel.arkit import APPLE_NAMES
 from magicmirror.formats import take as takes
 from magicmirror.formats.glb_animation import animate_rig_glb, blend_rig_glbs
 from magicmirror.formats.take import TakeError
-from magicmirror.infra.avatars import Avatar, AvatarState
 from services.gateway.deps import Services, ServicesDep, TenantDep
 from services.gateway.errors import Conflict, TooLarge, Unprocessable
-from services.gateway.routes.avatars import avatar_prefix, owned_avatar
+from services.gateway.routes.avatars import owned_avatar
 from services.gateway.schemas import MAX_TAKE_BYTES, MAX_TAKE_FRAMES, TakeIn
+from services.platform.avatars import Avatar, AvatarState
+from services.platform.layout import avatar_file
 
 router = APIRouter(prefix="/v1/avatars", tags=["avatars"])
 GLB = {"caricature": ("caricature.glb", "regular.glb"), "regular": ("regular.glb",)}
@@ -39,7 +40,7 @@ def take_arrays(take: TakeIn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None
 
 
 def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
-    path = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/{name}") \
+    path = services.storage.local_path(avatar_file(avatar.avatar_id, name)) \
         if name in avatar.assets else None
     return None if path is None else path.read_bytes()
 
@@ -48,7 +49,6 @@ def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) 
     """The avatar's caricature.glb translated again in `shape_style` (None when the avatar has no
     rig); Unprocessable for an unknown style, Conflict without translation weights."""
     from magicmirror.errors import InputError
-    from magicmirror.settings import get_settings
     from magicmirror.translation.avatar import caricature_avatar
     from magicmirror.translation.serving import weights_dir_for
     from magicmirror.translation.styles import get_style
@@ -57,13 +57,13 @@ def styled_caricature_glb(services: Services, avatar: Avatar, shape_style: str) 
         get_style(shape_style)
     except InputError as exc:
         raise Unprocessable(f"shape_style: {exc}") from None
-    rig = services.storage.local_path(f"{avatar_prefix(avatar.avatar_id)}/blendshapes.npz")
+    rig = services.storage.local_path(avatar_file(avatar.avatar_id, "blendshapes.npz"))
     if rig is None:
         return None
     with tempfile.TemporaryDirectory() as tmp:
         try:
             path = caricature_avatar(avatar_dir=rig.parent, out_dir=Path(tmp), shape_style=shape_style,
-                                     weights_dir=weights_dir_for(avatar.face_model, get_settings().cache_dir))
+                                     weights_dir=weights_dir_for(avatar.face_model, services.settings.cache_dir))
         except InputError as exc:
             raise Conflict(f"avatar {avatar.avatar_id}: {exc}") from None
         if path is None:
@@ -95,16 +95,26 @@ def rig_glb(services: Services, avatar: Avatar, rig: str, strength: float,
     raise Conflict(f"avatar {avatar.avatar_id} has no {' or '.join(GLB[rig])} to play the take on")
 
 
-@router.post("/{avatar_id}/animation", response_class=Response, responses={
-    200: {"content": {"model/gltf-binary": {}}, "description": "the animated GLB"},
-    401: {}, 404: {}, 409: {}, 413: {}, 422: {}},
+@router.post(
+    "/{avatar_id}/animation",
+    response_class=Response,
+    responses={
+        200: {"content": {"model/gltf-binary": {}}, "description": "the animated GLB"},
+        401: {},
+        404: {},
+        409: {},
+        413: {},
+        422: {},
+    },
     summary="A recorded take (weights JSON) as an animated GLB of the avatar",
     description="The body is the take's weights JSON (the format `magicmirror track --out` writes; "
-                "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
-                "(or regular.glb, `rig`; `strength` blends the two like the live slider; `shape_style` "
-                "translates the rig again in another caricature shape style) with one LINEAR "
-                f"animation of its ARKit-named morph weights and of the head's rotation and translation. At most {MAX_TAKE_FRAMES} frames and "
-                f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.")
+    "the browser's take downloads are the same). The answer is the avatar's caricature.glb "
+    "(or regular.glb, `rig`; `strength` blends the two like the live slider; `shape_style` "
+    "translates the rig again in another caricature shape style) with one LINEAR "
+    f"animation of its ARKit-named morph weights and of the head's rotation and translation. "
+    f"At most {MAX_TAKE_FRAMES} frames and "
+    f"{MAX_TAKE_BYTES // 1_000_000} MB per take. The header X-MM-Rig names the GLB used.",
+)
 async def take_animation(avatar_id: str, take: TakeIn, services: ServicesDep, tenant: TenantDep) -> Response:
     avatar = owned_avatar(services, tenant, avatar_id)
     if avatar.state is not AvatarState.ready:

@@ -1,6 +1,6 @@
 """Live sessions of clients that vanish are reaped, and one tenant cannot take every slot.
 
-A real gateway (uvicorn on loopback) and a service instance (magicmirror.live.runtime, with an
+A real gateway (uvicorn on loopback) and a service instance (services.platform.runtime, with an
 echo pipeline in place of tracking, capacity 8) on a real Redis. Each of 20 rounds: tenant A
 opens its cap (4) and is refused a fifth with 4429 while tenant B still gets all 4 of its
 sessions; then all 8 clients drop with a TCP reset, and every slot (the gateway's tenant sets,
@@ -22,17 +22,16 @@ import pytest
 import uvicorn
 from websockets.asyncio.client import connect
 
-from magicmirror.infra.connection import connect as redis_connect
-from magicmirror.infra.proto_gen import live_pb2 as pb
-from magicmirror.infra.redis_server import free_port
-from magicmirror.live import bus
-from magicmirror.live.loadgen import frame_message
-from magicmirror.live.ownership import LeaseTiming
-from magicmirror.live.runtime import Instance, Role
-from magicmirror.live.testing_avatar import make_builtin_avatar
-from services.common.settings import GatewaySettings
+from bench.loadgen import frame_message
+from bench.testing_avatar import make_builtin_avatar
+from magicmirror.proto_gen import live_pb2 as pb
+from services.common.settings import GatewaySettings, LiveLimits
 from services.gateway.app import create_app
-from services.gateway.routes.live import live_settings
+from services.platform import bus
+from services.platform.connection import connect as redis_connect
+from services.platform.ownership import LeaseTiming
+from services.platform.redis_server import free_port
+from services.platform.runtime import Instance, Role
 from tests.unit.services.conftest import KEYS
 
 ROUNDS, CAPACITY, REAP_S = 20, 8, 5.0
@@ -56,7 +55,6 @@ def rig(redis_server, tmp_path, monkeypatch):
     """(gateway port, Redis client, service instance, {tenant: avatar id})."""
     for name in ("MM_LIVE_MAX_SESSIONS_PER_TENANT", "MM_LIVE_NO_OWNER_S"):
         monkeypatch.delenv(name, raising=False)
-    live_settings.cache_clear()
     r = redis_connect(redis_server.url)
     r.flushall()
     settings = GatewaySettings(redis_url=redis_server.url, data_dir=tmp_path / "data", env="development",
@@ -83,7 +81,6 @@ def rig(redis_server, tmp_path, monkeypatch):
     instance.stop()
     service.join(5)
     server.should_exit = True
-    live_settings.cache_clear()
     r.close()
     raw.close()
 
@@ -112,7 +109,7 @@ def _open_keys_without_expiry(r) -> list[str]:
 
 async def _round(port: int, r, instance: Instance, avatars: dict[str, str]) -> dict:
     url = f"ws://127.0.0.1:{port}/v1/avatars/{{}}/live"
-    cap = live_settings().max_sessions_per_tenant
+    cap = LiveLimits().max_sessions_per_tenant
     sockets = []
     for tenant in "ab":
         for i in range(cap):
@@ -138,14 +135,17 @@ async def _round(port: int, r, instance: Instance, avatars: dict[str, str]) -> d
         r.scard(bus.tenant_sessions_key(f"tenant-{t}")) for t in "ab")
         and not list(r.scan_iter("mm:live:session:*")), REAP_S + 5)
     await asyncio.sleep(0.3)  # let any late write land
-    state = {"workers": sorted(instance.workers), "sets": [sorted(r.smembers(bus.tenant_sessions_key(f"tenant-{t}"))) for t in "ab"],
-             "sessions": [(k, r.hgetall(k), r.ttl(k)) for k in r.scan_iter("mm:live:session:*")]}
+    state = {
+        "workers": sorted(instance.workers),
+        "sets": [sorted(r.smembers(bus.tenant_sessions_key(f"tenant-{t}"))) for t in "ab"],
+        "sessions": [(k, r.hgetall(k), r.ttl(k)) for k in r.scan_iter("mm:live:session:*")],
+    }
     return {"freed_s": freed, "leftover": _open_keys_without_expiry(r), "state": state}
 
 
 def test_dropped_sessions_free_their_slots_and_tenants_do_not_starve(rig):
     port, r, instance, avatars = rig
-    cap = live_settings().max_sessions_per_tenant
+    cap = LiveLimits().max_sessions_per_tenant
     assert 2 * cap <= CAPACITY, "a tenant's cap must leave room for another tenant"
     rounds = [asyncio.run(_round(port, r, instance, avatars)) for _ in range(ROUNDS)]
     freed = [x["freed_s"] for x in rounds]

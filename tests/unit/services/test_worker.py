@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from magicmirror.infra.avatars import Avatar, AvatarState, AvatarStore
-from magicmirror.infra.connection import connect
-from magicmirror.infra.jobs import Job, JobState
 from services.common.settings import WorkerSettings
+from services.platform.avatars import Avatar, AvatarState, AvatarStore
+from services.platform.connection import connect
+from services.platform.jobs import Job, JobState
 from services.worker.main import Worker
 
 
@@ -33,7 +33,9 @@ def test_canary_job_publishes_its_files_and_finishes_done(worker):
     done = worker.queue.jobs.get(job.job_id)
     assert done.state is JobState.done and done.progress == 1.0
     assert sorted(done.result["assets"]) == ["manifest.json", "step_000.bin", "step_001.bin", "step_002.bin"]
-    assert worker.storage.list(f"jobs/{job.job_id}") == [f"jobs/{job.job_id}/{n}" for n in sorted(done.result["assets"])]
+    assert worker.storage.list(f"jobs/{job.job_id}") == [
+        f"jobs/{job.job_id}/{n}" for n in sorted(done.result["assets"])
+    ]
     assert worker.storage.staging_entries() == []
 
 
