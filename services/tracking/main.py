@@ -6,20 +6,20 @@ import logging
 import queue
 import threading
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import redis
 
 from magicmirror.errors import MagicMirrorError
 from magicmirror.facemodel.blendshapes import BlendshapeModel, load_blendshapes
-from magicmirror.live import bus
 from magicmirror.live.pipeline import TrackingPipeline
-from magicmirror.live.runtime import Role
 from magicmirror.perception.face import Roi
-from magicmirror.settings import get_settings
 from services.common.live_service import serve
 from services.common.logging import configure_logging
-from services.tracking.settings import LiveServiceSettings, live_service_settings
+from services.common.settings import LiveServiceSettings, live_service_settings
+from services.platform import bus
+from services.platform.runtime import Role
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +43,8 @@ class LandmarkerPool:
     loading (measured 0.7–1.2 s on the busy 2-core machine, a third of the 3 s takeover budget).
     take() hands out a ready one and builds its replacement on a background thread."""
 
-    def __init__(self, threads: int, spares: int = 1) -> None:
+    def __init__(self, model_dir: Path, threads: int, spares: int = 1) -> None:
+        self.model_dir = model_dir
         self.threads = threads
         self._ready: queue.SimpleQueue = queue.SimpleQueue()
         for _ in range(spares):
@@ -52,7 +53,7 @@ class LandmarkerPool:
     def _build(self):
         from magicmirror.perception import create_landmarker
 
-        landmarker = create_landmarker(threads=self.threads)
+        landmarker = create_landmarker(self.model_dir, threads=self.threads)
         warm_up(landmarker)
         return landmarker
 
@@ -69,13 +70,11 @@ def make_translator(model: BlendshapeModel, settings: LiveServiceSettings):
     """A per-session callable (n, 3) regular vertices, strength, shape style ("": the default) ->
     caricature vertices, or None where no trained translator is available (results then say mode
     REGULAR). A style change takes effect on the next frame (the translator recomputes its offset)."""
+    from magicmirror.translation import Translator
+    from magicmirror.translation.serving import weights_dir_for
+
     try:
-        from magicmirror.translation import Translator
-        from magicmirror.translation.serving import weights_dir_for
-    except ImportError:
-        return None
-    try:
-        weights = weights_dir_for(model.face_model, get_settings().cache_dir)  # ICT's are trained into the cache
+        weights = weights_dir_for(model.face_model, settings.cache_dir)  # ICT's are trained into the cache
         translator = Translator.create(model.face_model, weights, threads=settings.threads, neutral=model.b0)
     except MagicMirrorError as exc:  # no trained weights for this face model: regular only
         log.warning("no translator for face model %s (%s); serving regular meshes", model.face_model, exc)
@@ -110,8 +109,8 @@ def warm_up_tracking() -> None:
     """Track one synthetic frame (the builtin face, frontal, 50 cm away) so the tracker's compiled
     kernels are loaded before the first session: the first track() in a process measured 0.7 s,
     the next ones 2-10 ms, and a taken-over session must not pay that inside its 3 s."""
-    from magicmirror.live.pipeline import default_camera
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
+    from magicmirror.frames import default_camera
     from magicmirror.tracking.tracker import Tracker
 
     model = builtin_blendshapes()
@@ -126,7 +125,7 @@ def warm_up_translation(settings: LiveServiceSettings) -> None:
     """Load the builtin face model's translator once (its ONNX sessions are cached per process),
     so the first session this instance takes over does not wait for them: bench.failover's
     first kills, each onto a fresh instance, took 2.0-2.5 s against 1.4 s once warm."""
-    from magicmirror.live.testing_avatar import builtin_blendshapes
+    from magicmirror.facemodel.library import builtin_blendshapes
 
     make_translator(builtin_blendshapes(), settings)
 
@@ -147,7 +146,7 @@ def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSe
 def main() -> int:
     settings = live_service_settings()
     configure_logging("tracking", settings.log_level)
-    landmarkers = LandmarkerPool(settings.threads)
+    landmarkers = LandmarkerPool(settings.model_dir, settings.threads)
     warm_up_tracking()
     if settings.translate_inline:
         warm_up_translation(settings)

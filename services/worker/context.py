@@ -1,4 +1,4 @@
-"""What a job handler gets: its job, storage, the avatar records and a progress reporter."""
+"""What a job handler gets: its job, storage, the avatar records, the worker's settings and a progress reporter."""
 
 from __future__ import annotations
 
@@ -6,11 +6,12 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from magicmirror.infra.avatars import AvatarStore
-from magicmirror.infra.connection import UNAVAILABLE
-from magicmirror.infra.jobs import Job
-from magicmirror.infra.queue import Claim, JobQueue
-from magicmirror.infra.storage import LocalStorage
+from services.common.settings import WorkerSettings
+from services.platform.avatars import AvatarStore
+from services.platform.connection import UNAVAILABLE
+from services.platform.jobs import Job
+from services.platform.queue import Claim, JobQueue
+from services.platform.storage import LocalStorage
 
 log = logging.getLogger(__name__)
 
@@ -21,6 +22,7 @@ class JobContext:
     queue: JobQueue
     storage: LocalStorage
     avatars: AvatarStore
+    settings: WorkerSettings
 
     @property
     def job(self) -> Job:

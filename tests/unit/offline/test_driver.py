@@ -6,15 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from magicmirror.infra.proto_gen import live_pb2 as pb
+from magicmirror.frames import default_camera
 from magicmirror.offline.driver import CalibratingTracker
 from magicmirror.offline.track import detect_landmarks
-from magicmirror.tracking import default_camera
+from magicmirror.proto_gen import live_pb2 as pb
+from magicmirror.settings import get_settings
 
 
 @pytest.fixture(scope="module")
 def clip(faces_dir):
-    return detect_landmarks(faces_dir / "videos/liveportrait/d3.mp4", max_frames=75)
+    return detect_landmarks(faces_dir / "videos/liveportrait/d3.mp4", get_settings().model_dir, max_frames=75)
 
 
 @pytest.mark.slow
@@ -54,8 +55,8 @@ def test_the_fit_runs_beside_the_tracking_and_takes_over_when_done(clip):
 
 
 def test_a_calibrate_control_restarts_the_pipelines_calibration():
+    from magicmirror.facemodel.library import builtin_blendshapes
     from magicmirror.live.pipeline import Controls, TrackingPipeline
-    from magicmirror.live.testing_avatar import builtin_blendshapes
     from magicmirror.tracking import Tracker
 
     controls = Controls()

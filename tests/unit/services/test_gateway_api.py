@@ -10,7 +10,7 @@ import zlib
 import numpy as np
 import pytest
 
-from magicmirror.infra.jobs import JobState
+from services.platform.jobs import JobState
 from tests.unit.services.conftest import auth, jpeg_bytes, png_bytes
 
 
@@ -176,7 +176,7 @@ def _tiny_video(path, seconds: float, fps: int = 10, size: int = 64) -> bytes:
 
 
 def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp_path):
-    from magicmirror.infra.avatars import AvatarState
+    from services.platform.avatars import AvatarState
 
     client = make_client(max_video_seconds=2.0)
     ids = client.post("/v1/avatars", files=photos, headers=auth()).json()
@@ -201,7 +201,7 @@ def test_video_limits_and_bad_videos_for_a_ready_avatar(make_client, photos, tmp
 
 
 def test_job_events_resume_after_last_event_id(client):
-    from magicmirror.infra.jobs import Job
+    from services.platform.jobs import Job
 
     queue = client.app.state.services.queue
     job = queue.enqueue(Job(kind="canary", tenant="tenant-a"))
@@ -261,3 +261,20 @@ def test_reference_style_needs_and_stores_a_valid_reference_image(client, photos
     assert job.args["style"] == "reference" and job.args["reference"].endswith("/reference.jpg")
     assert client.app.state.services.storage.exists(job.args["reference"])
     assert len(job.args["photos"]) == 2
+
+
+def test_one_style_default_and_a_random_style_records_its_seed(client, photos):
+    """The REST default is the library's (BuildOptions.style); style=random without a seed gets a
+    random seed that the job records, so the build can be repeated."""
+    from magicmirror.avatar.build import BuildOptions
+
+    jobs = client.app.state.services.queue.jobs
+    plain = client.post("/v1/avatars", files=photos, headers=auth()).json()
+    assert jobs.get(plain["job_id"]).args["style"] == BuildOptions.style
+    seeds = set()
+    for _ in range(3):
+        ids = client.post("/v1/avatars", files=photos, data={"style": "random"}, headers=auth()).json()
+        seed = jobs.get(ids["job_id"]).args["seed"]
+        assert isinstance(seed, int) and 0 <= seed < 2**31
+        seeds.add(seed)
+    assert len(seeds) > 1  # 3 draws from 2^31 seeds: equal ones would mean a fixed seed
