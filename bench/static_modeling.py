@@ -98,7 +98,8 @@ def main(argv: list[str] | None = None) -> int:
                 cpu = r["stages_cpu_s_median"].get(stage)  # reconstruction's own stages are timed in wall only
                 print(f"  {stage:>18s} {s:7.3f} s" + (f"  (CPU {cpu:.3f} s)" if cpu is not None else ""))
     path = write_result("static_modeling", {
-        "what": "magicmirror avatar build, 5 views of FaceGeo S1 lab resized to 1024x1024, the default options (style cel, the whole head)",
+        "what": "magicmirror avatar build, 5 views of FaceGeo S1 lab resized to 1024x1024, the default "
+                "options (style cel, the whole head)",
         "budget_s": BUDGET_S, "threads": 1, "results": results,
         "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
         "note": "wall includes reading photos, landmarks, static modeling, texture, the head and writing "
