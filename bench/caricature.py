@@ -245,7 +245,8 @@ def add_timings(result: dict, per_style: dict[str, tuple[float, float]], trained
         row["translate_cpu_over_trained_mapping"] = row["translate_cpu_ms"] / trained[1]
     result["trained_mapping_translate_ms"], result["trained_mapping_translate_cpu_ms"] = trained
     result["load_average_1m_at_timing"] = load
-    print(f"per frame (load {load:.1f}), wall / CPU ms:", {k: tuple(round(x, 3) for x in v) for k, v in per_style.items()},
+    print(f"per frame (load {load:.1f}), wall / CPU ms:",
+          {k: tuple(round(x, 3) for x in v) for k, v in per_style.items()},
           f"trained mapping {trained[0]:.3f} / {trained[1]:.3f} ms")
 
 

@@ -31,7 +31,7 @@ import onnxruntime as ort
 from magicmirror.errors import InputError
 from magicmirror.translation.anchoring import anchor
 from magicmirror.translation.hierarchy import edges_from_triangles
-from magicmirror.translation.smoothing import FOLD_MARGIN, LatentSmoother, MeshGuard, apply_strength
+from magicmirror.translation.smoothing import FOLD_MARGIN, MAX_STRENGTH, LatentSmoother, MeshGuard, apply_strength
 from magicmirror.translation.styles import (
     DEFAULT_STYLE,
     StyleOperator,
@@ -202,7 +202,7 @@ class Translator:
         Without a style, the trained mapping's own policy (apply_strength)."""
         if self._offset is None:
             return apply_strength(x, y, strength, self._triangles, self._edges)
-        if not 0.0 <= strength <= 2.0:
+        if not 0.0 <= strength <= MAX_STRENGTH:
             apply_strength(x, y, strength)  # raises apply_strength's InputError
         if strength <= 0.0:
             return x.copy()
