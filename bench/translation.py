@@ -234,6 +234,17 @@ def _kernel_ms(path: Path, feeds: dict, runs: int = 20) -> dict[str, float]:
             **{f"node {k}": v for k, v in top}}
 
 
+def _cpu_ms(fn, runs: int) -> float:
+    """Median thread-CPU ms of fn() over `runs` calls: what a call costs when other work shares the
+    cores (its wall time then counts the waits too)."""
+    times = np.empty(runs)
+    for i in range(runs):
+        t0 = time.thread_time()
+        fn()
+        times[i] = time.thread_time() - t0
+    return float(np.median(times) * 1e3)
+
+
 def ict_timing(runs: int) -> dict:
     """Per-frame translation of the ICT architecture, untrained: the VAEs as `magicmirror train
     --face-model ict` builds them (TrainConfig's latents, channels, K; the mesh pooling hierarchy),
@@ -278,11 +289,14 @@ def ict_timing(runs: int) -> dict:
         translator.set_neutral(seq[0])
         frame = iter(np.resize(np.arange(len(seq)), 10 * runs * (len(styled) + 1)))
         rounds: dict[str, list[float]] = {name: [] for name in ["", *styled]}
+        cpu: dict[str, list[float]] = {name: [] for name in ["", *styled]}
         for _ in range(5):  # interleaved, so the machine's load hits every style alike
             for name, t in [("", translator), *styled.items()]:
                 rounds[name].append(median_ms(lambda t=t: t.translate(seq[next(frame)]), runs=max(1, runs // 5)))
+                cpu[name].append(_cpu_ms(lambda t=t: t.translate(seq[next(frame)]), max(1, runs // 5)))
         ms = float(np.median(rounds[""]))
         styled_ms = {name: float(np.median(rounds[name])) for name in styled}
+        cpu_ms = {name or "unstyled": float(np.median(v)) for name, v in cpu.items()}
         encoder_ms = median_ms(lambda: translator.encode(seq[1:2]), runs=runs)
         code = translator.encode(seq[1:2])
         decoder_ms = median_ms(lambda: translator.decode(code), runs=runs)
@@ -296,7 +310,8 @@ def ict_timing(runs: int) -> dict:
     hierarchy = build_hierarchy(model.neutral, model.triangles)
     detail = {"vertices": model.n_vertices, "pooling_sizes": list(hierarchy.sizes),
               "proxy_level": hierarchy.proxy_level(cfg.proxy_max_vertices),
-              "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "styled_ms": styled_ms, "onnx_mb": sizes_mb,
+              "encoder_g_ms": encoder_ms, "decoder_ms": decoder_ms, "styled_ms": styled_ms,
+              "thread_cpu_ms": cpu_ms, "onnx_mb": sizes_mb,
               "kernel_ms_per_run": kernels, "frames_cycled": len(seq), "runs": runs,
               "onnx_vs_pytorch_max_abs_cm": onnx_vs_torch,
               "load_average_1min": os.getloadavg()[0],
