@@ -1,5 +1,5 @@
 // The live view's lighter copy of a whole head. Software WebGL (SwiftShader, llvmpipe: every
-// machine without a GPU) pays per triangle: the head's 19,500 triangles cover ~15,000 pixels of the
+// machine without a GPU) pays per triangle: the head's 19,500 triangles cover ~11,000 pixels of the
 // 400 × 300 live canvas, so most are smaller than a pixel. The live view draws a simplified index
 // over the same vertices (meshoptimizer keeps a subset of them, so follow maps, texture coordinates
 // and morph targets stay valid), with the face's own vertices locked, and moves and lights only the
