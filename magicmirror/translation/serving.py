@@ -10,7 +10,8 @@ the caricature's identity is the session's shape style (magicmirror.translation.
 
 so the network brings the expression (what x_k adds to b0) and the style the person's caricature
 (c(b0) is what y is for the neutral face). The offset is computed once per session and style:
-every style costs the same per frame, one vector addition. Without a neutral face (the paper's
+every style costs the same per frame: one vector addition and one compiled pass over the mesh
+that checks the frame is clean (smoothing.MeshGuard.is_clean). Without a neutral face (the paper's
 per-frame codes) the output is the trained mapping's own, N(x).
 
 `Translator.create(name)` loads a weights folder (magicmirror.translation.export) once per process
@@ -201,12 +202,13 @@ class Translator:
         Without a style, the trained mapping's own policy (apply_strength)."""
         if self._offset is None:
             return apply_strength(x, y, strength, self._triangles, self._edges)
-        apply_strength(x[:1], x[:1], strength)  # validates the range
+        if not 0.0 <= strength <= 2.0:
+            apply_strength(x, y, strength)  # raises apply_strength's InputError
         if strength <= 0.0:
             return x.copy()
         y = y + self._offset
         full = (x + strength * (y - x)).astype(np.float32)
-        if self._guard.clean_strength(x, y, strength) >= strength:
+        if self._guard.is_clean(x, y, strength):
             return full
         base = x + strength * self._identity_change
         if self._guard.clean_strength(x, base, 1.0) < 1.0:
