@@ -57,6 +57,7 @@ def face_image(vertices: np.ndarray, triangles: np.ndarray, yaw: float = 0.0, pi
         shade = 0.35 + 0.65 * max(0.0, float(normals[t] @ light))
         cv2.fillConvexPoly(image, np.round(px[triangles[t]] * 4).astype(np.int32),
                            tuple(int(c) for c in SKIN * shade), cv2.LINE_AA, shift=2)
+    _fringe(image, px)
     _features(image, px)
     return image
 
@@ -66,12 +67,24 @@ def _head(image: np.ndarray, px: np.ndarray, v: np.ndarray) -> None:
     lo, hi = px.min(axis=0), px.max(axis=0)
     cx, wid, top = (lo[0] + hi[0]) / 2, hi[0] - lo[0], lo[1]
     height = hi[1] - lo[1]
-    cv2.rectangle(image, (int(cx - 0.36 * wid), int(hi[1] - 0.3 * height)), (int(cx + 0.36 * wid), int(hi[1] + 0.35 * height)),
-                  tuple(int(c) for c in SKIN * 0.8), -1)
+    cv2.rectangle(image, (int(cx - 0.36 * wid), int(hi[1] - 0.3 * height)),
+                  (int(cx + 0.36 * wid), int(hi[1] + 0.35 * height)), tuple(int(c) for c in SKIN * 0.8), -1)
     cv2.ellipse(image, (int(cx), int(hi[1] + 0.75 * height)), (int(1.2 * wid), int(0.45 * height)), 0, 180, 360,
                 (60, 90, 140), -1)  # shoulders in a blue top
     cv2.ellipse(image, (int(cx), int(top + 0.45 * height)), (int(0.6 * wid), int(0.68 * height)), 0, 180, 360, HAIR, -1)
     cv2.ellipse(image, (int(cx), int(top + 0.45 * height)), (int(0.6 * wid), int(0.3 * height)), 0, 0, 180, HAIR, -1)
+
+
+def _fringe(image: np.ndarray, px: np.ndarray) -> None:
+    """Hair over the top of the forehead, down to a hairline that dips at the temples: the face
+    mesh reaches higher than a hairline, and a photo shows hair there, not a bald brow."""
+    lo, hi = px.min(axis=0), px.max(axis=0)
+    cx, wid, top, height = (lo[0] + hi[0]) / 2, hi[0] - lo[0], lo[1], hi[1] - lo[1]
+    ys, xs = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+    across = np.clip((xs - cx) / (0.5 * wid), -1.0, 1.0)
+    hairline = top + height * (0.08 + 0.10 * across ** 2)
+    inside_head = ((xs - cx) / (0.6 * wid)) ** 2 + ((ys - top - 0.45 * height) / (0.68 * height)) ** 2 <= 1.0
+    image[inside_head & (ys < hairline)] = HAIR
 
 
 def _poly(px: np.ndarray, ring: tuple[int, ...]) -> np.ndarray:
