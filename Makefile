@@ -104,7 +104,7 @@ train: $(TRAIN_STAMP) models
 
 # ruff (with the line limit) and mypy (magicmirror/ and services/, config in pyproject.toml); `make test` runs both.
 lint: $(DEV_STAMP)
-	$(VENV)/bin/ruff check magicmirror services tests bench clients/python
+	$(VENV)/bin/ruff check magicmirror services tests bench clients/python tools
 	$(PY) -m mypy
 
 clean:
