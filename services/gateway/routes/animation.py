@@ -35,8 +35,8 @@ def take_arrays(take: TakeIn) -> tuple[np.ndarray, np.ndarray, np.ndarray | None
         parsed = takes.from_dict(take.model_dump(exclude={"rig", "strength"}, exclude_none=True))
     except TakeError as exc:
         raise Unprocessable(str(exc)) from None
-    pose = (parsed.rotations, parsed.translations) if parsed.has_pose else (None, None)
-    return parsed.times - parsed.times[0], parsed.weights.astype(np.float32), *pose
+    rotations, translations = (parsed.rotations, parsed.translations) if parsed.has_pose else (None, None)
+    return parsed.times - parsed.times[0], parsed.weights.astype(np.float32), rotations, translations
 
 
 def _asset(services: Services, avatar: Avatar, name: str) -> bytes | None:
