@@ -30,6 +30,7 @@ MIN_CALIBRATION_FRAMES = 5
 REST_QUANTILE = 0.5  # the window is neutral by contract: its median is the driver's resting face
 REST_ROUNDS = 3      # the lasso shrinks each estimate of the rest: three rounds leave ≤ 0.1 of it
 IDENTITY_FRAMES = 40
+SMILE_LIP_LIFT = 0.5  # the driver model's smiles lift the upper lip too (tracking.calibration.smile_with_lip_lift)
 
 Progress = Callable[[str, float], None]
 
@@ -112,7 +113,8 @@ def calibration_frames(video: VideoLandmarks, at_s: float, span_s: float) -> lis
 def calibrate_driver(frames: list[np.ndarray], K: np.ndarray, settings: TrackerSettings,
                      identity_frames: list[np.ndarray] | None = None) -> BlendshapeModel:
     """The builtin pack with the driver's identity (fitted to `identity_frames`, else `frames`) and
-    resting expression (the median of the neutral `frames`' weights, REST_ROUNDS rounds)."""
+    resting expression (the median of the neutral `frames`' weights, REST_ROUNDS rounds), its smiles
+    lifting the upper lip as well (SMILE_LIP_LIFT)."""
     from magicmirror.facemodel import load_builtin
     from magicmirror.tracking.calibration import (
         blendshapes_from_face_model,
@@ -122,11 +124,11 @@ def calibrate_driver(frames: list[np.ndarray], K: np.ndarray, settings: TrackerS
 
     face = load_builtin()
     if not frames:
-        return blendshapes_from_face_model(face)
-    beta = fit_identity(face, identity_frames or frames, K, settings=settings)
+        return blendshapes_from_face_model(face, smile_lip_lift=SMILE_LIP_LIFT)
+    beta = fit_identity(face, identity_frames or frames, K, settings=settings, smile_lip_lift=SMILE_LIP_LIFT)
     rest = fit_rest_expression(face, frames, K, beta, quantile=REST_QUANTILE, settings=settings,
-                               rounds=REST_ROUNDS)
-    return blendshapes_from_face_model(face, beta, rest)
+                               rounds=REST_ROUNDS, smile_lip_lift=SMILE_LIP_LIFT)
+    return blendshapes_from_face_model(face, beta, rest, SMILE_LIP_LIFT)
 
 
 def identity_sample(video: VideoLandmarks, count: int = IDENTITY_FRAMES) -> list[np.ndarray]:
