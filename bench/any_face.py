@@ -3,8 +3,9 @@
 `python -m bench.any_face [--max-frames N]` prints the figures and writes bench/results/any_face.json.
 
 Now (magicmirror.offline.track): each video is tracked on its driver's own face, the builtin pack
-with the driver's identity (40 frames across the video) and resting expression (the video's first
-second), so the weights (Apple's 52) do not depend on the avatar they drive. Before (for contrast): the video tracked
+(its smiles lifting the upper lip too) with the driver's identity (40 frames across the video) and
+resting expression (the video's first second), so the weights (Apple's 52) do not depend on the
+avatar they drive. Before (for contrast): the video tracked
 with the avatar's own blendshapes, as the video job did, which reads another person's face shape
 as expressions (the issue's permanent scowl). Per video and avatar:
 - neutral: the largest per-weight median over the first second (target ≤ 0.15);
@@ -62,18 +63,23 @@ LOOKED_AT = {
         "169-188, 285, 347, 371, 457); the right eye reads only 0.2-0.6 on most of them",
     ),
     "liveportrait/d13.mp4": (
-        "over-fit",
-        "a toothy smile: mouthSmile at 1.0 is fair, but mouthShrugUpper and "
-        "mouthRollLower at 1.0 beside it (on 10 % and 8 % of the frames) are not "
-        "what the lips do",
+        "real",
+        "a toothy smile: mouthSmile at 1.0 (11.9 % of the frames) is fair; so is mouthRollLower at 1.0 "
+        "(6.2 %, frames 233-244, 307-310, 328-329: the lower lip rolled in and hidden, lips pressed); "
+        "before the driver model's smile lifted the upper lip, mouthShrugUpper beside the smile too "
+        "(an over-fit: 10.2 % of the frames, now 1.7 %)",
     ),
     "liveportrait/d9.mp4": (
         "over-fit",
-        "a closed, pressed-lip smile read as mouthShrugUpper 1.0 (the pack's shrug moves the lip 3.6 mm at most)",
+        "a closed, pressed-lip smile read as mouthShrugUpper 1.0 on 8.9 % of the frames while the pack's "
+        "smile moved only the corners (unbounded, the fit asked 1.57 of the shrug); with the smile "
+        "lifting the upper lip, 1.5 %",
     ),
     "mead_spectre/M030_level_3_angry_016.mp4": (
         "over-fit",
-        "talking with the mouth open and rounded: mouthFunnel 1.0 opens it, jawOpen stays at 0.1",
+        "talking with the mouth open and rounded (an 'oh', frames 29-31, 42-47, 64-66): the lips do funnel, "
+        "but mouthFunnel 1.0 opens it while jawOpen stays at 0.1; its first second is not neutral either "
+        "(mouth open wide, then puckered), so part of the opening is calibrated as rest",
     ),
     "lrs3_spectre_lowres/0Fi83BHQsMA_00002.mp4": (
         "over-fit",
