@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
+import numba
 import numpy as np
 
 from magicmirror.errors import InputError
@@ -143,36 +144,73 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
     person or (without) away from the mesh's outline.
     """
     vertices = np.asarray(vertices, np.float64)
-    pix, z = camera.project(surface.points)
     zbuf, scale = depth_buffer(vertices, triangles, camera)
     h, w = image.shape[:2]
-    inside = (pix[:, 0] >= 0) & (pix[:, 0] < w) & (pix[:, 1] >= 0) & (pix[:, 1] < h) & (z > 0)
-    bx = np.clip((pix[:, 0] * scale).astype(np.int64), 0, zbuf.shape[1] - 1)
-    by = np.clip((pix[:, 1] * scale).astype(np.int64), 0, zbuf.shape[0] - 1)
     diag = float(np.linalg.norm(vertices.max(axis=0) - vertices.min(axis=0)))
     # the mesh's outline is a depth edge only without a person mask: with one, the mask says whether
     # what lies there is the person (a face-only mesh ends on the person's own skin and hair)
     edges = depth_edges(zbuf, diag, outline=person is None)
-    unoccluded = (z <= zbuf[by, bx] + DEPTH_TOLERANCE * diag) & ~edges[by, bx]
-    d = camera.view_direction(surface.points)
-    facing = np.einsum("md,md->m", surface.normals, d) > MIN_COSINE
-    visible = inside & unoccluded & facing
     if person is not None:
         if person.shape != (h, w):
             raise InputError(f"texture: person mask {person.shape} does not match its {w}x{h} view")
-        px = np.clip(pix[:, 0].astype(np.int64), 0, w - 1)
-        py = np.clip(pix[:, 1].astype(np.int64), 0, h - 1)
-        visible &= person_support(person)[py, px]
-    score = (2.0 - np.linalg.norm(surface.normals - d, axis=1)).astype(np.float32)
-    colour = _remap(image, pix, surface)
-    return ViewSample(colour, visible, np.where(visible, score, 0.0).astype(np.float32),
-                      clipped=(colour >= CLIPPED).any(axis=1), pixel=pix.astype(np.float32))
+        support = person_support(person)
+    else:
+        support = np.ones((h, w), bool)
+    centre = -camera.R.T @ camera.t
+    pix, visible, score = _view_texels(surface.points, surface.normals, np.asarray(camera.R, np.float64),
+                                       np.asarray(camera.t, np.float64), np.diag(camera.K)[:2].copy(),
+                                       camera.K[:2, 2].copy(), centre, w, h, zbuf, scale, edges,
+                                       DEPTH_TOLERANCE * diag, support, MIN_COSINE)
+    colour = _remap(image, pix)
+    return ViewSample(colour, visible, score, clipped=(colour >= CLIPPED).any(axis=1), pixel=pix.astype(np.float32))
 
 
-def _remap(image: np.ndarray, pix: np.ndarray, surface: TexelSurface) -> np.ndarray:
+@numba.njit(cache=True, nogil=True)
+def _view_texels(points, normals, R, t, focal, principal, centre, w, h, zbuf, scale, edges, depth_tolerance,
+                 support, min_cosine):
+    """Per texel, in one pass: its pixel (m, 2) float64 (camera.project), visible (m,) bool and the
+    Eq. 5 score (m,) float32 (0 where not visible); the tests as in sample_view's docstring."""
+    m = points.shape[0]
+    pix = np.empty((m, 2), np.float64)
+    visible = np.zeros(m, np.bool_)
+    score = np.zeros(m, np.float32)
+    zh, zw = zbuf.shape
+    for k in range(m):
+        p0, p1, p2 = points[k, 0], points[k, 1], points[k, 2]
+        z = p0 * R[2, 0] + p1 * R[2, 1] + p2 * R[2, 2] + t[2]
+        x = (p0 * R[0, 0] + p1 * R[0, 1] + p2 * R[0, 2] + t[0]) / z * focal[0] + principal[0]
+        y = (p0 * R[1, 0] + p1 * R[1, 1] + p2 * R[1, 2] + t[1]) / z * focal[1] + principal[1]
+        pix[k, 0] = x
+        pix[k, 1] = y
+        if not (x >= 0 and x < w and y >= 0 and y < h and z > 0):
+            continue
+        bx = min(max(int(x * scale), 0), zw - 1)
+        by = min(max(int(y * scale), 0), zh - 1)
+        if not (z <= zbuf[by, bx] + depth_tolerance) or edges[by, bx]:
+            continue
+        d0, d1, d2 = centre[0] - p0, centre[1] - p1, centre[2] - p2
+        length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        d0, d1, d2 = d0 / length, d1 / length, d2 / length
+        n0, n1, n2 = normals[k, 0], normals[k, 1], normals[k, 2]
+        if not (n0 * d0 + n1 * d1 + n2 * d2 > min_cosine):
+            continue
+        if not support[min(int(y), h - 1), min(int(x), w - 1)]:
+            continue
+        visible[k] = True
+        score[k] = 2.0 - np.sqrt((n0 - d0) ** 2 + (n1 - d1) ** 2 + (n2 - d2) ** 2)
+    return pix, visible, score
+
+
+REMAP_ROW = 1024  # texels are remapped as rows of this many "pixels" (cv2.remap's maps are 2-D)
+
+
+def _remap(image: np.ndarray, pix: np.ndarray) -> np.ndarray:
     """Bilinear colours (m, 3) float32 in [0, 1] at pixel positions (m, 2); 0 outside the image."""
-    size = surface.size
-    maps = surface.to_image((pix - 0.5).astype(np.float32), fill=-1.0)
+    m = len(pix)
+    rows = -(-m // REMAP_ROW)
+    maps = np.full((rows * REMAP_ROW, 2), -1.0, np.float32)
+    maps[:m] = pix - 0.5
+    maps = maps.reshape(rows, REMAP_ROW, 2)
     sampled = cv2.remap(image, maps[..., 0], maps[..., 1], cv2.INTER_LINEAR,
                         borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-    return sampled.reshape(size * size, 3)[surface.index].astype(np.float32) / 255.0
+    return sampled.reshape(-1, 3)[:m].astype(np.float32) / 255.0
