@@ -151,15 +151,15 @@ def build_texture(images: list[np.ndarray], cameras: list[ViewCamera], vertices:
     timings["project"] = time.perf_counter() - t
     t = time.perf_counter()
     grid = min(LABEL_GRID, size)
-    colour, visible, gains, delta_e, rejected = _harmonize(surface, colour, visible, score, clipped)
+    colour_full, visible, gains, delta_e, rejected = _harmonize(surface, surface.to_images(colour), visible, score,
+                                                                clipped)
     score = np.where(visible, score, 0.0).astype(np.float32)
     timings["harmonize"] = time.perf_counter() - t
     report(0.6)
     t = time.perf_counter()
-    colour_full = np.stack([surface.to_image(c) for c in colour])
-    visible_full = np.stack([surface.mask(v) for v in visible])
-    best = best_view_labels(np.stack([surface.to_image(s) for s in score]), visible_full)
-    coarse = graph_cut_labels(*_to_grid(surface, colour, visible, score, grid))
+    visible_full, score_full = surface.to_images(visible, False), surface.to_images(score)
+    best = best_view_labels(score_full, visible_full)
+    coarse = graph_cut_labels(*_to_grid(colour_full, visible_full, score_full, grid))
     labels = _upsample_labels(coarse, best, visible_full)
     timings["labeling"] = time.perf_counter() - t
     report(0.75)
@@ -216,15 +216,17 @@ def _project(surface, images, cameras, vertices, triangles, person_masks, report
             np.stack([s.score for s in out]), np.stack([s.clipped for s in out]), np.stack([s.pixel for s in out]))
 
 
-def _harmonize(surface: TexelSurface, colour, visible, score, clipped):
+def _harmonize(surface: TexelSurface, colour_full, visible, score, clipped):
     """Views made to agree, then samples the others contradict dropped. On the FIT_GRID grid of
     area-averaged texels (misregistration and skin texture do not count): a coarse gain per view
     first, so that consensus outliers (an occluder in one view) can be found and kept out of the fine
     gain fields, which are then solved and applied. Clipped samples are dropped where another view
-    sees the texel. Returns (colour, visible, gains, (dE before, after), rejected)."""
+    sees the texel. colour_full (v, S, S, 3) the views in UV space, harmonized in place; visible,
+    score, clipped (v, m) per texel. Returns (colour_full, visible, gains, (dE before, after), rejected)."""
     usable = visible & ~clipped
-    n = colour.shape[0]
-    g_colour, _, g_usable = _to_grid(surface, colour, usable, score, FIT_GRID)
+    n = colour_full.shape[0]
+    g_colour, _, g_usable = _to_grid(colour_full, surface.to_images(usable.astype(np.float32)),
+                                     surface.to_images(score), FIT_GRID)
     g_colour, g_usable = g_colour.reshape(n, -1, 3), g_usable.reshape(n, -1)
     g_row, g_col = np.divmod(np.arange(FIT_GRID * FIT_GRID), FIT_GRID)
     g_uv = np.stack([(g_col + 0.5) / FIT_GRID, (g_row + 0.5) / FIT_GRID], axis=1)
@@ -235,22 +237,23 @@ def _harmonize(surface: TexelSurface, colour, visible, score, clipped):
     g_after = apply_gains(g_colour, g_uv, gains)
     kept = g_usable & ~g_outlier
     delta_e = (overlap_delta_e(g_colour, kept), overlap_delta_e(g_after, kept))
-    log_gain = gain_images(gains, surface.size).reshape(n, -1, 3)[:, surface.index]
-    colour = np.clip(colour * np.exp(-log_gain), 0.0, 1.0).astype(np.float32)
+    for view, log_gain in zip(colour_full, gain_images(gains, surface.size), strict=True):
+        view *= np.exp(-log_gain)  # zero outside the layout stays zero
+        np.clip(view, 0.0, 1.0, out=view)
     drop_clipped = visible & clipped & ((usable.sum(axis=0)[None] - usable) > 0)
     outlier = (g_outlier | consensus_outliers(g_after, g_usable))[:, _grid_cell(surface, FIT_GRID)]
     outlier &= visible & ~drop_clipped
     rejected = {"clipped": int(drop_clipped.sum()), "occluder": int(outlier.sum())}
-    return colour, visible & ~drop_clipped & ~outlier, gains, delta_e, rejected
+    return colour_full, visible & ~drop_clipped & ~outlier, gains, delta_e, rejected
 
 
-def _to_grid(surface: TexelSurface, colour: np.ndarray, visible: np.ndarray, score: np.ndarray, grid: int):
-    """Views on the labeling grid: colour (v, g, g, 3), score (v, g, g), visible (v, g, g)."""
+def _to_grid(colour: np.ndarray, visible: np.ndarray, score: np.ndarray, grid: int):
+    """Views (v, S, S, ...) in UV space on the labeling grid: colour (v, g, g, 3), score (v, g, g), visible (v, g, g)."""
     def down(a):
         return cv2.resize(a, (grid, grid), interpolation=cv2.INTER_AREA)
-    g_colour = np.stack([down(surface.to_image(c)) for c in colour])
-    vis = np.stack([down(surface.to_image(v.astype(np.float32))) for v in visible])
-    g_score = np.stack([down(surface.to_image(s)) for s in score])
+    g_colour = np.stack([down(c) for c in colour])
+    vis = np.stack([down(v.astype(np.float32)) for v in visible])
+    g_score = np.stack([down(s) for s in score])
     g_visible = vis >= 0.5
     return g_colour, np.where(g_visible, g_score / np.maximum(vis, 1e-6), 0.0), g_visible
 

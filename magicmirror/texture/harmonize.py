@@ -14,6 +14,8 @@ each field smooth and lets it extend over texels only one view sees.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import cv2
 import numpy as np
 import scipy.sparse as sp
@@ -139,19 +141,17 @@ def apply_gains(colour: np.ndarray, uv: np.ndarray, gains: np.ndarray) -> np.nda
     return np.clip(colour * np.exp(-log_gain), 0.0, 1.0).astype(np.float32)
 
 
-def gain_images(gains: np.ndarray, size: int, base: int = 256) -> np.ndarray:
-    """(v, size, size, 3) float32 log gains of every texel (row 0 at v = 1, like the texture): the
-    lattices evaluated exactly on a base x base grid, then bilinearly resized (time)."""
+def gain_images(gains: np.ndarray, size: int, base: int = 256) -> Iterator[np.ndarray]:
+    """Per view, (size, size, 3) float32 log gains of every texel (row 0 at v = 1, like the texture):
+    the lattices evaluated exactly on a base x base grid, then bilinearly resized (time); one view at
+    a time (memory)."""
     row, col = np.divmod(np.arange(base * base), base)
     uv = np.stack([(col + 0.5) / base, (row + 0.5) / base], axis=1)
     nodes, weights = lattice_weights(uv, gains.shape[-1])
     flat = gains.reshape(gains.shape[0], 3, -1)
-    out = []
     for v in range(len(flat)):
         small = np.stack([_interpolate(nodes, weights, flat[v, c]) for c in range(3)], axis=1)
-        out.append(cv2.resize(small.reshape(base, base, 3).astype(np.float32), (size, size),
-                              interpolation=cv2.INTER_LINEAR))
-    return np.stack(out)
+        yield cv2.resize(small.reshape(base, base, 3).astype(np.float32), (size, size), interpolation=cv2.INTER_LINEAR)
 
 
 def to_lab(rgb: np.ndarray) -> np.ndarray:

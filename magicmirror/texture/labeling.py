@@ -76,15 +76,15 @@ def graph_cut_labels(colour: np.ndarray, score: np.ndarray, visible: np.ndarray,
     lookup = np.full(h * w, -1, np.int64)
     lookup[nodes] = np.arange(nodes.size)
     p, q = (lookup[e] for e in grid_edges(seen))
-    col = colour.reshape(n_views, -1, 3)[:, nodes]
+    dist = _view_distances(colour.reshape(n_views, -1, 3)[:, nodes])
     cost = weight * np.where(visible, 2.0 - score, _FORBIDDEN).reshape(n_views, -1)[:, nodes]
     cur = labels.ravel()[nodes].astype(np.int64)
-    energy = _energy(cur, cost, col, p, q)
+    energy = _energy(cur, cost, dist, p, q)
     for _ in range(cycles):
         improved = False
         for alpha in range(n_views):
-            cand = _expand(cur, alpha, cost, col, p, q)
-            e = _energy(cand, cost, col, p, q)
+            cand = _expand(cur, alpha, cost, dist, p, q)
+            e = _energy(cand, cost, dist, p, q)
             if e < energy - 1e-9:
                 cur, energy, improved = cand, e, True
         if not improved:
@@ -94,22 +94,33 @@ def graph_cut_labels(colour: np.ndarray, score: np.ndarray, visible: np.ndarray,
     return out.reshape(h, w)
 
 
-def _energy(lab, cost, col, p, q) -> float:
+def _view_distances(colour: np.ndarray) -> np.ndarray:
+    """(v, v, n) |I_a - I_b| per node for every two views of colour (v, n, 3): Eq. 4's terms depend on
+    the node and the label pair only, so the graph cut looks them up instead of recomputing them."""
+    return np.stack([np.linalg.norm(colour[a][None] - colour, axis=2) for a in range(len(colour))])
+
+
+def _table_pair_cost(dist: np.ndarray, la: np.ndarray, lb: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Eq. 4 per edge (as _pair_cost) from the _view_distances table (v, v, n)."""
+    return dist[la, lb, p] + dist[la, lb, q]
+
+
+def _energy(lab, cost, dist, p, q) -> float:
     data = cost[lab, np.arange(lab.size)].sum()
     cut = lab[p] != lab[q]
-    return float(data + _pair_cost(col, lab[p[cut]], lab[q[cut]], p[cut], q[cut]).sum())
+    return float(data + _table_pair_cost(dist, lab[p[cut]], lab[q[cut]], p[cut], q[cut]).sum())
 
 
-def _expand(cur, alpha, cost, col, p, q) -> np.ndarray:
+def _expand(cur, alpha, cost, dist, p, q) -> np.ndarray:
     """One alpha-expansion move: every node keeps its label (x = 0) or takes alpha (x = 1)."""
     n = cur.size
     idx = np.arange(n)
     c0 = cost[cur, idx].copy()
     c1 = cost[alpha, idx].copy()
     a_lab = np.full(p.size, alpha)
-    e00 = _pair_cost(col, cur[p], cur[q], p, q)
-    e01 = _pair_cost(col, cur[p], a_lab, p, q)
-    e10 = _pair_cost(col, a_lab, cur[q], p, q)
+    e00 = _table_pair_cost(dist, cur[p], cur[q], p, q)
+    e01 = _table_pair_cost(dist, cur[p], a_lab, p, q)
+    e10 = _table_pair_cost(dist, a_lab, cur[q], p, q)
     # E(x_p, x_q) = e00 + (e10 - e00) x_p + (0 - e10) x_q + (e01 + e10 - e00) (1 - x_p) x_q
     np.add.at(c1, p, e10 - e00)
     np.add.at(c1, q, -e10)

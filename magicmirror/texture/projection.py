@@ -53,6 +53,12 @@ class TexelSurface:
         out[self.index] = values
         return out.reshape((self.size, self.size) + values.shape[1:])
 
+    def to_images(self, values: np.ndarray, fill=0) -> np.ndarray:
+        """(v, m, ...) per-view per-texel values -> (v, size, size, ...) maps, `fill` elsewhere."""
+        out = np.full((len(values), self.size * self.size) + values.shape[2:], fill, dtype=values.dtype)
+        out[:, self.index] = values
+        return out.reshape((len(values), self.size, self.size) + values.shape[2:])
+
     def mask(self, select: np.ndarray | None = None) -> np.ndarray:
         """(size, size) bool: covered texels (optionally only where select (m,) is true)."""
         return self.to_image(np.ones(len(self.index), bool) if select is None else select, False)
