@@ -248,7 +248,7 @@ def _harmonize(surface: TexelSurface, colour_full, visible, score, clipped):
 
 
 def _to_grid(colour: np.ndarray, visible: np.ndarray, score: np.ndarray, grid: int):
-    """Views (v, S, S, ...) in UV space on the labeling grid: colour (v, g, g, 3), score (v, g, g), visible (v, g, g)."""
+    """Views (v, S, S, ...) in UV space on the labeling grid: colour (v, g, g, 3), score, visible (v, g, g)."""
     def down(a):
         return cv2.resize(a, (grid, grid), interpolation=cv2.INTER_AREA)
     g_colour = np.stack([down(c) for c in colour])

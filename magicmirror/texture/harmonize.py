@@ -107,27 +107,24 @@ def _normal_solve(picks, bases, resid, weights, col, n_nodes, smooth) -> dict[in
     sparse matrix (each node couples with its 3 x 3 lattice neighbours); three right-hand sides, one
     per channel. Returns {view: (n_nodes, 3) lattice} for the unknown views."""
     k = len(col)
-    rows, cols, data = [], [], []
-    rhs = np.zeros((k * n_nodes, 3))
+    size = k * n_nodes
+    lhs = np.zeros((size, size))  # accumulated densely: as COO the duplicates cost a sort of m * 64 entries
+    rhs = np.zeros((size, 3))
     for (i, j, _), (nodes, vals), r, w in zip(picks, bases, resid, weights, strict=True):
         outer = (vals[:, :, None] * vals[:, None, :] * w[:, None, None]).ravel()
-        a_idx, b_idx = np.broadcast_to(nodes[:, :, None], (len(nodes), 4, 4)).ravel(), \
-            np.broadcast_to(nodes[:, None, :], (len(nodes), 4, 4)).ravel()
+        pair_index = (nodes[:, :, None] * n_nodes + nodes[:, None, :]).ravel()
+        block = np.bincount(pair_index, outer, n_nodes * n_nodes).reshape(n_nodes, n_nodes)
         weighted = vals[:, :, None] * (w[:, None] * r)[:, None, :]  # (m, 4, 3)
         for a, sa in ((i, 1.0), (j, -1.0)):
             if a not in col:
                 continue
+            rows = slice(col[a] * n_nodes, (col[a] + 1) * n_nodes)
             for c in range(3):
-                rhs[col[a] * n_nodes:(col[a] + 1) * n_nodes, c] += sa * np.bincount(
-                    nodes.ravel(), weighted[..., c].ravel(), n_nodes)
+                rhs[rows, c] += sa * np.bincount(nodes.ravel(), weighted[..., c].ravel(), n_nodes)
             for b, sb in ((i, 1.0), (j, -1.0)):
                 if b in col:
-                    rows.append(col[a] * n_nodes + a_idx)
-                    cols.append(col[b] * n_nodes + b_idx)
-                    data.append(sa * sb * outer)
-    size = k * n_nodes
-    lhs = sp.coo_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(size, size))
-    lhs = (lhs + sp.kron(sp.eye(k), sp.csr_matrix(smooth)) + 1e-6 * sp.eye(size)).tocsc()
+                    lhs[rows, col[b] * n_nodes:(col[b] + 1) * n_nodes] += sa * sb * block
+    lhs = (sp.csr_matrix(lhs) + sp.kron(sp.eye(k), sp.csr_matrix(smooth)) + 1e-6 * sp.eye(size)).tocsc()
     x = spla.splu(lhs).solve(rhs)  # sparse LU: no BLAS threads (services share cores)
     return {v: x[c * n_nodes:(c + 1) * n_nodes] for v, c in col.items()}
 

@@ -168,7 +168,8 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
                                        camera.K[:2, 2].copy(), centre, w, h, zbuf, scale, edges,
                                        DEPTH_TOLERANCE * diag, support, MIN_COSINE)
     colour = _remap(image, pix)
-    return ViewSample(colour, visible, score, clipped=(colour >= CLIPPED).any(axis=1), pixel=pix.astype(np.float32))
+    clipped = (colour[:, 0] >= CLIPPED) | (colour[:, 1] >= CLIPPED) | (colour[:, 2] >= CLIPPED)  # any(axis=1) is slow
+    return ViewSample(colour, visible, score, clipped=clipped, pixel=pix.astype(np.float32))
 
 
 @numba.njit(cache=True, nogil=True)
