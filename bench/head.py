@@ -1,16 +1,18 @@
 """The whole head (issue 14) on the multiview fixture sets with the builtin pack: silhouette IoU per
 view, closedness from 36 yaws x 3 pitches (weights 0 and jawOpen 1; regular and caricature at
 strengths 0, 1, 2), eye rotation, head-texture fill and colours, GLB size and validation, and
-the build time of 5 views.
+the build time of 5 views. With --face-model ict the same figures for the ICT pack's own head
+(facemodel.ict_head) into head_ict.json; its caricature only where ICT translation weights exist
+(the JSON says when they do not), and no gaze run (the tracker does not depend on the pack).
 
-    python -m bench.head [--sets facegeo_S3_man_phone facegeo_S1_lab] [--size 256]
+    python -m bench.head [--sets facegeo_S3_man_phone facegeo_S1_lab] [--size 256] [--face-model ict]
 
 Closed: rendered masks of all parts; a background pixel inside the head's outline is one inside
 the outline's filled outer contour that the raster leaves uncovered ("worst_view"); "worst_view_exact"
 counts those that no projected triangle covers in exact arithmetic either (the raster's cracks along
 shared edges are not holes in the surface). Silhouette IoU: rendered head vs the
 person-segmentation mask, both above the chin's cut (reconstruction.head_silhouette.head_mask).
-Writes bench/results/head.json.
+Writes bench/results/head.json (head_ict.json for the ICT pack).
 """
 
 from __future__ import annotations
@@ -95,7 +97,7 @@ def closedness(parts_vertices: list[np.ndarray], parts_triangles: list[np.ndarra
 def eye_rotation_deg(assets) -> float:
     """Angle (degrees, + = outward, towards +X) the left eye's gaze turns at eyeLookOut_L = 1."""
     eye = assets.head.part("eye_L")
-    centre = eye.vertices.mean(axis=0)
+    centre = assets.head.eye_centres[0]  # the centre of rotation (ICT's eyeball is a cap, not a sphere)
     front = int(np.argmax(eye.vertices[:, 2]))
     a = eye.vertices[front] - centre
     b = a + eye.targets["eyeLookOut_L"][front]
@@ -113,9 +115,13 @@ def back_colours(assets, images, cameras) -> dict:
     from magicmirror.texture.head_fill import texel_points
 
     tex = assets.head_texture
-    points, _, t = texel_points(assets.head.grid, tex.texture.shape[0])
+    if assets.texels is not None:  # the pack's own head uv: every texel but the sockets' disc
+        points, head_texels = assets.texels.points, ~assets.texels.cavity
+    else:
+        points, _, t = texel_points(assets.head.grid, tex.texture.shape[0])
+        head_texels = t > 0
     lab = cv2.cvtColor(tex.texture, cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
-    back = (points[..., 2] < assets.head.shape.centre[2]).ravel() & (t.ravel() > 0)
+    back = (points[..., 2] < assets.head.shape.centre[2]).ravel() & head_texels.ravel()
     face = cv2.cvtColor(assets.atlas[:, :assets.atlas.shape[0]], cv2.COLOR_RGB2LAB).reshape(-1, 3).astype(float)
     photo = cv2.cvtColor(np.clip(tex.seen_rgb, 0, 255).astype(np.uint8)[None], cv2.COLOR_RGB2LAB)[0].astype(float)
     seen = np.concatenate([photo, face[::5]])
@@ -143,8 +149,10 @@ def silhouette_ious(assets, cameras, masks) -> list[dict]:
     return out
 
 
-def rig_closedness(assets, rig, size: int) -> dict:
-    """Closedness for the regular rig and the caricature at each strength, weights 0 and jawOpen 1."""
+def rig_closedness(assets, rig, size: int, weights_dir: Path | None) -> dict:
+    """Closedness for the regular rig and the caricature at each strength (weights_dir: the pack's
+    translation weights, None where there are none), weights 0 and jawOpen 1 (the parts' own
+    jawOpen targets applied too: the ICT head's lower teeth turn with its jaw)."""
     from magicmirror.avatar.head_assets import posed_parts
     from magicmirror.translation.serving import Translator
 
@@ -152,16 +160,20 @@ def rig_closedness(assets, rig, size: int) -> dict:
     names = [p.name for p in assets.head.parts]
     jaw = rig.deltas[list(rig.names).index("jawOpen")]
     faces = {"regular": (rig.b0, rig.b0 + jaw)}
-    translator = Translator.create("builtin")
-    translator.set_neutral(rig.b0)
-    for s in STRENGTHS:
-        faces[f"caricature_{s:g}"] = tuple(
-            translator.translate_batch(np.stack([rig.b0, rig.b0 + jaw]).astype(np.float32), s)
-        )
-    out = {}
+    if weights_dir is not None:
+        translator = Translator.create(rig.face_model, weights_dir)
+        translator.set_neutral(rig.b0)
+        for s in STRENGTHS:
+            faces[f"caricature_{s:g}"] = tuple(
+                translator.translate_batch(np.stack([rig.b0, rig.b0 + jaw]).astype(np.float32), s)
+            )
+    out: dict[str, dict | str] = {}
     for name, (neutral, open_jaw) in faces.items():
         out[name] = {"weights_0": closedness(posed_parts(assets, neutral), tris, size, names),
-                     "jawOpen_1": closedness(posed_parts(assets, open_jaw), tris, size, names)}
+                     "jawOpen_1": closedness(posed_parts(assets, open_jaw, {"jawOpen": 1.0}), tris, size, names)}
+    if weights_dir is None:
+        out["caricature"] = (f"absent: no {rig.face_model} translation weights on this machine "
+                             f"(magicmirror train --face-model {rig.face_model}), so no caricature.glb")
     return out
 
 
@@ -187,12 +199,19 @@ def gaze_correlation(video: Path, max_frames: int = 150) -> dict:
             "offset_range": [round(min(offsets), 4), round(max(offsets), 4)] if offsets else None}
 
 
-def one_set(name: str, size: int) -> dict:
+def _weights_dir(face_model: str) -> Path | None:
+    from magicmirror.translation import weights_dir_for
+
+    path = weights_dir_for(face_model, get_settings().cache_dir)
+    return path if (path / "meta.json").is_file() else None
+
+
+def one_set(name: str, size: int, face_model: str = "builtin") -> dict:
     from magicmirror.avatar import BuildOptions, build_avatar
     from magicmirror.avatar.build import detect_landmarks, person_masks
-    from magicmirror.avatar.head_assets import build_head_assets
+    from magicmirror.avatar.head_assets import build_head_assets, build_ict_head_assets
     from magicmirror.facemodel.blendshapes import BlendshapeModel
-    from magicmirror.facemodel.library import load_face_model
+    from magicmirror.facemodel.library import load_face_model, load_ict_head
     from magicmirror.formats.gltf_validation import validate_gltf, validator_available
     from magicmirror.media.images import read_image
     from magicmirror.perception import create_landmarker
@@ -203,7 +222,7 @@ def one_set(name: str, size: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         t0, c0 = time.perf_counter(), time.process_time()
         doc = build_avatar(
-            photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model="builtin")
+            photos, Path(tmp) / "avatar", get_settings().installation(), BuildOptions(face_model=face_model)
         )
         build_s, build_cpu_s = time.perf_counter() - t0, time.process_time() - c0
         glbs = {f: (Path(tmp) / "avatar" / f) for f in ("regular.glb", "caricature.glb")}
@@ -211,13 +230,18 @@ def one_set(name: str, size: int) -> dict:
         errors = ({f: validate_gltf(p)["issues"]["numErrors"] for f, p in glbs.items() if p.exists()}
                   if validator_available() else None)
     images = [read_image(p) for p in photos]
-    model = load_face_model("builtin")
+    model = load_face_model(face_model, get_settings().ict_files())
     landmarks, _ = detect_landmarks(images, [p.name for p in photos], create_landmarker(get_settings().model_dir))
     result = reconstruct(images, landmarks, [p.name for p in photos], model)
     texture = build_texture(images, result.cameras, result.b0, model.triangles, model.uv, model.triangle_uv,
                             style="comic")
     masks = person_masks(images, [], get_settings().model_dir)
-    assets = build_head_assets(images, result.cameras, result.b0, model.triangles, texture, None, masks)
+    if face_model == "ict":
+        source = load_ict_head(get_settings().ict_files())
+        assets = build_ict_head_assets(images, result.cameras, result.b0, model, source, texture,
+                                       model.landmark_vertices(result.b0), masks)
+    else:
+        assets = build_head_assets(images, result.cameras, result.b0, model.triangles, texture, None, masks)
     rig = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles, model.landmark_triangles,
                           model.landmark_barycentric, result.albedo, model.name)
     ious = silhouette_ious(assets, result.cameras, masks)
@@ -229,7 +253,7 @@ def one_set(name: str, size: int) -> dict:
                            "worst": round(float(np.min(values)), 4) if values else None,
                            "views_used": doc["head"]["silhouette_views"],
                            "rejected": doc["head"]["silhouette_rejected"]},
-            "closed": rig_closedness(assets, rig, size),
+            "closed": rig_closedness(assets, rig, size, _weights_dir(face_model)),
             "eye_look_out_L_deg": round(eye_rotation_deg(assets), 2),
             "texture": back_colours(assets, images, result.cameras),
             "glb_mb": sizes, "validator_errors": errors}
@@ -239,19 +263,26 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--sets", nargs="+", default=["facegeo_S3_man_phone", "facegeo_S1_lab"])
     parser.add_argument("--size", type=int, default=256, help="closedness render size (pixels)")
+    parser.add_argument("--face-model", choices=("builtin", "ict"), default="builtin")
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)
     load = os.getloadavg()
-    results = {name: one_set(name, args.size) for name in args.sets if (MULTIVIEW / name).is_dir()}
+    if args.face_model == "ict" and not get_settings().ict_files().present():
+        print("no ICT-FaceKit pack (MM_ICT_PATH): nothing measured")
+        return 0
+    results = {name: one_set(name, args.size, args.face_model) for name in args.sets if (MULTIVIEW / name).is_dir()}
     if not results:
         print("no multiview fixtures (../shared/fixtures/faces/multiview): nothing measured")
         return 0
-    gaze = [gaze_correlation(VIDEOS / v) for v in GAZE_VIDEOS if (VIDEOS / v).is_file()]
-    path = write_result("head", {"load_average": [round(x, 2) for x in load], "closed_render_px": args.size,
-                                 "sets": results, "gaze": gaze})
+    gaze = [gaze_correlation(VIDEOS / v) for v in GAZE_VIDEOS if (VIDEOS / v).is_file()] \
+        if args.face_model == "builtin" else "not run: the tracker's gaze does not depend on the face model (head.json)"
+    path = write_result("head" if args.face_model == "builtin" else f"head_{args.face_model}",
+                        {"face_model": args.face_model, "load_average": [round(x, 2) for x in load],
+                         "closed_render_px": args.size, "sets": results, "gaze": gaze})
     print(f"gaze: {gaze}")
     for name, r in results.items():
-        closed = {k: max(v["weights_0"]["worst_view"], v["jawOpen_1"]["worst_view"]) for k, v in r["closed"].items()}
+        closed = {k: max(v["weights_0"]["worst_view"], v["jawOpen_1"]["worst_view"]) for k, v in r["closed"].items()
+                  if isinstance(v, dict)}
         print(
             f"{name}: IoU median {r['silhouette']['median']} worst {r['silhouette']['worst']}; "
             f"closed worst bg px {closed}; eyeLookOut_L {r['eye_look_out_L_deg']} deg; "

@@ -130,9 +130,22 @@ def _texture_stage(images, result: StaticResult, model: FaceModel, options: Buil
     return texture
 
 
-def _head_stage(images, result: StaticResult, model: FaceModel, texture, masks: list, warnings: list[str]):
-    """The whole head around b0 (facemodel.head), or None for a face mesh it cannot grow from."""
-    from magicmirror.avatar.head_assets import build_head_assets, has_face_holes
+def _head_stage(images, result: StaticResult, model: FaceModel, texture, masks: list, warnings: list[str],
+                ict: IctFiles | None = None):
+    """The whole head around b0: the ICT pack's own (facemodel.ict_head) when the model is ICT and
+    its source is installed, else the generated one (facemodel.head); None for a face mesh it
+    cannot grow from."""
+    from magicmirror.avatar.head_assets import build_head_assets, build_ict_head_assets, has_face_holes
+    from magicmirror.facemodel.library import ICT, load_ict_head
+
+    if model.name == ICT and ict is not None:
+        try:
+            source = load_ict_head(ict)
+        except InputError as exc:
+            warnings.append(f"ICT head unavailable ({exc}); the head is the generated one")
+        else:
+            return build_ict_head_assets(images, result.cameras, result.b0, model, source, texture,
+                                         model.landmark_vertices(result.b0), masks)
 
     if not has_face_holes(result.b0, model.triangles):
         warnings.append(f"face model {model.name}: no generated head for this topology; the avatar is the face only")
@@ -298,7 +311,7 @@ def build_avatar(photos: list[Path], out_dir: Path, installation: Installation, 
         masks = person_masks(images, warnings, installation.model_dir)
         texture = _texture_stage(images, result, model, options, report, masks)
     with clock.stage("head"):
-        head = _head_stage(images, result, model, texture, masks, warnings)
+        head = _head_stage(images, result, model, texture, masks, warnings, installation.ict)
 
     report("write", 0.0)
     blendshapes = BlendshapeModel(result.b0, result.deltas, result.names, model.triangles,

@@ -23,7 +23,15 @@ from magicmirror.reconstruction.head_silhouette import (
     fit_head_silhouettes,
     head_mask,
 )
-from magicmirror.texture.head_fill import HeadTexture, head_texture, pad_head_texture
+from magicmirror.texture.head_fill import (
+    HeadTexture,
+    TexelMap,
+    free_texel_spot,
+    head_texture,
+    pad_head_texture,
+    texture_at_texels,
+    uv_texel_map,
+)
 from magicmirror.texture.head_render import (
     HEAD_RENDER_YAWS,
     TexturedMesh,
@@ -32,7 +40,6 @@ from magicmirror.texture.head_render import (
 )
 from magicmirror.texture.head_style import face_tone_map, style_like_face
 
-MIN_TARGET_CM = 1e-4      # a part's morph target smaller than this everywhere is left out
 CARICATURE_YAWS = {k: v for k, v in HEAD_RENDER_YAWS.items() if k != "back"}
 RENDER_SIZE = 512
 
@@ -41,7 +48,7 @@ RENDER_SIZE = 512
 class HeadAssets:
     """head: the geometry around the regular b0; b0 (n_face, 3) it was built on; atlas (S, 2S, 3)
     uint8 [face texture | head texture] or None (untextured); uv / triangle_uv: the head part's
-    atlas coordinates; head_texture: the head half's figures."""
+    atlas coordinates; head_texture: the head half's figures; texels: see below."""
 
     head: Head
     b0: np.ndarray
@@ -50,6 +57,8 @@ class HeadAssets:
     triangle_uv: np.ndarray
     head_texture: HeadTexture | None
     silhouettes: SilhouetteFit | None = None
+    texels: TexelMap | None = None  # the head half's texel layout when it is the pack's own uv (ICT)
+    sparse_targets: bool = False    # the GLB's morph targets as sparse accessors (formats.glb.FaceMesh)
 
     def summary(self, view_names: list[str] | None = None) -> dict:
         fit = self.silhouettes
@@ -164,6 +173,64 @@ def build_head_assets(images, cameras, b0: np.ndarray, triangles: np.ndarray, te
     return HeadAssets(head, b0, np.concatenate([texture.texture, half], axis=1), uv, tri_uv, head_tex, fit)
 
 
+CAVITY_MAX_TEXELS = 12  # radius of the sockets' dark disc in a pack's own head uv
+
+
+def _vertex_colours(b0: np.ndarray, triangles: np.ndarray, texture, vertices: np.ndarray) -> np.ndarray:
+    """(m, 3) float RGB of the face texture at face vertices (m,) (each at one of its corners)."""
+    corner_of = {}
+    for f, tri in enumerate(np.asarray(triangles)):
+        for c, vtx in enumerate(tri):
+            corner_of.setdefault(int(vtx), (f, c))
+    uvs = np.array([texture.uv[texture.triangle_uv[corner_of[int(v)]]] for v in vertices])
+    return _corner_colour(texture.texture, uvs)
+
+
+def build_ict_head_assets(images, cameras, b0: np.ndarray, model, source, texture, landmarks: np.ndarray,
+                          person_masks=None) -> HeadAssets:
+    """The ICT pack's own head (facemodel.ict_head) around b0 (n, 3) cm, fitted to the person masks
+    like the generated head, its head-and-neck textured from the photos in ICT's own head uv (the
+    atlas's right half; the sockets take a dark disc where that uv leaves room). model: the ICT
+    FaceModel; source: its IctHeadSource; texture: the face's TextureResult or None."""
+    from magicmirror.facemodel.ict_head import build_ict_head
+
+    b0 = np.asarray(b0, np.float64)
+    loops = face_loops(b0, model.triangles)
+    iris = iris_colour(images, cameras, b0, loops.eye_l) if images else np.array([92.0, 64.0, 44.0])
+    head = build_ict_head(b0, model, source, landmarks, eye_colour=iris)
+    fit = None
+    if person_masks is not None:
+        head, fit = fit_to_silhouettes(head, cameras, person_masks)
+    part = head.part("head")
+    n_face_tris = len(model.triangles)
+    own_uv = np.asarray(source.head_uv, np.float64) - np.array([1.0, 0.0])  # ICT's head tile -> [0, 1]
+    socket = np.asarray(source.head_socket, bool)
+    size = texture.texture.shape[0] if texture is not None else 1024
+    spot, free = free_texel_spot(own_uv[~socket], size)
+    own_uv[socket] = spot
+    face_corners = (np.asarray(texture.uv)[np.asarray(texture.triangle_uv)] if texture is not None
+                    else np.full((n_face_tris, 3, 2), 0.5))
+    corners = np.concatenate([face_corners * np.array([0.5, 1.0]), np.stack([0.5 + 0.5 * own_uv[..., 0],
+                                                                               own_uv[..., 1]], axis=-1)])
+    unique, inverse = np.unique(np.round(corners.reshape(-1, 2), 7), axis=0, return_inverse=True)
+    uv, tri_uv = unique.astype(np.float32), inverse.reshape(-1, 3).astype(np.int64)
+    if texture is None:
+        return HeadAssets(head, b0, None, uv, tri_uv, None, fit, sparse_targets=True)
+    face = texture.face_mask
+    skin = (
+        np.median(texture.photo_texture[face], axis=0).astype(np.float64) if face.any() else np.array([200.0, 160, 140])
+    )
+    outline_rgb = _vertex_colours(b0, model.triangles, texture, loops.outline)
+    rest = part.triangles[n_face_tris:]
+    texels = uv_texel_map(part.vertices, rest[~socket], own_uv[~socket], size, part.vertices[loops.outline],
+                          outline_rgb, spot, min(free - 1.0, CAVITY_MAX_TEXELS))
+    tone = face_tone_map(texture.photo_texture, texture.texture, face) if texture.style != "none" else None
+    restyle = (lambda rgb, hair_rgb: style_like_face(rgb, tone, hair_rgb)) if tone is not None else None
+    head_tex = texture_at_texels(images, cameras, head, part.vertices, texels, skin, person_masks, restyle)
+    return HeadAssets(head, b0, np.concatenate([texture.texture, head_tex.texture], axis=1), uv, tri_uv, head_tex,
+                      fit, texels, sparse_targets=True)
+
+
 def posed_parts(assets: HeadAssets, face: np.ndarray, weights: dict[str, float] | None = None) -> list[np.ndarray]:
     """Each part's vertices (n_part, 3) cm for a face shape `face` (n_face, 3) (any weights already
     applied to it) plus the parts' own targets at `weights` (eyeLook*, tongueOut)."""
@@ -184,7 +251,7 @@ def _part_deltas(part: HeadPart, deltas: np.ndarray, names: tuple[str, ...], kee
     followed = part.follow(deltas)  # all names at once: the same sums as name by name, a third faster
     for i, name in enumerate(names):
         d = followed[i] + part.targets.get(name, 0.0)
-        if keep_all or np.abs(d).max(initial=0.0) > MIN_TARGET_CM:
+        if keep_all or np.abs(d).max(initial=0.0) > part.min_target_cm:
             out_names.append(name)
             out.append(d)
     for name, d in part.targets.items():
@@ -217,7 +284,8 @@ def glb_parts(assets: HeadAssets, face: np.ndarray, deltas: np.ndarray, names: t
             vertex_of, uv, tris = split_uv_seams(part.triangles, corner_uv, corner_of.reshape(-1, 3))
             texture = part.texture
         mesh = FaceMesh(v[vertex_of], tris, part_deltas[:, vertex_of], part_names, uv=uv, texture=texture,
-                        source_vertex=vertex_of, extras=_follow_extras(part, vertex_of, n_face))
+                        source_vertex=vertex_of, extras=_follow_extras(part, vertex_of, n_face),
+                        sparse_targets=assets.sparse_targets)
         out.append((part.name, mesh))
     return out
 

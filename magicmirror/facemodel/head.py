@@ -11,6 +11,7 @@ Model frame, cm (docs/conventions.md).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -48,29 +49,48 @@ class Head:
     """parts: head first (its first n_face vertices are the face), then eye_L, eye_R, teeth,
     tongue; face_triangles: how many of the head's triangles are the face's (listed first);
     sheet_uv (f_rest, 3, 2): head-texture corners of the other head triangles; grid (R+1, N+1, 3):
-    the head sheet over its texture's (u, v) (polar_sheet.Sheet.grid); shape: the template."""
+    the head sheet over its texture's (u, v) (polar_sheet.Sheet.grid), or None for a head with its
+    own texture layout (the ICT pack's, facemodel.ict_head); shape: the template (for the ICT head,
+    placed on its face and ears: the hair prior and the silhouette voters read it). fit_mask (n_head,)
+    bool: the vertices a silhouette fit may move when the head is not a grown sheet; chin_height:
+    the chin's height (cm) when the face reaches below it; outline: the face's outline loop (head
+    vertex indices) when there is no grid."""
 
     parts: list[HeadPart]
     n_face: int
     face_triangles: int
     sheet_uv: np.ndarray
-    grid: np.ndarray
+    grid: np.ndarray | None
     shape: HeadShape
     eye_centres: np.ndarray  # (2, 3) left, right
     eye_radius: float
     still: np.ndarray  # (n_head,) bool: the neck cut's vertices, which nothing moves
+    fit_mask: np.ndarray | None = None
+    chin_height: float | None = None
+    outline: np.ndarray | None = None
 
     @property
     def chin_y(self) -> float:
-        """The face's lowest point's height (cm)."""
+        """The chin's height (cm): the face's lowest point unless chin_height says otherwise."""
+        if self.chin_height is not None:
+            return self.chin_height
         return float(self.part("head").vertices[:self.n_face, 1].min())
+
+    def outline_points(self) -> np.ndarray:
+        """(m, 3) the face's outline on the head, in order (cm)."""
+        if self.grid is not None:
+            return self.grid[0]
+        return self.part("head").vertices[self.outline]
 
     def part(self, name: str) -> HeadPart:
         return next(p for p in self.parts if p.name == name)
 
     def movable(self, first_ring: int = FIT_FIRST_RING) -> np.ndarray:
         """(n_head,) bool: head-sheet vertices from ring `first_ring` on (the rings next to the
-        face stay, so the join keeps its shape), the neck cut excluded; sockets excluded."""
+        face stay, so the join keeps its shape), the neck cut excluded; sockets excluded (a head
+        without a grid: its fit_mask)."""
+        if self.fit_mask is not None:
+            return self.fit_mask
         n = len(self.part("head").vertices)
         index = np.arange(n) - self.n_face
         ring = index // HEAD_AZIMUTHS + 1
@@ -83,13 +103,14 @@ class Head:
         head = self.part("head")
         moved = HeadPart(head.name, np.asarray(vertices, np.float64), head.triangles, head.uv, head.follow_index,
                          head.follow_weight, head.targets, head.texture)
+        if self.grid is None:
+            return dataclasses.replace(self, parts=[moved, *self.parts[1:]])
         grid = self.grid.copy()
         sheet = moved.vertices[self.n_face:self.n_face + (HEAD_RINGS - 1) * HEAD_AZIMUTHS]
         grid[1:-1, :-1] = sheet.reshape(HEAD_RINGS - 1, HEAD_AZIMUTHS, 3)
         grid[1:-1, -1] = grid[1:-1, 0]
         grid[-1] = moved.vertices[self.n_face + (HEAD_RINGS - 1) * HEAD_AZIMUTHS]
-        return Head([moved, *self.parts[1:]], self.n_face, self.face_triangles, self.sheet_uv, grid, self.shape,
-                    self.eye_centres, self.eye_radius, self.still)
+        return dataclasses.replace(self, parts=[moved, *self.parts[1:]], grid=grid)
 
 
 def _directed_boundary(triangles: np.ndarray) -> dict[int, int]:

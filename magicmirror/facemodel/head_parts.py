@@ -38,6 +38,7 @@ class HeadPart:
     follow_weight: np.ndarray
     targets: dict[str, np.ndarray] = field(default_factory=dict)
     texture: np.ndarray | None = None
+    min_target_cm: float = 1e-4
 
     def follow(self, face_displacement: np.ndarray) -> np.ndarray:
         """(..., n_face, 3) face displacements -> (..., n, 3) this part's displacements."""
@@ -104,16 +105,38 @@ def _eye_corner_uv(angles: np.ndarray, tris: np.ndarray) -> np.ndarray:
     return np.stack([0.5 + 0.5 * rho * np.cos(phi), 0.5 + 0.5 * rho * np.sin(phi)], axis=-1)
 
 
+def gaze_targets(offsets: np.ndarray, side: int) -> dict[str, np.ndarray]:
+    """{eyeLook*_L or _R: (n, 3) cm} the moves of an eyeball's vertices, given as offsets (n, 3) from
+    its centre of rotation, turning by the eyeLook* angles; side +1 for the subject's left eye."""
+    suffix = "_L" if side > 0 else "_R"
+    turns = {"eyeLookOut": _rotation("y", side * LOOK_OUT_DEG), "eyeLookIn": _rotation("y", -side * LOOK_IN_DEG),
+             "eyeLookUp": _rotation("x", -LOOK_UP_DEG), "eyeLookDown": _rotation("x", LOOK_DOWN_DEG)}
+    return {key + suffix: offsets @ rot.T - offsets for key, rot in turns.items()}
+
+
+def polar_eye_uv(offsets: np.ndarray, triangles: np.ndarray, radius: float) -> np.ndarray:
+    """(f, 3, 2) eye_texture coordinates of any eyeball mesh looking along +Z: offsets (n, 3) cm
+    from its centre, radius its radius; the angle from the gaze is scaled so that the iris keeps
+    IRIS_DIAMETER_CM across. Triangles near the back pole (whose corners' azimuths spread around
+    it) take one sclera texel."""
+    unit = offsets / np.maximum(np.linalg.norm(offsets, axis=1, keepdims=True), 1e-12)
+    theta = np.arccos(np.clip(unit[:, 2], -1.0, 1.0))
+    phi = np.arctan2(unit[:, 1], unit[:, 0])
+    iris_here = np.arcsin(min(IRIS_DIAMETER_CM / 2 / radius, 1.0))
+    rho = np.clip(theta / np.pi * np.arcsin(IRIS_DIAMETER_CM / 2 / 1.2) / iris_here, 0.0, 0.95)
+    uv = np.stack([0.5 + 0.5 * rho * np.cos(phi), 0.5 + 0.5 * rho * np.sin(phi)], axis=-1)[triangles]
+    back = (theta[triangles] > 0.9 * np.pi).any(axis=1)
+    uv[back] = (0.5 + 0.5 * 0.95, 0.5)
+    return uv
+
+
 def eye_part(name: str, centre: np.ndarray, radius: float, corners: np.ndarray, side: int, iris_rgb) -> HeadPart:
     """An eyeball at centre (3,) cm looking along +Z that follows its eye opening's two corner
     vertices `corners` (2,) (blinks and squints barely move them); side +1 for the subject's left
     eye (+X), -1 for the right."""
     unit, tris, angles = _uv_sphere(16, 32)
     vertices = centre + radius * unit
-    suffix = "_L" if side > 0 else "_R"
-    turns = {"eyeLookOut": _rotation("y", side * LOOK_OUT_DEG), "eyeLookIn": _rotation("y", -side * LOOK_IN_DEG),
-             "eyeLookUp": _rotation("x", -LOOK_UP_DEG), "eyeLookDown": _rotation("x", LOOK_DOWN_DEG)}
-    targets = {key + suffix: (radius * unit) @ rot.T - radius * unit for key, rot in turns.items()}
+    targets = gaze_targets(radius * unit, side)
     index = np.broadcast_to(np.asarray(corners, np.int64), (len(vertices), 2)).copy()
     weight = np.full(index.shape, 0.5)
     return HeadPart(name, vertices, tris, _eye_corner_uv(angles, tris), index, weight, targets,

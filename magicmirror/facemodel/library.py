@@ -102,3 +102,53 @@ def load_face_model(name: str, ict: IctFiles | None = None) -> FaceModel:
     if path.suffix == ".npz" and path.is_file():
         return load_pack(path)
     raise InputError(f"face model {name!r}: expected 'builtin', 'ict' or a path to a pack .npz")
+
+
+def ict_head_path(ict: IctFiles) -> Path:
+    """Where the ICT head's arrays (facemodel.ict_head) are cached, beside the ICT pack."""
+    return ict.pack.with_name("ict_head.npz")
+
+
+def build_ict_head_cache(ict: IctFiles, force: bool = False) -> Path:
+    """Gather the ICT head's regions from ict.source into ict_head_path(ict) (skipped when a copy
+    built by this code version is there); InputError without the source."""
+    import os
+    import tempfile
+
+    from magicmirror.facemodel.ict_head import HEAD_BUILD_VERSION, IctHeadSource, ict_head_arrays
+
+    path = ict_head_path(ict)
+    if path.is_file() and not force and _stamp_of(path) == {"version": HEAD_BUILD_VERSION}:
+        return path
+    if not ict.source.is_file():
+        raise InputError(f"ICT-FaceKit source not found at {ict.source} (set MM_ICT_PATH): no ICT head")
+    try:
+        with np.load(ict.source, allow_pickle=False) as d:
+            arrays = {k: d[k] for k in d.files}
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{ict.source} is not an ICT-FaceKit Light .npz: {exc}") from exc
+    src = ict_head_arrays(arrays)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".part")
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(f, n_face=np.array(src.n_face), meta=np.array(json.dumps(
+                {"build": {"version": HEAD_BUILD_VERSION}})), **{k: getattr(src, k) for k in IctHeadSource.ARRAYS})
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
+
+
+@lru_cache(maxsize=2)
+def load_ict_head(ict: IctFiles):
+    """The ICT head's regions (facemodel.ict_head.IctHeadSource), built into the cache on first use."""
+    from magicmirror.facemodel.ict_head import IctHeadSource
+
+    path = build_ict_head_cache(ict)
+    try:
+        with np.load(path, allow_pickle=False) as d:
+            return IctHeadSource(n_face=int(d["n_face"]), **{k: d[k] for k in IctHeadSource.ARRAYS})
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(f"{path} is not an ICT head cache: {exc}") from exc

@@ -18,6 +18,8 @@ from magicmirror.facemodel.arkit import APPLE_NAMES, ArkitMap, to_apple
 from magicmirror.formats.gltf_builder import ARRAY_BUFFER, ELEMENT_ARRAY_BUFFER, UINT32, GltfBuilder
 
 CM_TO_M = 0.01
+# a sparse morph target leaves out the vertices it moves under 0.1 mm (a 1024-px render's pixel is 0.3 mm on a head)
+SPARSE_ZERO_CM = 0.01
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,10 @@ class FaceMesh:
     or None; texture (h, w, 3) uint8 RGB (row 0 at v = 1) or None; source_vertex (n,) int, the
     model vertex each mesh vertex copies where uv seams split vertices, or None (same order): stored
     in mesh.extras.sourceVertex so a client can drive the mesh with model-topology vertices;
-    extras: more JSON-ready entries for mesh.extras (e.g. a head part's follow map)."""
+    extras: more JSON-ready entries for mesh.extras (e.g. a head part's follow map);
+    sparse_targets: morph targets as sparse accessors (the vertices they move by more than
+    SPARSE_ZERO_CM; none for a target that moves nothing), for rigs whose targets are local (the
+    ICT head's)."""
 
     vertices: np.ndarray
     triangles: np.ndarray
@@ -37,6 +42,7 @@ class FaceMesh:
     texture: np.ndarray | None = None
     source_vertex: np.ndarray | None = None
     extras: dict | None = None
+    sparse_targets: bool = False
 
 
 def split_uv_seams(triangles: np.ndarray, uv: np.ndarray, triangle_uv: np.ndarray
@@ -89,8 +95,12 @@ def add_face_mesh(builder: GltfBuilder, mesh: FaceMesh, name: str = "face") -> i
             material["pbrMetallicRoughness"]["baseColorTexture"] = {"index": builder.add_png_texture(png.tobytes())}
             material["pbrMetallicRoughness"]["baseColorFactor"] = [1.0, 1.0, 1.0, 1.0]
     indices = builder.add_accessor(np.asarray(mesh.triangles).ravel(), UINT32, ELEMENT_ARRAY_BUFFER)
-    targets = [{"POSITION": builder.add_accessor(np.asarray(d, np.float64) * CM_TO_M, target=ARRAY_BUFFER,
-                                                 min_max=True)} for d in deltas]
+    if mesh.sparse_targets:
+        targets = [{"POSITION": builder.add_sparse_accessor(np.asarray(d, np.float64) * CM_TO_M,
+                                                                  SPARSE_ZERO_CM * CM_TO_M)} for d in deltas]
+    else:
+        targets = [{"POSITION": builder.add_accessor(np.asarray(d, np.float64) * CM_TO_M, target=ARRAY_BUFFER,
+                                                     min_max=True)} for d in deltas]
     primitive = {"attributes": attributes, "indices": indices, "mode": 4,
                  "material": builder.add("materials", material)}
     gltf_mesh = {"name": name, "primitives": [primitive]}

@@ -47,6 +47,15 @@ class GltfBuilder:
         width = {v: k for k, v in _TYPES.items()}[acc["type"]]
         if a.shape not in ((acc["count"], width), (acc["count"],) if width == 1 else ()):
             raise ValueError(f"accessor {index} holds {acc['count']}×{width}, not {a.shape}")
+        if "bufferView" not in acc:  # a zero or sparse accessor (add_sparse_accessor) becomes a dense one
+            if "sparse" not in acc and not a.any():
+                return
+            acc.pop("sparse", None)
+            acc["bufferView"] = self.add_buffer_view(a.tobytes(), ARRAY_BUFFER)
+            if "min" in acc:
+                flat = a.reshape(acc["count"], width)
+                acc["min"], acc["max"] = [float(x) for x in flat.min(0)], [float(x) for x in flat.max(0)]
+            return
         start = self.doc["bufferViews"][acc["bufferView"]].get("byteOffset", 0) + acc.get("byteOffset", 0)
         binary = bytearray(b"".join(self._chunks))
         binary[start:start + a.nbytes] = a.tobytes()
@@ -78,6 +87,28 @@ class GltfBuilder:
             flat = a.reshape(len(a), width)
             acc["min"] = [float(x) for x in flat.min(axis=0)] if len(a) else [0.0] * width
             acc["max"] = [float(x) for x in flat.max(axis=0)] if len(a) else [0.0] * width
+        self.doc["accessors"].append(acc)
+        return len(self.doc["accessors"]) - 1
+
+    def add_sparse_accessor(self, array: np.ndarray, zero_below: float = 0.0) -> int:
+        """(count, 3) float array, mostly zero rows (a local morph target) -> accessor index: no
+        bufferView (glTF: zeros) and, for the rows with a component above zero_below in size, a
+        sparse substitution (indices UNSIGNED_INT, increasing; the other rows become 0), or dense
+        when that is no smaller. min/max are written."""
+        a = np.ascontiguousarray(array, dtype=np.float32)
+        rows = np.flatnonzero(np.abs(a).max(axis=1, initial=0.0) > zero_below).astype(np.uint32)
+        if len(rows) * (4 + 4 * a.shape[1]) >= a.nbytes:
+            return self.add_accessor(a, target=ARRAY_BUFFER, min_max=True)
+        kept = np.zeros_like(a)
+        kept[rows] = a[rows]
+        a = kept
+        acc = {"componentType": FLOAT, "count": int(a.shape[0]), "type": _TYPES[a.shape[1]],
+               "min": [float(x) for x in a.min(axis=0)] if len(a) else [0.0] * a.shape[1],
+               "max": [float(x) for x in a.max(axis=0)] if len(a) else [0.0] * a.shape[1]}
+        if len(rows):
+            acc["sparse"] = {"count": int(len(rows)),
+                             "indices": {"bufferView": self.add_buffer_view(rows.tobytes()), "componentType": UINT32},
+                             "values": {"bufferView": self.add_buffer_view(a[rows].tobytes())}}
         self.doc["accessors"].append(acc)
         return len(self.doc["accessors"]) - 1
 
@@ -127,8 +158,24 @@ def parse_glb(data: bytes) -> tuple[dict, bytes]:
 def read_accessor(doc: dict, binary: bytes, index: int) -> np.ndarray:
     """The array behind accessor `index` of a parsed GLB (tightly packed views, as GltfBuilder writes)."""
     acc = doc["accessors"][index]
-    view = doc["bufferViews"][acc["bufferView"]]
     width = {v: k for k, v in _TYPES.items()}[acc["type"]]
-    start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
-    a = np.frombuffer(binary, _DTYPES[acc["componentType"]], acc["count"] * width, start)
+    dtype = _DTYPES[acc["componentType"]]
+    if "bufferView" in acc:
+        view = doc["bufferViews"][acc["bufferView"]]
+        start = view.get("byteOffset", 0) + acc.get("byteOffset", 0)
+        a = np.frombuffer(binary, dtype, acc["count"] * width, start)
+    else:
+        a = np.zeros(acc["count"] * width, dtype)
+    if "sparse" in acc:
+        sparse = acc["sparse"]
+
+        def view_at(ref, kind, count):
+            v = doc["bufferViews"][ref["bufferView"]]
+            return np.frombuffer(binary, kind, count, v.get("byteOffset", 0) + ref.get("byteOffset", 0))
+
+        rows = view_at(sparse["indices"], {5121: np.uint8, 5123: np.uint16, 5125: np.uint32}[
+            sparse["indices"]["componentType"]], sparse["count"])
+        a = a.reshape(acc["count"], width).copy()
+        a[rows.astype(np.int64)] = view_at(sparse["values"], dtype, sparse["count"] * width).reshape(-1, width)
+        a = a.ravel()
     return a.reshape(acc["count"], width) if width > 1 else a

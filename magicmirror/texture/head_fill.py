@@ -124,14 +124,46 @@ def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], he
     RGB, (3,) hair colour) -> float RGB, the face's style applied to the head before it is blended into the outline
     colours (which are already styled), e.g. head_style.style_like_face."""
     points, normals, t = texel_points(head.grid, size)
+    join = np.clip(1.0 - t / JOIN_BLEND, 0.0, 1.0)[..., None]
+    u_cols = np.linspace(0, len(outline_rgb) - 1, size)
+    outline = np.stack([np.interp(u_cols, np.arange(len(outline_rgb)), outline_rgb[:, c]) for c in range(3)], -1)
+    v = 1.0 - (np.arange(size) + 0.5) / size
+    cavity = np.broadcast_to((v < SHEET_V0)[:, None], (size, size))
+    return texture_at_texels(images, cameras, head, head_vertices, TexelMap(points, normals, t < 0.3, join,
+                                                                            outline[None], cavity),
+                             skin_rgb, person_masks, restyle)
+
+
+@dataclass(frozen=True)
+class TexelMap:
+    """Where a head texture's texels lie: points / normals (S, S, 3) cm on the head; near_face (S, S)
+    bool the scalp just past the face's outline (where front photos see the hairline); join (S, S, 1)
+    the share of the face's outline colour blended in; outline (S, S, 3) or broadcastable: that
+    colour; cavity (S, S) bool texels holding the sockets' dark colour."""
+
+    points: np.ndarray
+    normals: np.ndarray
+    near_face: np.ndarray
+    join: np.ndarray
+    outline: np.ndarray
+    cavity: np.ndarray
+
+
+def texture_at_texels(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], head: Head,
+                      head_vertices: np.ndarray, texels: TexelMap, skin_rgb: np.ndarray,
+                      person_masks: Sequence[np.ndarray | None] | None = None,
+                      restyle: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> HeadTexture:
+    """head_texture over any texel layout (a grown sheet's, or a pack's own head uv: uv_texel_map)."""
+    points, normals = texels.points, texels.normals
+    size = points.shape[0]
     tris = head.part("head").triangles
-    colour_sum, weight_sum = np.zeros((size, size, 3)), np.zeros((size, size))
+    colour_sum, weight_sum = np.zeros(points.shape), np.zeros(points.shape[:2])
     views = [_view_colours(im, cam, points, normals, head_vertices, tris) for im, cam in zip(images, cameras,
                                                                                                strict=True)]
     hair_w = hair_prior(points, head)
     hair_rgb = photo_hair_colour(images, cameras, head, person_masks)
     if hair_rgb is None:
-        hair_rgb = _hair_colour(views, hair_w, t, skin_rgb)
+        hair_rgb = _hair_colour(views, hair_w, texels.near_face, skin_rgb)
     hair_lab, skin_lab = _lab(hair_rgb), _lab(np.asarray(skin_rgb, np.float64))
     for colour, weight in views:
         lab = _lab(colour)
@@ -146,15 +178,61 @@ def head_texture(images: Sequence[np.ndarray], cameras: Sequence[ViewCamera], he
     out = confidence[..., None] * np.where(seen[..., None], photo, prior) + (1 - confidence[..., None]) * prior
     if restyle is not None:
         out = restyle(out, hair_rgb)
-    join = np.clip(1.0 - t / JOIN_BLEND, 0.0, 1.0)[..., None]
-    u_cols = np.linspace(0, len(outline_rgb) - 1, size)
-    outline = np.stack([np.interp(u_cols, np.arange(len(outline_rgb)), outline_rgb[:, c]) for c in range(3)], -1)
-    out = join * outline[None] + (1 - join) * out
-    v = 1.0 - (np.arange(size) + 0.5) / size
-    out[v < SHEET_V0] = CAVITY_RGB
+    out = texels.join * texels.outline + (1 - texels.join) * out
+    out[texels.cavity] = CAVITY_RGB
     filled = float(np.isfinite(out).all(axis=-1).mean())
     return HeadTexture(np.clip(np.nan_to_num(out) + 0.5, 0, 255).astype(np.uint8), seen, hair_w, hair_rgb,
                        np.asarray(skin_rgb, np.float64), filled, photo[seen])
+
+
+def uv_texel_map(vertices: np.ndarray, triangles: np.ndarray, corner_uv: np.ndarray, size: int,
+                 outline_points: np.ndarray, outline_rgb: np.ndarray, cavity_uv: np.ndarray,
+                 cavity_radius: float, join_cm: float = 1.5, near_face_cm: float = 6.0) -> TexelMap:
+    """The texels of a head texture laid out by the mesh's own uv: triangles (f, 3) over vertices
+    (n, 3) cm with corner_uv (f, 3, 2) in [0, 1] (v up). A texel no triangle covers takes its nearest
+    covered texel's point (so filtering across uv seams finds the right colour); outline_points
+    (m, 3) / outline_rgb (m, 3): the face's outline and its texture's colour there, blended in
+    within join_cm; cavity_uv (2,) and cavity_radius (texels): the sockets' dark disc."""
+    from scipy.ndimage import distance_transform_edt
+    from scipy.spatial import cKDTree
+
+    from magicmirror.texture.projection import vertex_normals
+    from magicmirror.texture.raster import rasterize
+
+    uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
+    pix = np.stack([uv[:, 0] * size, (1.0 - uv[:, 1]) * size], axis=1)
+    raster = rasterize(pix, np.arange(len(pix)).reshape(-1, 3), size, size)
+    covered = raster.mask
+    _, (iy, ix) = distance_transform_edt(~covered, return_indices=True)
+    tri = raster.triangle[iy, ix]
+    bary = raster.barycentric[iy, ix].astype(np.float64)
+    corners = np.asarray(triangles)[tri]                                  # (S, S, 3)
+    points = np.einsum("hwc,hwcd->hwd", bary, np.asarray(vertices, np.float64)[corners])
+    vn = vertex_normals(np.asarray(vertices, np.float64), np.asarray(triangles))
+    normals = np.einsum("hwc,hwcd->hwd", bary, vn[corners])
+    normals /= np.maximum(np.linalg.norm(normals, axis=-1, keepdims=True), 1e-12)
+    distance, nearest = cKDTree(outline_points).query(points.reshape(-1, 3))
+    distance = distance.reshape(size, size)
+    join = np.clip(1.0 - distance / join_cm, 0.0, 1.0)[..., None]
+    yy, xx = np.mgrid[0:size, 0:size] + 0.5
+    cavity = np.hypot(xx - cavity_uv[0] * size, yy - (1.0 - cavity_uv[1]) * size) <= cavity_radius
+    return TexelMap(points, normals, distance < near_face_cm, join,
+                    np.asarray(outline_rgb, np.float64)[nearest].reshape(size, size, 3), cavity)
+
+
+def free_texel_spot(corner_uv: np.ndarray, size: int) -> tuple[np.ndarray, float]:
+    """((2,) uv, radius in texels) of the largest disc of a size² texture that no triangle of
+    corner_uv (f, 3, 2) covers: where a layout without one gets its cavity colour."""
+    from scipy.ndimage import distance_transform_edt
+
+    from magicmirror.texture.raster import rasterize
+
+    uv = np.asarray(corner_uv, np.float64).reshape(-1, 2)
+    pix = np.stack([uv[:, 0] * size, (1.0 - uv[:, 1]) * size], axis=1)
+    covered = rasterize(pix, np.arange(len(pix)).reshape(-1, 3), size, size).mask
+    free = distance_transform_edt(~np.pad(covered, 1, constant_values=True))[1:-1, 1:-1]
+    y, x = np.unravel_index(int(np.argmax(free)), free.shape)
+    return np.array([(x + 0.5) / size, 1.0 - (y + 0.5) / size]), float(free[y, x])
 
 
 def template_head_texture(head: Head, hair_rgb, skin_rgb, size: int = HEAD_TEXTURE_SIZE) -> np.ndarray:
@@ -192,7 +270,7 @@ def _hair_pixels(image: np.ndarray, camera: ViewCamera, head: Head, person: np.n
     upper = head.part("head").vertices
     upper = upper[upper[:, 1] > shape.ear_centre[1] - 0.5 * shape.ear_axes[1]]
     hull_pix, _ = camera.project(upper)
-    face_pix, _ = camera.project(head.grid[0])
+    face_pix, _ = camera.project(head.outline_points())
     region = np.zeros((h, w), np.uint8)
     cv2.fillConvexPoly(region, cv2.convexHull(np.round(hull_pix).astype(np.int32)), 1)
     face = np.zeros((h, w), np.uint8)
@@ -229,12 +307,12 @@ def photo_hair_colour(images, cameras, head: Head, person_masks) -> np.ndarray |
     return np.median(pixels[(lightness >= lo) & (lightness <= hi)], axis=0)
 
 
-def _hair_colour(views, hair_w: np.ndarray, t: np.ndarray, skin_rgb: np.ndarray) -> np.ndarray:
+def _hair_colour(views, hair_w: np.ndarray, near_face: np.ndarray, skin_rgb: np.ndarray) -> np.ndarray:
     """The hair colour: the median of well-seen photo colours on the front of the scalp (just past
     the face's outline, where the front photos see hair); a dark brown when no view sees it."""
     samples = []
     for colour, weight in views:
-        pick = (weight > 0.3) & (hair_w > 0.9) & (t < 0.3)
+        pick = (weight > 0.3) & (hair_w > 0.9) & near_face
         samples.append(colour[pick])
     samples = np.concatenate(samples) if samples else np.zeros((0, 3))
     if len(samples) < 20:

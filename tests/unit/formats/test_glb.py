@@ -85,3 +85,36 @@ def test_obj_and_mtl(mesh, tmp_path):
     assert "map_Kd texture.png" in (tmp_path / "m.mtl").read_text()
     loaded = trimesh.load(tmp_path / "m.obj", process=False, force="mesh")
     np.testing.assert_allclose(loaded.vertices, mesh.vertices * CM_TO_M, atol=1e-6)
+
+
+def test_sparse_targets_read_back_and_blend(tmp_path):
+    """Sparse morph targets (FaceMesh.sparse_targets): rows under SPARSE_ZERO_CM are left out, a
+    target that moves nothing has no data at all, and reading or overwriting them gives the values."""
+    from magicmirror.formats.glb import SPARSE_ZERO_CM
+    from magicmirror.formats.gltf_builder import GltfBuilder
+
+    rng = np.random.default_rng(0)
+    v = rng.normal(size=(200, 3))
+    tris = np.array([[i, i + 1, i + 2] for i in range(198)])
+    local = np.zeros((200, 3))
+    local[10:20] = rng.normal(size=(10, 3))
+    local[30] = 0.5 * SPARSE_ZERO_CM
+    deltas = np.stack([local, np.zeros((200, 3)), rng.normal(size=(200, 3))])
+    blob = face_mesh_glb(FaceMesh(v, tris, deltas, ("a", "b", "c"), sparse_targets=True))
+    dense = face_mesh_glb(FaceMesh(v, tris, deltas, ("a", "b", "c")))
+    assert len(blob) < len(dense)
+    doc, binary = parse_glb(blob)
+    targets = [t["POSITION"] for t in doc["meshes"][0]["primitives"][0]["targets"]]
+    accessors = [doc["accessors"][i] for i in targets]
+    assert accessors[0]["sparse"]["count"] == 10 and "bufferView" not in accessors[0]
+    assert "bufferView" not in accessors[1] and "sparse" not in accessors[1]
+    assert "bufferView" in accessors[2]  # everything moves: dense is smaller
+    expected = deltas.copy()
+    expected[0, 30] = 0.0
+    for i, want in zip(targets, expected, strict=True):
+        np.testing.assert_allclose(read_accessor(doc, binary, i), want * CM_TO_M, atol=1e-7)
+    builder = GltfBuilder.from_glb(blob)
+    builder.overwrite_accessor(targets[0], np.ones((200, 3), np.float32))
+    doc2, binary2 = parse_glb(builder.to_glb())
+    np.testing.assert_array_equal(read_accessor(doc2, binary2, targets[0]), np.ones((200, 3)))
+    assert "sparse" not in doc2["accessors"][targets[0]]
