@@ -19,7 +19,6 @@ import numpy as np
 from magicmirror.facemodel.head import Head, HeadPart, atlas_uv, build_head, face_loops
 from magicmirror.formats.glb import FaceMesh, split_uv_seams, write_parts_glb
 from magicmirror.reconstruction.head_silhouette import (
-    COARSE_GAIN,
     SilhouetteFit,
     fit_head_silhouettes,
     head_mask,
@@ -138,12 +137,8 @@ def fit_to_silhouettes(head: Head, cameras, probabilities) -> tuple[Head, Silhou
     # behind the head is the neck and collar. The smoothness term carries the fit down to the
     # still neck cut.
     voters = part.vertices[:, 1] > head.shape.ear_centre[1] - 0.5 * head.shape.ear_axes[1]
-    # A head with its own layout (the ICT pack's) is bald: its cranium grows to the hair by the
-    # coarse scale whenever that helps at all (S3: IoU median 0.864 -> 0.876); the generated
-    # template already carries a hair volume.
-    gain = 0.0 if head.grid is None else COARSE_GAIN
     fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
-                               laplacian(len(part.vertices), part.triangles), cameras, masks, voters, gain)
+                               laplacian(len(part.vertices), part.triangles), cameras, masks, voters)
     return head.with_head_vertices(fit.vertices), fit
 
 

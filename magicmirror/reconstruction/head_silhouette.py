@@ -244,13 +244,11 @@ def usable_views(vertices, triangles, cameras, masks) -> tuple[list[int], dict[i
 
 def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray,
                          laplacian: sp.csr_matrix, cameras: Sequence[ViewCamera],
-                         masks: Sequence[np.ndarray | None], voters: np.ndarray | None = None,
-                         coarse_gain: float = COARSE_GAIN) -> SilhouetteFit:
+                         masks: Sequence[np.ndarray | None], voters: np.ndarray | None = None) -> SilhouetteFit:
     """Fit the movable (n,) bool vertices of a closed head mesh (n, 3) cm to the views' head masks
     ((mask, region) pairs from head_mask, or None where segmentation failed); IoUs are taken
     inside each view's region (above the cut). voters (n,) bool: the movable vertices whose outline
-    distances count (default all movable); the others follow through the smoothness term;
-    coarse_gain: the mean IoU the coarse cranium scale must add to be kept."""
+    distances count (default all movable); the others follow through the smoothness term."""
     vertices = np.asarray(vertices, np.float64)
     used, rejected = usable_views(vertices, triangles, cameras, masks)
     cams, targets = [cameras[i] for i in used], [masks[i] for i in used]
@@ -261,7 +259,7 @@ def fit_head_silhouettes(vertices: np.ndarray, triangles: np.ndarray, movable: n
                              cams, targets)
     scaled_iou = [iou(render_mask(scaled, triangles, c) & r, t) for c, (t, r) in zip(cams, targets, strict=True)]
     # the coarse scale is for templates far from the person; near ones fit better without it
-    fitted = scaled if np.mean(scaled_iou) > np.mean(before) + coarse_gain else vertices.copy()
+    fitted = scaled if np.mean(scaled_iou) > np.mean(before) + COARSE_GAIN else vertices.copy()
     for _ in range(ITERATIONS):
         want, votes, normals = _offset_votes(fitted, triangles, movable if voters is None else voters & movable,
                                              cams, targets)

@@ -96,3 +96,25 @@ def test_blond_hair_colour_comes_from_the_person_mask_beside_the_face():
     assert np.linalg.norm(est_ab - blond_ab) < 0.5 * np.linalg.norm(blond_ab - skin_ab)
     np.testing.assert_allclose(estimate, blond, atol=40)
     assert photo_hair_colour(images, cameras, head, None) is None
+
+
+def test_uv_texel_map_covers_every_texel():
+    """A pack's own head uv (uv_texel_map): covered texels lie on their triangle, the others take
+    the nearest covered texel's point, the join blends within join_cm of the outline, the free disc
+    holds the cavity."""
+    from magicmirror.texture.head_fill import free_texel_spot, uv_texel_map
+
+    vertices = np.array([[0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 10.0, 0.0], [0.0, 10.0, 0.0]])
+    triangles = np.array([[0, 1, 2], [0, 2, 3]])
+    corner_uv = np.array([[[0.0, 0.0], [0.5, 0.0], [0.5, 0.5]], [[0.0, 0.0], [0.5, 0.5], [0.0, 0.5]]])
+    spot, radius = free_texel_spot(corner_uv, 64)
+    assert spot[0] > 0.5 and spot[1] > 0.5 and radius > 10  # the free upper right quarter
+    outline = np.array([[0.0, 0.0, 0.0]])
+    texels = uv_texel_map(vertices, triangles, corner_uv, 64, outline, np.array([[200.0, 10.0, 10.0]]), spot, 4.0)
+    assert np.isfinite(texels.points).all() and texels.points.shape == (64, 64, 3)
+    # texel (row 63 - y, col x) at uv ((x + 0.5) / 64, (y + 0.5) / 64) lies at 20 * uv cm on the square
+    np.testing.assert_allclose(texels.points[63 - 10, 10], [20 * 10.5 / 64, 20 * 10.5 / 64, 0.0], atol=1e-4)
+    np.testing.assert_allclose(texels.points[0, 63], [10.0, 10.0, 0.0], atol=0.2)  # uncovered: nearest covered
+    assert np.allclose(np.abs(texels.normals[..., 2]), 1.0)
+    assert texels.join[63, 0, 0] > 0.8 and texels.join[63 - 20, 20, 0] == 0.0
+    assert texels.cavity.sum() > 30 and not texels.cavity[32:, :32].any()
