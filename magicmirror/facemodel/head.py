@@ -53,8 +53,8 @@ class Head:
     own texture layout (the ICT pack's, facemodel.ict_head); shape: the template (for the ICT head,
     placed on its face and ears: the hair prior and the silhouette voters read it). fit_mask (n_head,)
     bool: the vertices a silhouette fit may move when the head is not a grown sheet; chin_height:
-    the chin's height (cm) when the face reaches below it; outline: the face's outline loop (head
-    vertex indices) when there is no grid."""
+    the chin's height (cm) when the face reaches below it; outline: the face's outline where the
+    hair begins (head vertex indices, in order) when there is no grid."""
 
     parts: list[HeadPart]
     n_face: int

@@ -48,6 +48,7 @@ from magicmirror.facemodel.head_parts import (
 )
 from magicmirror.facemodel.head_shape import head_shape_for_face
 from magicmirror.facemodel.pack import FaceModel
+from magicmirror.perception.topology import FACE_OVAL
 
 HEAD_BUILD_VERSION = 1
 N_IDENTITY = 40           # identity modes fitted to b0 (the coarse fit's count)
@@ -342,9 +343,12 @@ def build_ict_head(b0: np.ndarray, model: FaceModel, src: IctHeadSource, landmar
         parts.append(part)
 
     shape = _placed_template(v, landmarks, loops, head.vertices[src.n_face:], s, tris, still, vertices)
+    # The face region reaches past the hairline and under the chin, so the face's outline where
+    # hair begins (texture.head_fill's hair pixels) is MediaPipe's face oval, not the region's edge.
+    oval = np.array([int(np.argmin(np.linalg.norm(v - landmarks[i], axis=1))) for i in FACE_OVAL])
     return Head(parts, src.n_face, len(model.triangles), np.zeros((0, 3, 2)), None, shape, np.asarray(centres),
                 float(np.mean(radii)), still, fit_mask=fit_mask, chin_height=float(landmarks[CHIN][1]),
-                outline=loops.outline)
+                outline=oval)
 
 
 def _placed_template(v, landmarks, loops, rest_vertices, s, tris, still, vertices):
