@@ -17,6 +17,7 @@ the cache (library.load_ict_head).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,7 +47,7 @@ from magicmirror.facemodel.head_parts import (
     gaze_targets,
     polar_eye_uv,
 )
-from magicmirror.facemodel.head_shape import head_shape_for_face
+from magicmirror.facemodel.head_shape import HeadShape, head_shape_for_face
 from magicmirror.facemodel.pack import FaceModel
 from magicmirror.perception.topology import FACE_OVAL
 
@@ -342,7 +343,7 @@ def build_ict_head(b0: np.ndarray, model: FaceModel, src: IctHeadSource, landmar
         part.texture = _flat_texture(colours)
         parts.append(part)
 
-    shape = _placed_template(v, landmarks, loops, head.vertices[src.n_face:], s, tris, still, vertices)
+    shape = _placed_template(iod_of(v, loops), landmarks, head.vertices[src.n_face:], head.vertices[still])
     # The face region reaches past the hairline and under the chin, so the face's outline where
     # hair begins (texture.head_fill's hair pixels) is MediaPipe's face oval, not the region's edge.
     oval = np.array([int(np.argmin(np.linalg.norm(v - landmarks[i], axis=1))) for i in FACE_OVAL])
@@ -351,18 +352,17 @@ def build_ict_head(b0: np.ndarray, model: FaceModel, src: IctHeadSource, landmar
                 outline=oval)
 
 
-def _placed_template(v, landmarks, loops, rest_vertices, s, tris, still, vertices):
-    """The generated template placed on this face (head_shape), its ears moved onto ICT's ears
-    (their outermost point at the template's ear height) and its neck cut at ICT's: what the hair
-    prior and the silhouette voters read."""
-    import dataclasses
-
-    shape = head_shape_for_face(landmarks[GLABELLA], landmarks[CHIN], landmarks[TEMPLE_L], iod_of(v, loops))
-    band = np.abs(rest_vertices[:, 1] - shape.ear_centre[1]) < shape.ear_axes[1]
-    side = rest_vertices[band & (rest_vertices[:, 0] > 0)]
+def _placed_template(iod_cm: float, landmarks: np.ndarray, rest: np.ndarray, cut: np.ndarray) -> HeadShape:
+    """The generated template placed on this face (head_shape, from its landmarks (468, 3) and
+    inter-ocular distance), its ears moved onto ICT's ears (rest (m, 3): the head's other vertices; their
+    outermost point at the template's ear height) and its neck cut at ICT's (cut (k, 3)): what
+    the hair prior and the silhouette voters read."""
+    shape = head_shape_for_face(landmarks[GLABELLA], landmarks[CHIN], landmarks[TEMPLE_L], iod_cm)
+    band = np.abs(rest[:, 1] - shape.ear_centre[1]) < shape.ear_axes[1]
+    side = rest[band & (rest[:, 0] > 0)]
     ear = shape.ear_centre
     if len(side):
         tip = side[np.argmax(side[:, 0])]
         ear = np.array([tip[0] - shape.ear_axes[0], tip[1], tip[2]])
-    neck_cut = float(vertices[still, 1].max()) if still.any() else shape.neck_cut_y
+    neck_cut = float(cut[:, 1].max()) if len(cut) else shape.neck_cut_y
     return dataclasses.replace(shape, ear_centre=ear, neck_cut_y=neck_cut)
