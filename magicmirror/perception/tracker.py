@@ -11,6 +11,13 @@ corners (perception.eyes). eyes_per_frame=2 refines both eyes on every frame; 1 
 landmarks + eyes + the tracking fit stay within 5 ms a frame on one core) refines the eyes in turn
 and moves the other one with the mesh: its refined points are the mesh's plus the offset
 measured when it was last refined, one frame ago. A new track refines both.
+
+eye_still (with eyes_per_frame=1): an eye whose mesh lid points have moved less than this, in eye
+widths (corner to corner) and in the eye's own frame, since its last refinement is not due: its
+offset carries on, as the other eye's does every other frame. The mesh's lids follow a blink by a
+quarter of the aperture (perception.eyes), far above the threshold, so a blink still refines; a
+still eye costs nothing until `eye_max_age` frames have passed (the iris model's gaze, which the
+lids do not show, is then at most that many frames old).
 """
 
 from __future__ import annotations
@@ -19,21 +26,42 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magicmirror.perception.eyes import KEPT, SIDES, WRITTEN, iris_offset
+from magicmirror.perception.eyes import KEPT, ROI_SCALE, SIDES, WRITTEN, eye_roi, iris_offset
 from magicmirror.perception.face import Face, Roi, roi_from_landmarks
 from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detection_roi
+
+# A still mesh eye moves by 0.002 eye widths from frame to frame (median; 99th percentile 0.012), and
+# by 0.03 over a blink on liveportrait d18. Over d3 and d18 (600 frames each) 0.012 and 6 frames ran
+# the iris model on 0.37-0.39 eyes a frame against 1.0, with the eyeBlink correlations of
+# bench.tracking within their phase noise (d3 L 0.929 against 0.937, R 0.971 / 0.973; d18 L 0.923
+# / 0.874, R 0.936 / 0.910).
+EYE_STILL = 0.012  # eye widths; 0: every eye is due in turn
+EYE_MAX_AGE = 6  # frames
 
 
 @dataclass
 class _Track:
     """roi for the next frame; eye_offsets {side: (14, 2) refined − mesh px (eyes.WRITTEN) at its last
-    refinement}; iris {side: (2,) eyes.iris_offset at its last refinement}; frames tracked so far."""
+    refinement}; iris {side: (2,) eyes.iris_offset at its last refinement}; frames tracked so far;
+    eye_shapes {side: (14, 2) eye_shape of the mesh at its last refinement}; refined_at {side: the
+    frame count then}."""
 
     roi: Roi
     score: float
     eye_offsets: dict | None = None
     frames: int = 0
     iris: dict | None = None
+    eye_shapes: dict | None = None
+    refined_at: dict | None = None
+
+
+def eye_shape(mesh: np.ndarray, side: str) -> np.ndarray:
+    """(14, 2) the mesh's lid points (eyes.WRITTEN) of one eye in its own frame: from the corners'
+    midpoint, rotated so the corners are level, in eye widths (corner to corner)."""
+    roi = eye_roi(mesh, side)
+    c, s = np.cos(roi.angle), np.sin(roi.angle)
+    rel = mesh[WRITTEN[side], :2] - np.array([roi.cx, roi.cy], np.float32)
+    return (rel @ np.array([[c, -s], [s, c]], np.float32)) * np.float32(ROI_SCALE / max(roi.size, 1e-6))
 
 
 class VideoFaceTracker:
@@ -46,7 +74,7 @@ class VideoFaceTracker:
     """
 
     def __init__(self, landmarker: FaceLandmarker, max_faces: int = 1, eyes_per_frame: int = 1,
-                 search_every: int = 30):
+                 search_every: int = 30, eye_still: float = EYE_STILL, eye_max_age: int = EYE_MAX_AGE):
         if eyes_per_frame not in (1, 2):
             raise ValueError(f"eyes_per_frame must be 1 or 2, got {eyes_per_frame}")
         if search_every < 1:
@@ -55,6 +83,7 @@ class VideoFaceTracker:
         self.max_faces = max_faces
         self.eyes_per_frame = eyes_per_frame
         self.search_every = search_every
+        self.eye_still, self.eye_max_age = eye_still, eye_max_age
         self._since_search = 0
         self._tracks: list[_Track] = []
         self.detections_run = 0
@@ -101,9 +130,11 @@ class VideoFaceTracker:
         eyes = self.landmarker.eyes
         offsets = dict(track.eye_offsets or {}) if track is not None else {}
         iris = dict(track.iris or {}) if track is not None else {}
+        shapes = dict(track.eye_shapes or {}) if track is not None else {}
+        refined_at = dict(track.refined_at or {}) if track is not None else {}
         frames = track.frames if track is not None else 0
         if eyes is not None:
-            due = set(SIDES) if self.eyes_per_frame == 2 or not offsets else {"RL"[frames % 2]}
+            due = self._due_eyes(mesh, frames, offsets, shapes, refined_at)
             refined = mesh.copy()
             for side, idx in WRITTEN.items():
                 if side in due:
@@ -112,11 +143,27 @@ class VideoFaceTracker:
                     refined[idx, :2] = contour[KEPT]
                     offsets[side] = refined[idx, :2] - mesh[idx, :2]
                     iris[side] = iris_offset(contour, iris_points)
+                    refined_at[side] = frames
+                    if self.eye_still > 0:
+                        shapes[side] = eye_shape(mesh, side)
                 else:
                     refined[idx, :2] = mesh[idx, :2] + offsets[side]
             face.landmarks = refined
             face.iris_offsets = dict(iris)
-        return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1, iris or None)
+        return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1, iris or None,
+                      shapes or None, refined_at or None)
+
+    def _due_eyes(self, mesh: np.ndarray, frames: int, offsets: dict, shapes: dict, refined_at: dict) -> set[str]:
+        """The sides the iris model sees this frame (module docstring): both on a new track or with
+        eyes_per_frame=2; else one in turn, or with eye_still the least recently refined of those
+        that moved or have aged, if any."""
+        if self.eyes_per_frame == 2 or not offsets:
+            return set(SIDES)
+        if self.eye_still <= 0:
+            return {"RL"[frames % 2]}
+        waiting = [side for side in SIDES if frames - refined_at[side] >= self.eye_max_age
+                   or float(np.abs(eye_shape(mesh, side) - shapes[side]).max()) >= self.eye_still]
+        return {min(waiting, key=lambda side: refined_at[side])} if waiting else set()
 
     def _landmark(self, frame: np.ndarray, roi: Roi, score: float) -> Face | None:
         self.landmark_runs += 1

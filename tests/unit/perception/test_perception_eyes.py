@@ -46,7 +46,8 @@ def test_refined_lids_close_on_a_blink_the_mesh_misses(landmarker, mesh_only, fa
 
 @pytest.mark.parametrize("eyes_per_frame", [1, 2])
 def test_eye_runs_and_what_is_written(landmarker, mesh_only, astronaut, eyes_per_frame):
-    refined, mesh = VideoFaceTracker(landmarker, eyes_per_frame=eyes_per_frame), VideoFaceTracker(mesh_only)
+    refined = VideoFaceTracker(landmarker, eyes_per_frame=eyes_per_frame, eye_still=0.0)
+    mesh = VideoFaceTracker(mesh_only)
     written = np.concatenate(list(WRITTEN.values()))
     untouched = np.setdiff1d(np.arange(468), written)
     n = 6
@@ -59,3 +60,23 @@ def test_eye_runs_and_what_is_written(landmarker, mesh_only, astronaut, eyes_per
     assert refined.eye_runs == 2 + (n - 1) * eyes_per_frame
     with pytest.raises(ValueError):
         VideoFaceTracker(landmarker, eyes_per_frame=3)
+
+
+def test_a_still_eye_waits_for_its_age_and_a_moving_one_is_refined(landmarker, astronaut):
+    """On a repeated image no eye moves: after the new track's two runs each eye is seen again only
+    once it is eye_max_age frames old, the older one first; a lid moved past eye_still is due."""
+    from magicmirror.perception.tracker import eye_shape
+
+    follower = VideoFaceTracker(landmarker, eye_still=0.012, eye_max_age=6)
+    for _ in range(14):
+        follower.process(astronaut)
+    assert follower.eye_runs == 2 + 4  # frames 6, 7, 12 and 13 of 0..13
+    mesh = follower.process(astronaut)[0].landmarks.copy()
+    shapes = {side: eye_shape(mesh, side) for side in ("R", "L")}
+    width = float(np.hypot(*(mesh[33, :2] - mesh[133, :2])))
+    mesh[WRITTEN["L"][3], 1] += 0.02 * width
+    due = follower._due_eyes(mesh, frames=16, offsets={"R": 0, "L": 0}, shapes=shapes,
+                             refined_at={"R": 14, "L": 15})
+    assert due == {"L"}
+    assert follower._due_eyes(mesh, 16, {"R": 0, "L": 0}, {**shapes, "L": eye_shape(mesh, "L")},
+                              {"R": 14, "L": 15}) == set()
