@@ -26,6 +26,7 @@ import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+import cv2  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.common import write_result  # noqa: E402
@@ -82,6 +83,7 @@ def step_timings(frames) -> dict:
     from services.common.settings import LiveServiceSettings
     from services.tracking.main import make_translator, warm_up
 
+    cv2.setNumThreads(1)  # as services.tracking.main does
     model = builtin_blendshapes()
     translate = make_translator(model, LiveServiceSettings(threads=1))
     landmarker = create_landmarker(get_settings().model_dir, threads=1)

@@ -8,6 +8,7 @@ import threading
 from functools import lru_cache
 from pathlib import Path
 
+import cv2
 import numpy as np
 import redis
 
@@ -144,6 +145,9 @@ def make_pipeline(info: bus.SessionInfo, r: redis.Redis, settings: LiveServiceSe
 
 
 def main() -> int:
+    # OpenCV's own pool splits each warpAffine of a crop over both cores: 0.4-1.5 ms a frame of
+    # extra CPU on other threads for sub-millisecond work, which the sessions' threads share better.
+    cv2.setNumThreads(1)
     settings = live_service_settings()
     configure_logging("tracking", settings.log_level)
     landmarkers = LandmarkerPool(settings.model_dir, settings.threads)
