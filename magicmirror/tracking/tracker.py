@@ -88,7 +88,7 @@ class TrackerSettings:
     mu_sm: float = 1000.0
     sm_damping: float = 0.5
     sm_motion_iod: float = 0.1
-    alternations: int = 3
+    alternations: int = 1
     pose_in_weight_step: bool = True
     pose_iterations: int = 1
     later_pose_iterations: int = 0
