@@ -142,13 +142,14 @@ class TrackingPipeline:
         frame = entry.message.frame
         picked = now_ms()
         t0 = time.perf_counter()
+        reduction = self.face_tracker.reduction()
         try:
-            rgb = steps.decode_frame(frame, self.max_pixels)
+            rgb = steps.decode_frame(frame, self.max_pixels, reduction)
         except InputError as exc:
             self.failures.failed(str(exc))
             return "out", error_message(pb.Error.BAD_IMAGE, str(exc), seq=frame.seq)
         t1 = time.perf_counter()
-        face = steps.find_face(self.face_tracker, rgb)
+        face = steps.find_face(self.face_tracker, rgb, 1.0 if rgb.shape[1] == frame.width else 2.0)
         t2 = time.perf_counter()
         driver = self._driver(default_camera(frame.width, frame.height))
         frame_result, _ = driver.track(entry.received_ts_ms / 1000.0, face.landmarks if face else None,

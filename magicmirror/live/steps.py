@@ -15,13 +15,20 @@ from PIL import Image, UnidentifiedImageError
 from magicmirror.errors import InputError
 from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
-from magicmirror.live.wire import encode_vertices
+from magicmirror.live.wire import encode_vertices, image_format
 from magicmirror.proto_gen import live_pb2 as pb
 
+# cv2.IMREAD_REDUCED_COLOR_2 is BGR; its reduction bit with RGB output
+_HALF_RGB = (cv2.IMREAD_REDUCED_COLOR_2 & ~cv2.IMREAD_COLOR) | cv2.IMREAD_COLOR_RGB
 
-def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
+
+def decode_frame(frame: pb.LiveFrame, max_pixels: int, reduction: int = 1) -> np.ndarray:
     """The frame's JPEG/WebP bytes -> (h, w, 3) uint8 RGB; InputError if they do not decode or
     the image's size differs from the frame's declared width x height.
+
+    reduction 2: a JPEG at half size, ((h + 1) // 2, (w + 1) // 2), scaled in libjpeg's DCT
+    (0.51 against 0.78 ms for a 512x512 frame); VideoFaceTracker.reduction() says when a face
+    is big enough for it. WebP is always decoded whole.
 
     Pillow reads only the header (so a lying header never allocates), then OpenCV decodes
     straight to RGB: about 3x faster than media.images.decode_image's full Pillow path, which
@@ -37,17 +44,18 @@ def decode_frame(frame: pb.LiveFrame, max_pixels: int) -> np.ndarray:
         raise InputError(f"{name}: image is {w}x{h} but the frame says {frame.width}x{frame.height}")
     if w * h > max_pixels:
         raise InputError(f"{name}: {w}x{h} is over the limit of {max_pixels:,} pixels")
-    rgb = cv2.imdecode(np.frombuffer(frame.image, np.uint8), cv2.IMREAD_COLOR_RGB)
-    if rgb is None or rgb.shape[:2] != (h, w):
+    half = reduction == 2 and image_format(frame.image) == "jpeg"
+    rgb = cv2.imdecode(np.frombuffer(frame.image, np.uint8), _HALF_RGB if half else cv2.IMREAD_COLOR_RGB)
+    if rgb is None or rgb.shape[:2] != (((h + 1) // 2, (w + 1) // 2) if half else (h, w)):
         raise InputError(f"{name}: the image data is truncated or corrupt")
     return rgb
 
 
-def find_face(face_tracker, rgb: np.ndarray):
-    """Video-mode face (perception.Face: landmarks (468, 3) float32 image px, iris offsets), None
+def find_face(face_tracker, rgb: np.ndarray, scale: float = 1.0):
+    """Video-mode face (perception.Face: landmarks (468, 3) float32 frame px, iris offsets), None
     if no face. face_tracker: perception.VideoFaceTracker(max_faces=1), which keeps the previous
-    frame's ROI and detects only when it lost the face."""
-    faces = face_tracker.process(rgb)
+    frame's ROI and detects only when it lost the face; scale: rgb is the frame reduced by it."""
+    faces = face_tracker.process(rgb, scale)
     return faces[0] if faces else None
 
 

@@ -74,11 +74,13 @@ class EyeLandmarker:
         outs = sorted(self._interp.get_output_details(), key=lambda d: int(np.prod(d["shape"])))
         self._iris, self._contour = outs[0]["index"], outs[1]["index"]
 
-    def eye(self, image: np.ndarray, landmarks: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
+    def eye(self, image: np.ndarray, landmarks: np.ndarray, side: str,
+            scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
         """(h, w, 3) uint8 RGB, (468, >=2) landmarks px, side 'R' | 'L' -> ((71, 2) eye-region
-        points in EYE_POINTS_<side> order, (5, 2) iris centre and rim points), float32 image px."""
+        points in EYE_POINTS_<side> order, (5, 2) iris centre and rim points), float32 image px.
+        scale: image is the frame reduced by this factor; landmarks and points in frame px (crop_roi)."""
         roi = eye_roi(landmarks, side)
-        crop, m = crop_roi(image, roi, CROP)
+        crop, m = crop_roi(image, roi, CROP, scale)
         mirrored = SIDES[side][1]
         if mirrored:
             crop = np.ascontiguousarray(crop[:, ::-1])

@@ -29,15 +29,17 @@ CROP = 192
 NUM_LANDMARKS = 468
 
 
-def crop_roi(image: np.ndarray, roi: Roi, size: int = CROP) -> tuple[np.ndarray, np.ndarray]:
+def crop_roi(image: np.ndarray, roi: Roi, size: int = CROP, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(h, w, 3) uint8 -> ((size, size, 3) uint8 crop, (2, 3) affine continuous crop px -> image px).
 
-    Outside the image the crop is black, as the model saw in training.
+    scale: `image` is the frame reduced by this factor (a JPEG decoded at half size: frame px =
+    scale × image px); roi and the affine are in frame pixels. Outside the image the crop is
+    black, as the model saw in training.
     """
     m = roi.crop_to_image(size)
     # warpAffine samples at integer pixel centres; our frames put centres at +0.5.
-    inv = m.copy()
-    inv[:, 2] += m[:, :2].sum(axis=1) * 0.5 - 0.5
+    inv = m / scale if scale != 1.0 else m.copy()
+    inv[:, 2] += inv[:, :2].sum(axis=1) * 0.5 - 0.5
     crop = cv2.warpAffine(image, inv, (size, size), flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
                           borderMode=cv2.BORDER_CONSTANT, borderValue=(0, 0, 0))
     return crop, m
@@ -95,13 +97,15 @@ class FaceLandmarker:
         raw = self._interp.get_tensor(self._points).reshape(NUM_LANDMARKS, 3)
         return raw, float(self._interp.get_tensor(self._presence).reshape(()))
 
-    def landmarks_in_roi(self, image: np.ndarray, roi: Roi, mirror: bool = False) -> tuple[np.ndarray, float]:
+    def landmarks_in_roi(self, image: np.ndarray, roi: Roi, mirror: bool = False,
+                         scale: float = 1.0) -> tuple[np.ndarray, float]:
         """((468, 3) float32 landmarks in image pixels, presence probability) for one ROI.
 
+        scale: image is the frame reduced by this factor; roi and landmarks are in frame pixels (crop_roi).
         mirror: also run on the left-right flipped crop and average the two (each point with its
         mirror twin, MESH_MIRROR); about 10% less error against annotations at twice the cost.
         """
-        crop, m = crop_roi(image, roi)
+        crop, m = crop_roi(image, roi, scale=scale)
         raw, logit = self._infer(crop)
         if mirror:
             flipped, logit2 = self._infer(np.ascontiguousarray(crop[:, ::-1]))
@@ -116,13 +120,14 @@ class FaceLandmarker:
         return out, float(presence)
 
     def face_in_roi(self, image: np.ndarray, roi: Roi, score: float, refine: int = 0,
-                    mirror: bool = False) -> Face | None:
-        """Landmarks in roi, re-cropped `refine` times around them; None when presence is low."""
-        landmarks, presence = self.landmarks_in_roi(image, roi, mirror)
+                    mirror: bool = False, scale: float = 1.0) -> Face | None:
+        """Landmarks in roi, re-cropped `refine` times around them; None when presence is low.
+        scale: as landmarks_in_roi's."""
+        landmarks, presence = self.landmarks_in_roi(image, roi, mirror, scale)
         for _ in range(refine):
             if presence < self.presence_threshold:
                 break
-            landmarks, presence = self.landmarks_in_roi(image, roi_from_landmarks(landmarks), mirror)
+            landmarks, presence = self.landmarks_in_roi(image, roi_from_landmarks(landmarks), mirror, scale)
         if presence < self.presence_threshold:
             return None
         return Face(score=score, bbox=bbox_of(landmarks), keypoints=keypoints_from_landmarks(landmarks),

@@ -26,9 +26,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from magicmirror.perception.detector import Detection
+from magicmirror.perception.eyes import CROP as EYE_CROP
 from magicmirror.perception.eyes import KEPT, ROI_SCALE, SIDES, WRITTEN, eye_roi, iris_offset
 from magicmirror.perception.face import Face, Roi, roi_from_landmarks
-from magicmirror.perception.landmarker import FaceLandmarker, check_rgb, detection_roi
+from magicmirror.perception.landmarker import CROP, FaceLandmarker, check_rgb, detection_roi
 
 # A still mesh eye moves by 0.002 eye widths from frame to frame (median; 99th percentile 0.012), and
 # by 0.03 over a blink on liveportrait d18. Over d3 and d18 (600 frames each) 0.012 and 6 frames ran
@@ -44,7 +46,7 @@ class _Track:
     """roi for the next frame; eye_offsets {side: (14, 2) refined − mesh px (eyes.WRITTEN) at its last
     refinement}; iris {side: (2,) eyes.iris_offset at its last refinement}; frames tracked so far;
     eye_shapes {side: (14, 2) eye_shape of the mesh at its last refinement}; refined_at {side: the
-    frame count then}."""
+    frame count then}; eye_size the smaller eye ROI's side in frame px (None without eyes)."""
 
     roi: Roi
     score: float
@@ -53,6 +55,7 @@ class _Track:
     iris: dict | None = None
     eye_shapes: dict | None = None
     refined_at: dict | None = None
+    eye_size: float | None = None
 
 
 def eye_shape(mesh: np.ndarray, side: str) -> np.ndarray:
@@ -95,16 +98,29 @@ class VideoFaceTracker:
         self._tracks = []
         self._since_search = 0
 
-    def process(self, frame: np.ndarray) -> list[Face]:
-        """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none."""
+    def reduction(self) -> int:
+        """2 where the next frame may come at half size (process's scale): a face is tracked, no
+        search is due, and every tracked face's crops would still have at least their model's
+        input resolution (a face ROI of 384 px, an eye ROI of 128 px in the frame); else 1."""
+        due = len(self._tracks) < self.max_faces and (not self._tracks or self._since_search + 1 >= self.search_every)
+        if due or any(t.roi.size < 2 * CROP or (t.eye_size is not None and t.eye_size < 2 * EYE_CROP)
+                      for t in self._tracks):
+            return 1
+        return 2
+
+    def process(self, frame: np.ndarray, scale: float = 1.0) -> list[Face]:
+        """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none.
+
+        scale: frame is the stream's frame reduced by this factor (a JPEG decoded at half size, see
+        reduction()); landmarks, tracks and faces stay in the stream's frame pixels."""
         check_rgb(frame)
         faces: list[Face] = []
         kept: list[_Track] = []
         for track in self._tracks:
-            face = self._landmark(frame, track.roi, track.score)
+            face = self._landmark(frame, track.roi, track.score, scale)
             if face is not None:
                 faces.append(face)
-                kept.append(self._refine_eyes(frame, face, track.score, track))
+                kept.append(self._refine_eyes(frame, face, track.score, track, scale))
         self._since_search += 1
         if len(kept) < self.max_faces and (not kept or self._since_search >= self.search_every):
             self._since_search = 0
@@ -112,18 +128,21 @@ class VideoFaceTracker:
             for det in self.landmarker.find_faces(frame):
                 if len(kept) >= self.max_faces:
                     break
+                if scale != 1.0:
+                    det = Detection(det.score, det.box * np.float32(scale), det.keypoints * np.float32(scale))
                 centre = (det.box[:2] + det.box[2:]) * 0.5
                 if any(_contains(f.bbox, centre) for f in faces):
                     continue  # already tracked
-                face = self._landmark(frame, detection_roi(det), det.score)
+                face = self._landmark(frame, detection_roi(det), det.score, scale)
                 if face is not None and not any(_contains(f.bbox, face.landmarks[1, :2]) for f in faces):
                     faces.append(face)
-                    kept.append(self._refine_eyes(frame, face, det.score, None))
+                    kept.append(self._refine_eyes(frame, face, det.score, None, scale))
         order = sorted(range(len(faces)), key=lambda i: -faces[i].area)
         self._tracks = [kept[i] for i in order]
         return [faces[i] for i in order]
 
-    def _refine_eyes(self, frame: np.ndarray, face: Face, score: float, track: _Track | None) -> _Track:
+    def _refine_eyes(self, frame: np.ndarray, face: Face, score: float, track: _Track | None,
+                     scale: float = 1.0) -> _Track:
         """Refine face's eye points in place (module docstring) -> the track for the next frame;
         track: the face's track so far, None for a new one."""
         mesh = face.landmarks
@@ -139,7 +158,7 @@ class VideoFaceTracker:
             for side, idx in WRITTEN.items():
                 if side in due:
                     self.eye_runs += 1
-                    contour, iris_points = eyes.eye(frame, mesh, side)
+                    contour, iris_points = eyes.eye(frame, mesh, side, scale)
                     refined[idx, :2] = contour[KEPT]
                     offsets[side] = refined[idx, :2] - mesh[idx, :2]
                     iris[side] = iris_offset(contour, iris_points)
@@ -150,8 +169,9 @@ class VideoFaceTracker:
                     refined[idx, :2] = mesh[idx, :2] + offsets[side]
             face.landmarks = refined
             face.iris_offsets = dict(iris)
+        eye_size = min(eye_roi(mesh, side).size for side in SIDES) if eyes is not None else None
         return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1, iris or None,
-                      shapes or None, refined_at or None)
+                      shapes or None, refined_at or None, eye_size)
 
     def _due_eyes(self, mesh: np.ndarray, frames: int, offsets: dict, shapes: dict, refined_at: dict) -> set[str]:
         """The sides the iris model sees this frame (module docstring): both on a new track or with
@@ -165,9 +185,9 @@ class VideoFaceTracker:
                    or float(np.abs(eye_shape(mesh, side) - shapes[side]).max()) >= self.eye_still]
         return {min(waiting, key=lambda side: refined_at[side])} if waiting else set()
 
-    def _landmark(self, frame: np.ndarray, roi: Roi, score: float) -> Face | None:
+    def _landmark(self, frame: np.ndarray, roi: Roi, score: float, scale: float) -> Face | None:
         self.landmark_runs += 1
-        return self.landmarker.face_in_roi(frame, roi, score)
+        return self.landmarker.face_in_roi(frame, roi, score, scale=scale)
 
 
 def _contains(box: np.ndarray, point: np.ndarray) -> bool:

@@ -170,3 +170,32 @@ def test_a_calibrate_control_restarts_the_drivers_calibration_window(pipeline_pa
     outputs = p.handle([ask, entry(3, 2, astronaut)])
     assert len(outputs) == 1 and not pb.ServerMessage.FromString(outputs[0][1]).result.lost
     assert p.driver._collecting and not p.controls.calibrate  # asked once, started once
+
+
+def test_decode_at_half_size_for_jpeg_only(astronaut):
+    from magicmirror.live import steps
+
+    odd = astronaut[:301, :255]
+    jpeg = pb.LiveFrame(seq=1, image=cv2.imencode(".jpg", odd[:, :, ::-1])[1].tobytes(), width=255, height=301)
+    webp = pb.LiveFrame(seq=2, image=cv2.imencode(".webp", odd[:, :, ::-1])[1].tobytes(), width=255, height=301)
+    half = steps.decode_frame(jpeg, 10**6, reduction=2)
+    assert half.shape == (151, 128, 3)
+    full = steps.decode_frame(jpeg, 10**6)
+    pairs = cv2.resize(full[:300, :254], (127, 150), interpolation=cv2.INTER_AREA)  # the even part: 2x2 blocks
+    assert np.abs(pairs.astype(int) - half[:150, :127]).mean() < 3
+    assert steps.decode_frame(webp, 10**6, reduction=2).shape == (301, 255, 3)
+
+
+def test_a_big_face_is_decoded_at_half_size_with_the_same_result(pipeline_parts, astronaut):
+    """The 1536-px astronaut (perception's half-size test): from the second frame on the pipeline
+    decodes at half size, and its weights are within 0.1 of a full-size pipeline's."""
+    big = cv2.resize(astronaut, (1536, 1536), interpolation=cv2.INTER_CUBIC)
+    half, full = make(pipeline_parts), make(pipeline_parts)
+    full.face_tracker.reduction = lambda: 1
+    results = {}
+    for name, p in (("half", half), ("full", full)):
+        for i in range(1, 4):
+            results[name] = pb.ServerMessage.FromString(p.handle([entry(i, i, big)])[0][1]).result
+    assert half.face_tracker.reduction() == 2
+    np.testing.assert_allclose(results["half"].weights, results["full"].weights, atol=0.1)
+    np.testing.assert_allclose(results["half"].translation, results["full"].translation, rtol=0.01)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -78,3 +79,15 @@ def test_crop_samples_where_the_matrix_says():
 
 def test_bbox_of():
     np.testing.assert_allclose(bbox_of(np.array([[1, 5, 0], [3, 2, 9]], float)), [1, 2, 3, 5])
+
+
+def test_a_crop_of_the_half_size_image_matches_the_full_size_crop():
+    """crop_roi with scale 2 on a 2x-reduced image samples the same frame points as on the frame."""
+    yy, xx = np.mgrid[0:400, 0:400].astype(np.float32)
+    image = np.dstack([np.sin(xx / 23.0) * 100 + 120, np.cos(yy / 17.0) * 100 + 120, (xx + yy) / 4]).astype(np.uint8)
+    half = cv2.resize(image, (200, 200), interpolation=cv2.INTER_AREA)
+    roi = Roi(210.0, 190.0, 300.0, 0.2)
+    full_crop, m_full = crop_roi(image, roi)
+    half_crop, m_half = crop_roi(half, roi, scale=2.0)
+    np.testing.assert_array_equal(m_full, m_half)
+    assert np.abs(full_crop.astype(int) - half_crop.astype(int)).mean() < 2.0

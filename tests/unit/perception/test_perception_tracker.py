@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 import pytest
 
@@ -75,7 +76,6 @@ def test_redetects_after_the_face_leaves(landmarker, astronaut):
 
 
 def test_tracks_two_faces_largest_first(landmarker, astronaut):
-    import cv2
 
     small = cv2.resize(astronaut, (300, 300), interpolation=cv2.INTER_AREA)
     canvas = np.full((512, 900, 3), 120, np.uint8)
@@ -92,7 +92,6 @@ def test_tracks_two_faces_largest_first(landmarker, astronaut):
 def test_a_second_face_is_searched_for_every_k_frames(landmarker, astronaut):
     """max_faces=2 with one face in view: a search on the first frame, then every search_every
     frames (not on every frame), and a face that enters is found at the next search."""
-    import cv2
 
     canvas = np.full((512, 900, 3), 120, np.uint8)
     canvas[:, :512] = astronaut
@@ -106,3 +105,23 @@ def test_a_second_face_is_searched_for_every_k_frames(landmarker, astronaut):
     assert counts == [1] * 10 + [2] * 2  # found at the search on frame 10
     with pytest.raises(ValueError):
         VideoFaceTracker(landmarker, search_every=0)
+
+
+def test_a_big_face_is_followed_at_half_size_in_frame_pixels(landmarker, astronaut):
+    """reduction() is 1 until a face is tracked, 2 for the astronaut upscaled to 1536 px (face and
+    eye ROIs of 479 and 132 px, over twice their crops), 1 for the 512-px one (160 and 44 px);
+    landmarks from the half-size frame land within 1 % IOD of the full-size ones."""
+    from magicmirror.tracking.landmark_sets import interocular
+
+    big = cv2.resize(astronaut, (1536, 1536), interpolation=cv2.INTER_CUBIC)
+    full, half = VideoFaceTracker(landmarker), VideoFaceTracker(landmarker)
+    assert half.reduction() == 1
+    full.process(big)
+    half.process(big)
+    assert half.reduction() == 2
+    b = half.process(cv2.resize(big, (768, 768), interpolation=cv2.INTER_AREA), scale=2.0)[0].landmarks
+    a = full.process(big)[0].landmarks
+    assert np.abs(a[:, :2] - b[:, :2]).mean() < 0.01 * interocular(a[:, :2])
+    small = VideoFaceTracker(landmarker)
+    small.process(astronaut)
+    assert small.reduction() == 1
