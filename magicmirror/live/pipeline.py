@@ -152,7 +152,7 @@ class TrackingPipeline:
         face = steps.find_face(self.face_tracker, rgb, 1.0 if rgb.shape[1] == frame.width else 2.0)
         t2 = time.perf_counter()
         driver = self._driver(default_camera(frame.width, frame.height))
-        frame_result, _ = driver.track(entry.received_ts_ms / 1000.0, face.landmarks if face else None,
+        frame_result, apple = driver.track(entry.received_ts_ms / 1000.0, face.landmarks if face else None,
                                        face.iris_offsets if face else None)
         t3 = time.perf_counter()
         vertices = None if frame_result.lost else steps.regular_vertices(
@@ -167,7 +167,7 @@ class TrackingPipeline:
                                strength=self.controls.strength, shape_style=self.controls.shape_style,
                                dropped=self.drops.dropped)
         encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
-        steps.fill_result(result, frame_result, vertices, encoding, driver.arkit)
+        steps.fill_result(result, frame_result, vertices, encoding, apple)
         tm = result.timings
         tm.decode_ms, tm.landmarks_ms = (t1 - t0) * 1e3, (t2 - t1) * 1e3
         tm.track_ms, tm.translate_ms = (t3 - t1) * 1e3, (t4 - t3) * 1e3

@@ -13,7 +13,6 @@ import numpy as np
 from PIL import Image, UnidentifiedImageError
 
 from magicmirror.errors import InputError
-from magicmirror.facemodel.arkit import ArkitMap
 from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.live.wire import encode_vertices, image_format
 from magicmirror.proto_gen import live_pb2 as pb
@@ -65,14 +64,14 @@ def regular_vertices(model: BlendshapeModel, weights: np.ndarray) -> np.ndarray:
 
 
 def fill_result(result: pb.LiveResult, frame_result, vertices: np.ndarray | None,
-                encoding: int, arkit: ArkitMap) -> None:
-    """Write pose, weights (as Apple's 52, through `arkit`: the rig's names -> APPLE_NAMES) and
-    encoded vertices of a tracked frame into `result` (encode step)."""
-    if frame_result.lost or vertices is None:
+                encoding: int, apple_weights: np.ndarray | None) -> None:
+    """Write pose, weights (Apple's 52 in APPLE_NAMES order, as the driver's tracker gives them)
+    and encoded vertices of a tracked frame into `result` (encode step)."""
+    if frame_result.lost or vertices is None or apple_weights is None:
         result.lost = True
         return
     result.rotation.extend(np.asarray(frame_result.R, dtype=np.float32).ravel().tolist())
     result.translation.extend(np.asarray(frame_result.t, dtype=np.float32).ravel().tolist())
-    result.weights.extend(arkit.weights_to_apple(frame_result.weights).astype(np.float32).tolist())
+    result.weights.extend(np.asarray(apple_weights, np.float32).tolist())
     result.vertices = encode_vertices(vertices, encoding)
     result.vertex_encoding = encoding

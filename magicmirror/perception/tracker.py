@@ -33,12 +33,13 @@ from magicmirror.perception.face import Face, Roi, roi_from_landmarks
 from magicmirror.perception.landmarker import CROP, FaceLandmarker, check_rgb, detection_roi
 
 # A still mesh eye moves by 0.002 eye widths from frame to frame (median; 99th percentile 0.012), and
-# by 0.03 over a blink on liveportrait d18. Over d3 and d18 (600 frames each) 0.012 and 6 frames ran
-# the iris model on 0.37-0.39 eyes a frame against 1.0, with the eyeBlink correlations of
-# bench.tracking within their phase noise (d3 L 0.929 against 0.937, R 0.971 / 0.973; d18 L 0.923
-# / 0.874, R 0.936 / 0.910).
-EYE_STILL = 0.012  # eye widths; 0: every eye is due in turn
-EYE_MAX_AGE = 6  # frames
+# by 0.03 over a blink on liveportrait d18. The mesh hardly shows a cheek raise that the iris model
+# sees (d18's smile takes the refined lower lid to 18 % of its resting depth): at 0.012 and 6
+# frames the right one stopped at 40 %; 0.008 and 4 frames keeps it (18 %), running the iris model
+# on 0.55-0.59 eyes a frame against 1.0 (d3, d18), eyeBlink correlations of bench.tracking within
+# their phase noise (which eye is refined when moves them by up to 0.05 on d18).
+EYE_STILL = 0.008  # eye widths; 0: every eye is due in turn
+EYE_MAX_AGE = 4  # frames
 
 
 @dataclass

@@ -194,19 +194,21 @@ class Tracker:
         scale = 100.0 / iod
         c = self.pose_weights(R, t)
         R0, t0 = R, t
-        R, t = refine_pose(self.landmark_points(w), u, c, K, R, t, s.pose_iterations)
+        X = self.landmark_points(w)
+        R, t = refine_pose(X, u, c, K, R, t, s.pose_iterations)
         mu = None
         if prior is not None and s.mu_sm > 0:
             mu = np.full(self.k, s.mu_sm)
             if s.sm_motion_iod > 0 and state.u1 is not None:
-                mu = mu / (1.0 + (self._shape_motion(w, R0, t0, R, t, u, state.u1, K, scale)
+                mu = mu / (1.0 + (self._shape_motion(X, R0, t0, R, t, u, state.u1, K, scale)
                                   / s.sm_motion_iod) ** 2)
-        system = self._frame_system(w, R, t, K, scale, mu, c)
+        system = self._frame_system(X, R, t, K, scale, mu, c)
         for i in range(s.alternations):
             if i and s.later_pose_iterations:
-                R, t = refine_pose(self.landmark_points(w), u, c, K, R, t, s.later_pose_iterations)
-            w, R, t = self._solve_weights(w, R, t, u, K, scale, prior, gray, system)
-        fitted = project(self.landmark_points(w) @ R.T + t, K)
+                R, t = refine_pose(X, u, c, K, R, t, s.later_pose_iterations)
+            w, R, t = self._solve_weights(w, X, R, t, u, K, scale, prior, gray, system)
+            X = self.landmark_points(w)
+        fitted = project(X @ R.T + t, K)
         err = float(np.linalg.norm(fitted - u, axis=1).mean() / iod)
         if not np.isfinite(err) or err > s.reject_error_iod:
             return self._lost(state)
@@ -215,11 +217,10 @@ class Tracker:
         new = TrackerState(R, t, w, state.w1 if state.R is not None else None, 0, state.frames + 1, u)
         return result, new
 
-    def _shape_motion(self, w, R0, t0, R, t, u, u1, K, scale) -> np.ndarray:
+    def _shape_motion(self, X, R0, t0, R, t, u, u1, K, scale) -> np.ndarray:
         """(k,) non-rigid landmark motion since the last frame in %IOD, averaged over each shape's
         footprint: the detected motion u − u1 less what the pose change (R0, t0) -> (R, t) moves
-        the last fitted face (weights w)."""
-        X = self.landmark_points(w)
+        the last fitted face (X (L, 3) its landmark_points)."""
         rigid = project(X @ R.T + t, K) - project(X @ R0.T + t0, K)
         return self.footprint @ (np.linalg.norm(u - u1 - rigid, axis=1) * scale)
 
@@ -236,11 +237,11 @@ class Tracker:
         facing = -np.einsum("ld,ld->l", self.normals @ R.T, cam) / np.linalg.norm(cam, axis=1)
         return self.c * np.clip(facing / self.settings.edge_on_cos, 0.0, 1.0)
 
-    def _frame_system(self, w, R, t, K, scale, mu, c) -> _FrameSystem:
-        """Jacobians and Gram blocks at (w, R, t), built once per frame: later alternations move
-        the pose and weights little, so they only refresh the residual."""
+    def _frame_system(self, X, R, t, K, scale, mu, c) -> _FrameSystem:
+        """Jacobians and Gram blocks at (w, R, t) (X (L, 3) landmark_points(w)), built once per
+        frame: later alternations move the pose and weights little, so they only refresh the residual."""
         L = len(self.base)
-        q = self.landmark_points(w) @ R.T
+        q = X @ R.T
         cam = q + t
         # float32: the Gram matrix is the frame's largest product, and its precision is ample here
         rb = (R.astype(np.float32) @ self.basis32.reshape(3, -1)).reshape(3, L, self.k)
@@ -266,14 +267,15 @@ class Tracker:
         Hinv = np.linalg.inv(Apc.T @ Ap)
         return _FrameSystem(Aw, Awc, Apc, G, Gwp, Hinv, G - Gwp @ Hinv @ Gwp.T, S)
 
-    def _solve_weights(self, w, R, t, u, K, scale, prior, gray, fs: _FrameSystem):
-        """One linearized lasso step for w (Eqs. 6, 8, 9 and optionally 7) -> (w, R, t).
+    def _solve_weights(self, w, X, R, t, u, K, scale, prior, gray, fs: _FrameSystem):
+        """One linearized lasso step for w (X (L, 3) landmark_points(w)) (Eqs. 6, 8, 9 and
+        optionally 7) -> (w, R, t).
 
         With pose_in_weight_step the pose is minimized out of the linearized problem (its Schur
         complement), so the lasso sees only what the pose cannot explain, and the pose moves with
         the weights; without it the pose is held fixed, as the paper writes."""
         s = self.settings
-        cam = self.landmark_points(w) @ R.T + t
+        cam = X @ R.T + t
         r = (project(cam, K) - u).T.reshape(-1) * scale                               # (2L,)
         y = fs.Aw @ w.astype(np.float32) - r
         b = (fs.Awc.T @ y).astype(np.float64)
