@@ -17,6 +17,7 @@ points, 0.026 with the lids alone; d3 0.018 and 0.016).
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -40,12 +41,12 @@ WRITTEN = {side: np.asarray(points)[KEPT] for side, (points, _) in SIDES.items()
 def eye_roi(landmarks: np.ndarray, side: str) -> Roi:
     """The iris model's crop square for one eye ('R' or 'L', the subject's) of (468, >=2) landmarks."""
     points, _ = SIDES[side]
-    a, b = np.asarray(landmarks[points[0], :2], float), np.asarray(landmarks[points[8], :2], float)
-    if side == "L":
-        a, b = b, a  # inner corner 362 is the image-left one: the crop's x runs image-left to right
-    d = b - a
-    c = (a + b) * 0.5
-    return Roi(float(c[0]), float(c[1]), float(ROI_SCALE * np.hypot(*d)), float(np.arctan2(d[1], d[0])))
+    # scalar math: called a few times a frame, where numpy's per-call overhead is most of the cost
+    (ax, ay), (bx, by) = (map(float, landmarks[points[0], :2]), map(float, landmarks[points[8], :2]))
+    if side == "L":  # inner corner 362 is the image-left one: the crop's x runs image-left to right
+        (ax, ay), (bx, by) = (bx, by), (ax, ay)
+    dx, dy = bx - ax, by - ay
+    return Roi((ax + bx) * 0.5, (ay + by) * 0.5, ROI_SCALE * math.hypot(dx, dy), math.atan2(dy, dx))
 
 
 def iris_offset(contour: np.ndarray, iris: np.ndarray) -> np.ndarray:

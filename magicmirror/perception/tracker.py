@@ -59,10 +59,10 @@ class _Track:
     eye_size: float | None = None
 
 
-def eye_shape(mesh: np.ndarray, side: str) -> np.ndarray:
+def eye_shape(mesh: np.ndarray, side: str, roi: Roi | None = None) -> np.ndarray:
     """(14, 2) the mesh's lid points (eyes.WRITTEN) of one eye in its own frame: from the corners'
-    midpoint, rotated so the corners are level, in eye widths (corner to corner)."""
-    roi = eye_roi(mesh, side)
+    midpoint, rotated so the corners are level, in eye widths (corner to corner); roi: eye_roi(mesh, side)."""
+    roi = roi or eye_roi(mesh, side)
     c, s = np.cos(roi.angle), np.sin(roi.angle)
     rel = mesh[WRITTEN[side], :2] - np.array([roi.cx, roi.cy], np.float32)
     return (rel @ np.array([[c, -s], [s, c]], np.float32)) * np.float32(ROI_SCALE / max(roi.size, 1e-6))
@@ -153,8 +153,10 @@ class VideoFaceTracker:
         shapes = dict(track.eye_shapes or {}) if track is not None else {}
         refined_at = dict(track.refined_at or {}) if track is not None else {}
         frames = track.frames if track is not None else 0
+        rois = {side: eye_roi(mesh, side) for side in SIDES} if eyes is not None else {}
+        now = {side: eye_shape(mesh, side, roi) for side, roi in rois.items()} if self.eye_still > 0 else {}
         if eyes is not None:
-            due = self._due_eyes(mesh, frames, offsets, shapes, refined_at)
+            due = self._due_eyes(now, frames, offsets, shapes, refined_at)
             refined = mesh.copy()
             for side, idx in WRITTEN.items():
                 if side in due:
@@ -164,26 +166,26 @@ class VideoFaceTracker:
                     offsets[side] = refined[idx, :2] - mesh[idx, :2]
                     iris[side] = iris_offset(contour, iris_points)
                     refined_at[side] = frames
-                    if self.eye_still > 0:
-                        shapes[side] = eye_shape(mesh, side)
+                    if now:
+                        shapes[side] = now[side]
                 else:
                     refined[idx, :2] = mesh[idx, :2] + offsets[side]
             face.landmarks = refined
             face.iris_offsets = dict(iris)
-        eye_size = min(eye_roi(mesh, side).size for side in SIDES) if eyes is not None else None
+        eye_size = min(roi.size for roi in rois.values()) if rois else None
         return _Track(roi_from_landmarks(mesh), score, offsets or None, frames + 1, iris or None,
                       shapes or None, refined_at or None, eye_size)
 
-    def _due_eyes(self, mesh: np.ndarray, frames: int, offsets: dict, shapes: dict, refined_at: dict) -> set[str]:
+    def _due_eyes(self, now: dict, frames: int, offsets: dict, shapes: dict, refined_at: dict) -> set[str]:
         """The sides the iris model sees this frame (module docstring): both on a new track or with
         eyes_per_frame=2; else one in turn, or with eye_still the least recently refined of those
-        that moved or have aged, if any."""
+        that moved (now: {side: this frame's eye_shape} against shapes) or have aged, if any."""
         if self.eyes_per_frame == 2 or not offsets:
             return set(SIDES)
         if self.eye_still <= 0:
             return {"RL"[frames % 2]}
         waiting = [side for side in SIDES if frames - refined_at[side] >= self.eye_max_age
-                   or float(np.abs(eye_shape(mesh, side) - shapes[side]).max()) >= self.eye_still]
+                   or float(np.abs(now[side] - shapes[side]).max()) >= self.eye_still]
         return {min(waiting, key=lambda side: refined_at[side])} if waiting else set()
 
     def _landmark(self, frame: np.ndarray, roi: Roi, score: float, scale: float) -> Face | None:

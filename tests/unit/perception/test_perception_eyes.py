@@ -75,8 +75,7 @@ def test_a_still_eye_waits_for_its_age_and_a_moving_one_is_refined(landmarker, a
     shapes = {side: eye_shape(mesh, side) for side in ("R", "L")}
     width = float(np.hypot(*(mesh[33, :2] - mesh[133, :2])))
     mesh[WRITTEN["L"][3], 1] += 0.02 * width
-    due = follower._due_eyes(mesh, frames=16, offsets={"R": 0, "L": 0}, shapes=shapes,
-                             refined_at={"R": 14, "L": 15})
+    now = {side: eye_shape(mesh, side) for side in ("R", "L")}
+    due = follower._due_eyes(now, frames=16, offsets={"R": 0, "L": 0}, shapes=shapes, refined_at={"R": 14, "L": 15})
     assert due == {"L"}
-    assert follower._due_eyes(mesh, 16, {"R": 0, "L": 0}, {**shapes, "L": eye_shape(mesh, "L")},
-                              {"R": 14, "L": 15}) == set()
+    assert follower._due_eyes(now, 16, {"R": 0, "L": 0}, now, {"R": 14, "L": 15}) == set()
