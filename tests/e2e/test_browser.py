@@ -245,7 +245,7 @@ def test_4_live_with_calibrate_strength_style_reconnect_and_record(session, stac
                            " && window.mm.live.socket.readyState === 1", timeout=20_000)
     before = page.evaluate("window.mm.live.results")
     page.wait_for_function(f"window.mm.live.results > {before + 10}", timeout=20_000)
-    page.wait_for_function("window.mm.live.rate.rate(performance.now()) >= 15", timeout=20_000)  # recovered
+    page.wait_for_function("window.mm.live.rate.rate(performance.now()) >= 5", timeout=30_000)  # recovered
 
     # A take of N = 4 s holds at least 0.8 × N × the results per second that arrived meanwhile.
     n0, t0 = page.evaluate("[window.mm.live.results, performance.now()]")

@@ -36,7 +36,9 @@ def _second_gateway(stack) -> int:
 
 
 def test_two_of_every_service_share_jobs_and_sessions(stack_factory, video_frames):
-    stack = stack_factory(workers=2, MM_LIVE_TRANSLATION="service")
+    # Leases long enough that an instance starved on a loaded host keeps its sessions: this test is
+    # about how sessions are spread; failover has its own tests (test_leases, bench.failover).
+    stack = stack_factory(workers=2, MM_LIVE_TRANSLATION="service", MM_LEASE_S="10")
     other_port = _second_gateway(stack)
     live = LiveStack(stack)
     for _ in range(2):
@@ -60,7 +62,7 @@ def test_two_of_every_service_share_jobs_and_sessions(stack_factory, video_frame
     holder: dict = {}
 
     async def four():
-        return await asyncio.gather(*(stream(u, video_frames[:75], 15) for u in urls))
+        return await asyncio.gather(*(stream(u, video_frames[:150], 15) for u in urls))
 
     thread = threading.Thread(target=lambda: holder.update(reports=asyncio.run(four())), daemon=True)
     thread.start()
