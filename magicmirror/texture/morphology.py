@@ -8,33 +8,9 @@ per kernel row and stops at the first row that reaches the mask.
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
-
-@numba.njit(cache=True, nogil=True)
-def _dilate_rows(mask, left, right):  # pragma: no cover - compiled
-    """(h, w) uint8 0/1 mask; kernel row i (offset i - k // 2 from the anchor row) reaches columns
-    x + left[i] .. x + right[i] (empty when right < left) -> (h, w) uint8 0/1."""
-    h, w = mask.shape
-    prefix = np.zeros((h, w + 1), np.int32)
-    for y in range(h):
-        for x in range(w):
-            prefix[y, x + 1] = prefix[y, x] + (mask[y, x] != 0)
-    out = np.zeros((h, w), np.uint8)
-    k = left.shape[0]
-    half = k // 2
-    for y in range(h):
-        for x in range(w):
-            for i in range(k):
-                yy = y + i - half
-                if yy < 0 or yy >= h or right[i] < left[i]:
-                    continue
-                a, b = max(x + left[i], 0), min(x + right[i], w - 1)
-                if b >= a and prefix[yy, b + 1] > prefix[yy, a]:
-                    out[y, x] = 1
-                    break
-    return out
+from magicmirror.texture._dilate import dilate_rows
 
 
 def dilate_binary(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
@@ -53,4 +29,4 @@ def dilate_binary(mask: np.ndarray, kernel: np.ndarray) -> np.ndarray:
             if cols[-1] - cols[0] + 1 != len(cols):
                 raise ValueError(f"kernel row {i} is not one run of ones")
             left[i], right[i] = cols[0] - kw // 2, cols[-1] - kw // 2
-    return _dilate_rows(np.ascontiguousarray(mask, np.uint8), left, right)
+    return dilate_rows(np.ascontiguousarray(mask, np.uint8), left, right)

@@ -1,0 +1,52 @@
+# cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
+"""MeshGuard's per-frame clean-path test (translation.smoothing), compiled: one pass, no temporaries."""
+
+
+def path_is_clean(const double[:, ::1] x, const double[:, ::1] y, double s, const long long[:, ::1] triangles,
+                  const long long[:, ::1] edges, double max_ratio_sq) -> bool:
+    """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
+    length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
+    cdef bint clean
+    with nogil:
+        clean = _clean(x, y, s, triangles, edges, max_ratio_sq)
+    return clean
+
+
+cdef bint _clean(const double[:, ::1] x, const double[:, ::1] y, double s, const long long[:, ::1] triangles,
+                 const long long[:, ::1] edges, double max_ratio_sq) noexcept nogil:
+    """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
+    length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
+    cdef Py_ssize_t k, a, t, i, j, p, q, r
+    cdef double ee, gg, e, g
+    cdef double e1x, e1y, e1z, e2x, e2y, e2z, f1x, f1y, f1z, f2x, f2y, f2z, nx, ny, nz, bx, by, bz, aa, b, c
+    for k in range(edges.shape[0]):
+        i, j = edges[k, 0], edges[k, 1]
+        ee = 0.0
+        gg = 0.0
+        for a in range(3):
+            e = x[j, a] - x[i, a]
+            g = e + s * ((y[j, a] - y[i, a]) - e)
+            ee += e * e
+            gg += g * g
+        if gg > max_ratio_sq * ee:  # a squared length is convex in s': longest at an end
+            return False
+    for t in range(triangles.shape[0]):
+        p, q, r = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        e1x, e1y, e1z = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], x[q, 2] - x[p, 2]
+        e2x, e2y, e2z = x[r, 0] - x[p, 0], x[r, 1] - x[p, 1], x[r, 2] - x[p, 2]
+        f1x, f1y, f1z = y[q, 0] - y[p, 0] - e1x, y[q, 1] - y[p, 1] - e1y, y[q, 2] - y[p, 2] - e1z
+        f2x, f2y, f2z = y[r, 0] - y[p, 0] - e2x, y[r, 1] - y[p, 1] - e2y, y[r, 2] - y[p, 2] - e2z
+        nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
+        aa = nx * nx + ny * ny + nz * nz
+        if aa <= 0.0:
+            continue  # a degenerate triangle of x has no orientation to lose (fold_limit's rule)
+        bx = e1y * f2z - e1z * f2y + f1y * e2z - f1z * e2y
+        by = e1z * f2x - e1x * f2z + f1z * e2x - f1x * e2z
+        bz = e1x * f2y - e1y * f2x + f1x * e2y - f1y * e2x
+        b = bx * nx + by * ny + bz * nz
+        c = (f1y * f2z - f1z * f2y) * nx + (f1z * f2x - f1x * f2z) * ny + (f1x * f2y - f1y * f2x) * nz
+        if aa + s * (b + s * c) <= 0.0:
+            return False
+        if c > 0.0 and -b > 0.0 and -b < 2.0 * c * s and 4.0 * aa * c - b * b <= 0.0:
+            return False  # the vertex of a convex q within (0, s) reaches zero
+    return True
