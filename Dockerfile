@@ -15,8 +15,11 @@ COPY magicmirror magicmirror
 COPY services services
 COPY clients/python clients/python
 COPY proto proto
-# Editable: the gateway serves proto/ and clients/web/dist from the source tree.
-RUN pip install -e . && python -m magicmirror.cli.main models fetch
+# Editable: the gateway serves proto/ and clients/web/dist from the source tree. gcc only while
+# pip compiles the Cython loops (magicmirror/*/*.pyx); the image keeps the compiled modules.
+RUN apt-get update && apt-get install -y --no-install-recommends gcc libc6-dev \
+    && pip install -e . && apt-get purge -y gcc libc6-dev && apt-get autoremove -y && rm -rf /var/lib/apt/lists/* \
+    && python -m magicmirror.cli.main models fetch
 COPY --from=web /src/clients/web/dist clients/web/dist
 EXPOSE 8000
 CMD ["python", "-m", "services.gateway"]

@@ -17,7 +17,8 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 setup: $(STAMP)
 
 # What serving needs (`make run`): no torch, no test stack. Training adds torch, testing adds both.
-$(STAMP): pyproject.toml
+# pip compiles the loops in magicmirror/*/*.pyx (Cython, a build-time dependency only) in place.
+$(STAMP): pyproject.toml $(wildcard magicmirror/*/*.pyx)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e .

@@ -1,4 +1,8 @@
-"""`magicmirror pack build-builtin|build-ict|info`: generate or inspect face-model packs."""
+"""`magicmirror pack build-builtin|build-ict|info`: generate or inspect face-model packs.
+
+build-builtin regenerates the committed builtin pack from scikit-image's astronaut photo: a
+maintainer's step, so scikit-image is in the dev extras (`make test`), not in what `make run` installs.
+"""
 
 from __future__ import annotations
 
@@ -32,7 +36,8 @@ def _run(args) -> int:
 
 def register(subparsers) -> None:
     p = subparsers.add_parser("pack", help="build or inspect face-model packs (builtin, ict)")
-    p.add_argument("action", choices=["build-builtin", "build-ict", "info"])
+    p.add_argument("action", choices=["build-builtin", "build-ict", "info"],
+                   help="build-builtin needs the dev extras (scikit-image's astronaut photo)")
     p.add_argument("--out", type=Path, help="build-builtin: output .npz (default: the packaged file)")
     p.add_argument("--force", action="store_true", help="build-ict: rebuild even if cached")
     p.add_argument("--if-present", action="store_true",
