@@ -4,6 +4,9 @@
   through any chain of first-party imports (function-local imports count: they run too).
 - magicmirror/ has no import cycles.
 - No first-party import is guarded by `except ImportError`: a missing module of our own is a bug.
+- What the services reach is what `pip install .` (`make run`) installs: every third-party module
+  that the service entry points reach is a [project] dependency's, and every dependency is reached
+  or named in RUNTIME_ONLY with the reason (torch, numba, the test stack stay out of serving).
 
 (File reading of model weights happens through explicit factories; the import rule is what is checked.)
 """
@@ -11,6 +14,10 @@
 from __future__ import annotations
 
 import ast
+import importlib.metadata
+import re
+import sys
+import tomllib
 from functools import cache
 from pathlib import Path
 
@@ -33,10 +40,11 @@ def _module_name(path: Path) -> str:
 
 @cache
 def _modules() -> dict[str, Path]:
-    """Every first-party module (dotted name -> file), generated code left out."""
+    """Every first-party module (dotted name -> file), the compiled ones (*.pyx) included, generated code
+    left out."""
     found = {}
     for top in SCANNED:
-        for path in sorted((REPO / top).rglob("*.py")):
+        for path in sorted([*(REPO / top).rglob("*.py"), *(REPO / top).rglob("*.pyx")]):
             name = _module_name(path)
             if "node_modules" not in path.parts and not name.startswith(GENERATED):
                 found[name] = path
@@ -49,8 +57,13 @@ def _is_package(name: str) -> bool:
 
 def _imported_names(name: str) -> list[str]:
     """Every module name `name` imports, anywhere in its body; `from a import b` gives a.b when that
-    is a module of ours, else a. Relative imports resolved."""
-    tree = ast.parse(_modules()[name].read_text())
+    is a module of ours, else a. Relative imports resolved. A compiled module's (*.pyx) Python-level
+    imports are its `import` and `from` lines (its `cimport`s are C)."""
+    source = _modules()[name].read_text()
+    if _modules()[name].suffix == ".pyx":
+        source = "\n".join(line for line in source.splitlines()
+                           if line.startswith(("import ", "from ")) and " cimport " not in line)
+    tree = ast.parse(source)
     package = name if _is_package(name) else name.rpartition(".")[0]
     out = []
     for node in ast.walk(tree):
@@ -188,5 +201,69 @@ def _guarded_first_party_imports(path: Path) -> list[str]:
 
 
 def test_no_import_error_guard_around_first_party_imports():
-    offenders = [hit for path in _modules().values() for hit in _guarded_first_party_imports(path)]
+    offenders = [hit for path in _modules().values() if path.suffix == ".py" for hit in _guarded_first_party_imports(path)]
     assert not offenders, "\n".join(offenders)
+
+
+SERVICE_ENTRIES = ("services.launcher", "services.gateway.__main__", "services.worker.__main__",
+                   "services.tracking.__main__", "services.translation.__main__")
+# Dependencies that serving uses without importing them by name.
+RUNTIME_ONLY = {
+    "uvloop": "uvicorn's event loop when installed",
+    "httptools": "uvicorn's HTTP parser when installed",
+    "websockets": "uvicorn's WebSocket protocol (the live route)",
+    "python-multipart": "FastAPI's form parser (photo and video uploads)",
+}
+
+
+def _normalized(distribution: str) -> str:
+    return re.sub(r"[-_.]+", "-", distribution).lower()
+
+
+def _serving_dependencies() -> set[str]:
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    return {_normalized(re.match(r"[A-Za-z0-9._-]+", r).group()) for r in project["dependencies"]}
+
+
+@cache
+def _providers() -> dict[str, set[str]]:
+    """Top-level module -> the installed distributions that ship it (top_level.txt, else its files:
+    importlib.metadata.packages_distributions misses single-file extension modules on 3.11)."""
+    found: dict[str, set[str]] = {}
+    for dist in importlib.metadata.distributions():
+        tops = (dist.read_text("top_level.txt") or "").split()
+        tops += [f.parts[0].split(".")[0] for f in dist.files or [] if f.parts and not f.parts[0].startswith(".")]
+        for top in set(tops) - {""}:
+            found.setdefault(top, set()).add(_normalized(dist.metadata["Name"]))
+    return found
+
+
+def _serving_third_party() -> dict[str, list[str]]:
+    """Top-level third-party module -> one import chain from a service entry point that reaches it."""
+    found: dict[str, list[str]] = {}
+    for entry in SERVICE_ENTRIES:
+        for name, chain in _reach(entry).items():
+            top = name.split(".")[0]
+            if top and top not in FIRST_PARTY and top not in sys.stdlib_module_names:
+                found.setdefault(top, chain)
+    return found
+
+
+def test_serving_reaches_only_what_make_run_installs():
+    dependencies = _serving_dependencies()
+    missing = sorted(f"{top} ({' -> '.join(chain)})" for top, chain in _serving_third_party().items()
+                     if not _providers().get(top, set()) & dependencies)
+    assert not missing, "reached by serving but not a [project] dependency:\n" + "\n".join(missing)
+
+
+def test_every_serving_dependency_is_used():
+    used = {d for top in _serving_third_party() for d in _providers().get(top, set())}
+    unused = sorted(_serving_dependencies() - used - set(RUNTIME_ONLY))
+    assert not unused, f"[project] dependencies that serving never imports: {unused} (extras, or RUNTIME_ONLY)"
+    assert not {"torch", "numba", "llvmlite", "pytest", "scikit-image"} & _serving_dependencies()
+
+
+def test_the_entry_points_exist():
+    """The checker itself: every entry point is a module it scans, and it sees the web stack."""
+    assert set(SERVICE_ENTRIES) <= set(_modules())
+    assert {"fastapi", "uvicorn", "redis", "numpy"} <= set(_serving_third_party())
