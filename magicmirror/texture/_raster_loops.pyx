@@ -6,7 +6,7 @@ import numpy as np
 from libc.math cimport fabs, floor
 
 
-def setup(const double[:, :, ::1] corners, Py_ssize_t width, Py_ssize_t height):
+def triangle_setup(const double[:, :, ::1] corners, Py_ssize_t width, Py_ssize_t height):
     """Per triangle of (f, 3, 2) float64 pixel corners: (f, 2, 3) float32 beta and gamma as
     a x + b y + c of the pixel centre, and (f, 4) int64 its pixel bounding box x0, y0, x1, y1
     (inclusive; empty when x1 < x0). Degenerate triangles get beta = -1: nothing is drawn."""
@@ -45,8 +45,8 @@ def setup(const double[:, :, ::1] corners, Py_ssize_t width, Py_ssize_t height):
     return coef_array, boxes_array
 
 
-def draw(const float[:, :, ::1] coef, const long long[:, ::1] boxes, const double[:, ::1] zc, Py_ssize_t width,
-         float floor_, int[::1] tri_img, float[:, ::1] bary_img, float[::1] z_img):
+def draw_triangles(const float[:, :, ::1] coef, const long long[:, ::1] boxes, const double[:, ::1] zc,
+                   Py_ssize_t width, float floor_, int[::1] tri_img, float[:, ::1] bary_img, float[::1] z_img):
     """Draw every triangle in order into the flat buffers; a pixel is covered when its three
     barycentrics are >= floor_ (float32). zc (f, 3) corner depths, or (0, 3): the last triangle wins."""
     cdef Py_ssize_t t, x, y, p
@@ -78,7 +78,8 @@ def draw(const float[:, :, ::1] coef, const long long[:, ::1] boxes, const doubl
                     bary_img[p, 2] = gamma
 
 
-def count(const float[:, :, ::1] coef, const long long[:, ::1] boxes, Py_ssize_t width, int[::1] counts):
+def count_coverage(const float[:, :, ::1] coef, const long long[:, ::1] boxes, Py_ssize_t width,
+                   int[::1] counts):
     """Add 1 to counts[pixel] for every triangle whose barycentrics there all exceed 1e-4."""
     cdef Py_ssize_t t, x, y
     cdef float qx, qy, beta, gamma

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from magicmirror.texture import _raster_loops
+from magicmirror.texture._raster_loops import count_coverage, draw_triangles, triangle_setup
 
 
 @dataclass(frozen=True)
@@ -52,8 +52,8 @@ def rasterize(points: np.ndarray, triangles: np.ndarray, width: int, height: int
     if triangles.size:
         corners = points[triangles]
         zc = np.zeros((0, 3)) if depth is None else np.ascontiguousarray(np.asarray(depth, np.float64)[triangles])
-        coef, boxes = _raster_loops.setup(corners, width, height)
-        _raster_loops.draw(coef, boxes, zc, width, np.float32(-eps), tri_img, bary_img, z_img)
+        coef, boxes = triangle_setup(corners, width, height)
+        draw_triangles(coef, boxes, zc, width, -eps, tri_img, bary_img, z_img)  # compared in float32
     if depth is None:
         z_img = np.where(tri_img >= 0, 0.0, np.inf).astype(np.float32)
     return Raster(tri_img.reshape(height, width), bary_img.reshape(height, width, 3), z_img.reshape(height, width))
@@ -65,6 +65,6 @@ def coverage_count(points: np.ndarray, triangles: np.ndarray, width: int, height
     corners = points[np.asarray(triangles, np.int64)]
     count = np.zeros(height * width, np.int32)
     if len(corners):
-        coef, boxes = _raster_loops.setup(corners, width, height)
-        _raster_loops.count(coef, boxes, width, count)
+        coef, boxes = triangle_setup(corners, width, height)
+        count_coverage(coef, boxes, width, count)
     return count.reshape(height, width)

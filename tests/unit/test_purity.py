@@ -201,7 +201,8 @@ def _guarded_first_party_imports(path: Path) -> list[str]:
 
 
 def test_no_import_error_guard_around_first_party_imports():
-    offenders = [hit for path in _modules().values() if path.suffix == ".py" for hit in _guarded_first_party_imports(path)]
+    offenders = [hit for path in _modules().values() if path.suffix == ".py"
+                 for hit in _guarded_first_party_imports(path)]
     assert not offenders, "\n".join(offenders)
 
 

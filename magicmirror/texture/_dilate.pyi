@@ -1,0 +1,3 @@
+import numpy as np
+
+def dilate_rows(mask: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray: ...
