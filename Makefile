@@ -12,7 +12,7 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 WEB_DIST := $(WEB)/dist/index.html
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup models web web-types browser validator proto run test test-fast bench train lint clean
+.PHONY: setup native models web web-types browser validator proto run test test-fast bench train lint clean
 
 setup: $(STAMP)
 
@@ -23,6 +23,11 @@ $(STAMP): pyproject.toml $(wildcard magicmirror/*/*.pyx)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e .
 	touch $@
+
+# The compiled loops in place, for a checkout that runs on another checkout's venv (a git worktree):
+# `pip install -e .` builds them only in the checkout it installs.
+native:
+	$(PY) -c "from setuptools import setup; setup(script_args=['build_ext', '--inplace'])"
 
 $(DEV_STAMP): $(STAMP)
 	$(PY) -m pip install --quiet -e '.[dev]'

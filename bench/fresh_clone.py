@@ -6,7 +6,7 @@ the venv as `du` does (allocated blocks). pip's, npm's and the model files' cach
 machine's own: the first run on a new machine also downloads. Not part of `bench.run_all` (it
 builds a second venv).
 
-    python -m bench.fresh_clone [--keep DIR] → bench/results/fresh_clone.json
+    python -m bench.fresh_clone [--keep DIR] [--rev COMMIT] → bench/results/fresh_clone.json
 """
 
 from __future__ import annotations
@@ -45,8 +45,10 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def measure(clone: Path, timeout_s: float) -> dict:
+def measure(clone: Path, timeout_s: float, rev: str | None = None) -> dict:
     subprocess.run(["git", "clone", "--quiet", str(REPO), str(clone)], check=True)
+    if rev:
+        subprocess.run(["git", "-C", str(clone), "checkout", "--quiet", rev], check=True)
     port = free_port()
     env = {**os.environ, "CI": "true", "MM_PORT": str(port), "MM_DATA_DIR": str(clone / "data")}
     env.pop("VIRTUAL_ENV", None)  # the clone's make makes its own venv from the base interpreter
@@ -93,12 +95,13 @@ def measure(clone: Path, timeout_s: float) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--keep", type=Path, help="clone here and keep it (default: a temporary folder, removed)")
+    parser.add_argument("--rev", help="check out this commit in the clone (default: HEAD), e.g. to compare")
     parser.add_argument("--timeout", type=float, default=1800.0, help="seconds to wait for /healthz")
     args = parser.parse_args(argv)
     parent = args.keep.parent if args.keep else Path(tempfile.mkdtemp(prefix="mm-fresh-"))
     clone = args.keep or parent / "magicmirror"
     try:
-        result = measure(clone, args.timeout)
+        result = {"rev": args.rev or "HEAD", **measure(clone, args.timeout, args.rev)}
     finally:
         if not args.keep:
             shutil.rmtree(parent, ignore_errors=True)
@@ -106,7 +109,8 @@ def main(argv: list[str] | None = None) -> int:
           f"venv {result['venv_mb']} MB (excluded packages present: {result['excluded_present'] or 'none'}), "
           f"load {result['load_avg_before']} -> {result['load_avg_after']}")
     print("largest:", ", ".join(f"{name} {mb} MB" for name, mb in result["largest_mb"].items()))
-    write_result("fresh_clone", result)
+    if not args.rev:
+        write_result("fresh_clone", result)
     return 0 if result["healthz_after_s"] is not None and not result["excluded_present"] else 1
 
 
