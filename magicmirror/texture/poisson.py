@@ -8,17 +8,18 @@ colour where unseen). The small screening weight lam only pins the overall level
 between views spread over ~1/sqrt(lam) texels, so seams vanish and unseen regions are filled
 smoothly from their borders. Solved in two levels: a direct sparse solve on a coarse grid, its
 correction upsampled per label region, then Jacobi-preconditioned conjugate gradients. The fine level
-is matrix-free (numba): A is the grid stencil, never assembled.
+is matrix-free (compiled loops, _poisson_loops.pyx): A is the grid stencil, never assembled.
 """
 
 from __future__ import annotations
 
 import cv2
-import numba
 import numpy as np
 import scipy.ndimage as ndi
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+
+from magicmirror.texture._poisson_loops import neighbours, pcg, screened_rhs
 
 SCREEN = 2e-4          # lam at the finest level
 DIRECT_MAX = 60_000    # unknowns solved directly
@@ -33,65 +34,11 @@ def _system(colour, labels, domain, template, lam):
     the right-hand side; f (m, 3) float32 the chosen colours; nodes (m,) flat texel indices."""
     v, h, w, _ = colour.shape
     nodes = np.flatnonzero(domain.ravel())
-    nbr = _neighbours(domain.ravel(), nodes, h, w)
-    rhs, f = _rhs(colour.reshape(v, -1, 3), labels.ravel().astype(np.int64), nodes, nbr,
-                  np.asarray(template, np.float64), float(lam))
+    nbr = neighbours(nodes, h, w)
+    rhs, f = screened_rhs(np.ascontiguousarray(colour.reshape(v, -1, 3), np.float32), labels.ravel().astype(np.int64),
+                          nodes, nbr, np.asarray(template, np.float64), float(lam))
     diag = ((nbr >= 0).sum(axis=1) + lam).astype(np.float32)
     return nbr, diag, rhs, f, nodes
-
-
-@numba.njit(cache=True, nogil=True)
-def _neighbours(domain, nodes, h, w):
-    lookup = np.full(h * w, -1, np.int64)
-    for k in range(nodes.size):
-        lookup[nodes[k]] = k
-    nbr = np.full((nodes.size, 4), -1, np.int64)
-    for k in range(nodes.size):
-        row, col = divmod(nodes[k], w)
-        p = nodes[k]
-        if col > 0:
-            nbr[k, 0] = lookup[p - 1]
-        if col < w - 1:
-            nbr[k, 1] = lookup[p + 1]
-        if row > 0:
-            nbr[k, 2] = lookup[p - w]
-        if row < h - 1:
-            nbr[k, 3] = lookup[p + w]
-    return nbr
-
-
-@numba.njit(cache=True, nogil=True)
-def _rhs(colour, lab, nodes, nbr, template, lam):
-    """b = incidence^T g + lam f: each edge (p, q) pushes +g into q and -g into p, with g the gradient
-    of the view chosen on both sides, the mean of the two views' gradients across a seam, 0 next to
-    unseen texels; f the chosen colour, the template where unseen."""
-    m = nodes.size
-    acc = np.zeros((m, 3), np.float64)
-    f = np.empty((m, 3), np.float32)
-    for k in range(m):
-        p = nodes[k]
-        lp = lab[p]
-        for c in range(3):
-            f[k, c] = colour[lp, p, c] if lp >= 0 else template[c]
-        for side in (1, 3):  # the right and down neighbours: each edge once
-            kq = nbr[k, side]
-            if kq < 0:
-                continue
-            q = nodes[kq]
-            lq = lab[q]
-            if lp < 0 or lq < 0:
-                continue
-            for c in range(3):
-                g = colour[lp, q, c] - colour[lp, p, c]
-                if lq != lp:
-                    g = np.float32(0.5) * (g + (colour[lq, q, c] - colour[lq, p, c]))
-                acc[kq, c] += g
-                acc[k, c] -= g
-    rhs = np.empty((m, 3), np.float32)
-    for k in range(m):
-        for c in range(3):
-            rhs[k, c] = acc[k, c] + lam * np.float64(f[k, c])
-    return rhs, f
 
 
 def _sparse(nbr, diag):
@@ -102,54 +49,6 @@ def _sparse(nbr, diag):
     has = cols >= 0
     return sp.csr_matrix((np.r_[-np.ones(int(has.sum())), diag].astype(np.float32),
                           (np.r_[rows[has], np.arange(m)], np.r_[cols[has], np.arange(m)])), shape=(m, m))
-
-
-@numba.njit(cache=True, nogil=True)
-def _apply(nbr, diag, x, out):
-    """out = A x for the stencil A; returns the per-column dot products x . A x."""
-    dots = np.zeros(x.shape[1], np.float64)
-    for k in range(x.shape[0]):
-        for c in range(x.shape[1]):
-            s = diag[k] * x[k, c]
-            for j in range(4):
-                if nbr[k, j] >= 0:
-                    s -= x[nbr[k, j], c]
-            out[k, c] = s
-            dots[c] += x[k, c] * s
-    return dots
-
-
-@numba.njit(cache=True, nogil=True)
-def _pcg(nbr, diag, b, x, iterations):
-    """Jacobi-preconditioned conjugate gradients on (n, k) right-hand sides at once (x updated in place)."""
-    n, k = x.shape
-    r = np.empty_like(x)
-    _apply(nbr, diag, x, r)
-    z = np.empty_like(x)
-    rz = np.zeros(k, np.float64)
-    for i in range(n):
-        for c in range(k):
-            r[i, c] = b[i, c] - r[i, c]
-            z[i, c] = r[i, c] / diag[i]
-            rz[c] += r[i, c] * z[i, c]
-    d = z.copy()
-    ad = np.empty_like(x)
-    for _ in range(iterations):
-        d_ad = _apply(nbr, diag, d, ad)
-        step = (rz / np.maximum(d_ad, 1e-30)).astype(np.float32)
-        rz_new = np.zeros(k, np.float64)
-        for i in range(n):
-            for c in range(k):
-                x[i, c] += step[c] * d[i, c]
-                r[i, c] -= step[c] * ad[i, c]
-                z[i, c] = r[i, c] / diag[i]
-                rz_new[c] += r[i, c] * z[i, c]
-        beta = (rz_new / np.maximum(rz, 1e-30)).astype(np.float32)
-        for i in range(n):
-            for c in range(k):
-                d[i, c] = z[i, c] + beta[c] * d[i, c]
-        rz = rz_new
-    return x
 
 
 def _coarsen(colour, labels, domain, factor):
@@ -182,7 +81,8 @@ def _solve(colour, labels, domain, template, lam):
         small, coarse_labels, coarse_domain = _coarsen(colour, labels, domain, factor)
         cu, cf = _solve(small, coarse_labels, coarse_domain, template, factor**2 * lam)
         delta = _upsample_correction(cu - cf, coarse_labels, coarse_domain, labels)
-        x = _pcg(nbr, diag, rhs, f + delta.reshape(-1, 3)[nodes], CG_ITERATIONS)
+        x = f + delta.reshape(-1, 3)[nodes]
+        pcg(nbr, diag, rhs, x, CG_ITERATIONS)
     out = np.zeros((h * w, 3), np.float32)
     out[nodes] = x
     return out.reshape(h, w, 3), f_img.reshape(h, w, 3)

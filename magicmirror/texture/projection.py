@@ -9,11 +9,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import cv2
-import numba
 import numpy as np
 
 from magicmirror.errors import InputError
 from magicmirror.reconstruction.camera import ViewCamera
+from magicmirror.texture._projection_loops import view_texels
 from magicmirror.texture.raster import rasterize
 from magicmirror.texture.uv_layout import UVLayout, uv_to_pixels
 
@@ -163,49 +163,16 @@ def sample_view(surface: TexelSurface, image: np.ndarray, camera: ViewCamera,
     else:
         support = np.ones((h, w), bool)
     centre = -camera.R.T @ camera.t
-    pix, visible, score = _view_texels(surface.points, surface.normals, np.asarray(camera.R, np.float64),
-                                       np.asarray(camera.t, np.float64), np.diag(camera.K)[:2].copy(),
-                                       camera.K[:2, 2].copy(), centre, w, h, zbuf, scale, edges,
-                                       DEPTH_TOLERANCE * diag, support, MIN_COSINE)
+    pix, visible, score = view_texels(np.ascontiguousarray(surface.points, np.float64),
+                                      np.ascontiguousarray(surface.normals, np.float64),
+                                      np.asarray(camera.R, np.float64), np.asarray(camera.t, np.float64),
+                                      np.diag(camera.K)[:2].astype(np.float64), camera.K[:2, 2].astype(np.float64),
+                                      np.asarray(centre, np.float64), w, h, np.ascontiguousarray(zbuf, np.float32),
+                                      scale, np.ascontiguousarray(edges).view(np.uint8), DEPTH_TOLERANCE * diag,
+                                      np.ascontiguousarray(support).view(np.uint8), MIN_COSINE)
     colour = _remap(image, pix)
     clipped = (colour[:, 0] >= CLIPPED) | (colour[:, 1] >= CLIPPED) | (colour[:, 2] >= CLIPPED)  # any(axis=1) is slow
     return ViewSample(colour, visible, score, clipped=clipped, pixel=pix.astype(np.float32))
-
-
-@numba.njit(cache=True, nogil=True)
-def _view_texels(points, normals, R, t, focal, principal, centre, w, h, zbuf, scale, edges, depth_tolerance,
-                 support, min_cosine):
-    """Per texel, in one pass: its pixel (m, 2) float64 (camera.project), visible (m,) bool and the
-    Eq. 5 score (m,) float32 (0 where not visible); the tests as in sample_view's docstring."""
-    m = points.shape[0]
-    pix = np.empty((m, 2), np.float64)
-    visible = np.zeros(m, np.bool_)
-    score = np.zeros(m, np.float32)
-    zh, zw = zbuf.shape
-    for k in range(m):
-        p0, p1, p2 = points[k, 0], points[k, 1], points[k, 2]
-        z = p0 * R[2, 0] + p1 * R[2, 1] + p2 * R[2, 2] + t[2]
-        x = (p0 * R[0, 0] + p1 * R[0, 1] + p2 * R[0, 2] + t[0]) / z * focal[0] + principal[0]
-        y = (p0 * R[1, 0] + p1 * R[1, 1] + p2 * R[1, 2] + t[1]) / z * focal[1] + principal[1]
-        pix[k, 0] = x
-        pix[k, 1] = y
-        if not (x >= 0 and x < w and y >= 0 and y < h and z > 0):
-            continue
-        bx = min(max(int(x * scale), 0), zw - 1)
-        by = min(max(int(y * scale), 0), zh - 1)
-        if not (z <= zbuf[by, bx] + depth_tolerance) or edges[by, bx]:
-            continue
-        d0, d1, d2 = centre[0] - p0, centre[1] - p1, centre[2] - p2
-        length = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        d0, d1, d2 = d0 / length, d1 / length, d2 / length
-        n0, n1, n2 = normals[k, 0], normals[k, 1], normals[k, 2]
-        if not (n0 * d0 + n1 * d1 + n2 * d2 > min_cosine):
-            continue
-        if not support[min(int(y), h - 1), min(int(x), w - 1)]:
-            continue
-        visible[k] = True
-        score[k] = 2.0 - np.sqrt((n0 - d0) ** 2 + (n1 - d1) ** 2 + (n2 - d2) ** 2)
-    return pix, visible, score
 
 
 REMAP_ROW = 1024  # texels are remapped as rows of this many "pixels" (cv2.remap's maps are 2-D)
