@@ -12,16 +12,22 @@ WEB_STAMP := $(WEB)/node_modules/.installed
 WEB_DIST := $(WEB)/dist/index.html
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup models web web-types browser validator proto run test test-fast bench train lint clean
+.PHONY: setup native models web web-types browser validator proto run test test-fast bench train lint clean
 
 setup: $(STAMP)
 
 # What serving needs (`make run`): no torch, no test stack. Training adds torch, testing adds both.
-$(STAMP): pyproject.toml
+# pip compiles the loops in magicmirror/*/*.pyx (Cython, a build-time dependency only) in place.
+$(STAMP): pyproject.toml $(wildcard magicmirror/*/*.pyx)
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e .
 	touch $@
+
+# The compiled loops in place, for a checkout that runs on another checkout's venv (a git worktree):
+# `pip install -e .` builds them only in the checkout it installs.
+native:
+	$(PY) -c "from setuptools import setup; setup(script_args=['build_ext', '--inplace'])"
 
 $(DEV_STAMP): $(STAMP)
 	$(PY) -m pip install --quiet -e '.[dev]'
