@@ -2,6 +2,8 @@
 
 - flatten_lighting: the photo's low-frequency light removed (a drawing's tones come from the
   drawn shading, not from the lamp that lit the photo);
+- skin_weight / remove_skin_shading: the photo's shading on the skin taken off (its albedo kept),
+  so a palette gives the skin one base tone and the cel shading alone draws the shape;
 - compress_shadows: the skin's dark shading made shallow (no bruise-like patches);
 - palette: k-means colours of the skin, hair and lips, each texel snapped to its nearest (cel
   painting's flat areas), with soft edges;
@@ -21,6 +23,8 @@ KEY_LIGHT = np.array([-0.35, 0.45, 0.82])  # model frame: from the subject's rig
 # (skin, hair, lips) rather than how the photo's light fell on them (the cel shading redraws that).
 REGION_WEIGHT = np.array([0.3, 2.0, 2.0], np.float32)
 SHADOW_SQUASH = 0.75   # compress_shadows removes this share of a shadow's depth beyond its limit
+SKIN_SPREADS = 3.0     # a chroma within this many robust deviations of the face's median is skin (fading over 1 more)
+SKIN_SHADING_SIGMA = 12.0  # px at 1024: the skin's illumination is its lightness averaged over this (skin texels only)
 MERGE_DISTANCE = 16.0  # palette entries closer than this (REGION_WEIGHT-scaled, 8-bit Lab) are one colour
 
 
@@ -57,6 +61,48 @@ def flatten_lighting(lab: np.ndarray, mask: np.ndarray, amount: float, scale: fl
     out = lab.copy()
     out[..., 0] = L - amount * (low - level)
     return out
+
+
+def skin_weight(lab: np.ndarray, mask: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
+    """(h, w) float32 in [0, 1]: 1 where a texel's chroma (a*, b*) lies within SKIN_SPREADS robust
+    deviations (1.4826 MAD, at least 2 per channel) of the mask's median, 0 beyond one more; 0 where
+    keep (h, w) in [0, 1] (the brows) is 1. Lips, irises, sclera, hair of another hue are not skin;
+    a shadow on the skin keeps the skin's hue, so it is."""
+    sel = (lab[mask] if mask.any() else lab.reshape(-1, 3))[::7, 1:]  # every 7th: the same medians, faster
+    mid = np.median(sel, axis=0)
+    spread = np.maximum(1.4826 * np.median(np.abs(sel - mid), axis=0), 2.0).astype(np.float32)
+    d = np.sqrt((((lab[..., 1:] - mid.astype(np.float32)) / spread) ** 2).sum(-1))
+    w = np.clip(SKIN_SPREADS + 1.0 - d, 0.0, 1.0)
+    if keep is not None:
+        w = w * (1.0 - np.clip(keep, 0.0, 1.0))
+    return w.astype(np.float32)
+
+
+def remove_skin_shading(lab: np.ndarray, mask: np.ndarray, covered: np.ndarray, amount: float, scale: float,
+                        keep: np.ndarray | None = None) -> np.ndarray:
+    """Lab with `amount` of the photo's shading on the skin of the covered (h, w) texels removed
+    (Retinex-style, subtractive in 8-bit Lab; skin told by the mask's (h, w) colours): the illumination is the skin texels' own average (skin_weight, SKIN_SHADING_SIGMA,
+    other texels left out so lips and brows do not darken it), its offset from the mask's median skin
+    colour taken off each skin texel in all three channels (a shadow is darker and redder).
+    What remains is the skin's albedo: one tone for a palette, the shape left to the cel shading."""
+    if amount <= 0:
+        return lab
+    h, w = lab.shape[:2]
+    weight = skin_weight(lab, mask, keep) * covered
+    if not weight.any():
+        return lab
+    f = 4  # a 12-px average loses nothing at 1/4 resolution (time)
+    small = (max(8, w // f), max(8, h // f))
+    lab_s = cv2.resize(lab, small, interpolation=cv2.INTER_AREA)
+    w_s = cv2.resize(weight, small, interpolation=cv2.INTER_AREA)
+    sigma = SKIN_SHADING_SIGMA * scale * small[0] / w
+    num = cv2.GaussianBlur(lab_s * w_s[..., None], (0, 0), sigma)
+    den = cv2.GaussianBlur(w_s, (0, 0), sigma)
+    skin = w_s > 0.5
+    level = np.median(lab_s[skin], axis=0) if skin.any() else np.median(lab_s.reshape(-1, 3), axis=0)
+    offset = np.where(den[..., None] > 1e-3, num / np.maximum(den, 1e-3)[..., None] - level, 0.0)
+    offset = cv2.resize(offset.astype(np.float32), (w, h), interpolation=cv2.INTER_LINEAR)
+    return (lab - (amount * weight)[..., None] * offset).astype(np.float32)
 
 
 def auto_tone(lab: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -161,6 +161,9 @@ class BuiltinStylizer:
         if p.transfer > 0:
             lab = _transfer(lab, p, mask)
         lab[..., 1:] = 128.0 + (lab[..., 1:] - 128.0) * p.saturation
+        if p.colours:
+            # a palette of the photo's shaded skin paints its shadows as islands: quantize the albedo
+            lab = drawn.remove_skin_shading(lab, mask, guides.covered, 1.0, scale, guides.brows)
         if p.shadow_depth > 0:
             lab = drawn.compress_shadows(lab, mask, p.shadow_depth, guides.brows)
         if p.colours:

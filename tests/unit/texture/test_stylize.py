@@ -102,3 +102,23 @@ def test_builtin_stylizer_scales_with_image_size(astronaut):
     big = cv2.resize(astronaut, (1024, 1024))
     small_of_big = cv2.resize(s.stylize(big), (512, 512), interpolation=cv2.INTER_AREA)
     assert np.abs(small_of_big.astype(int) - s.stylize(astronaut)).mean() < 25
+
+
+def test_skin_shading_is_removed_but_lips_keep_their_colour():
+    """A skin patch with a photo's shadow across it (darker, same hue) and a lip-red patch: the
+    shadow's lightness step goes, the lips stay apart from the skin."""
+    from magicmirror.texture import drawn
+
+    skin = np.array([170.0, 146.0, 150.0], np.float32)  # OpenCV 8-bit Lab
+    lab = np.broadcast_to(skin, (256, 256, 3)).copy()
+    lab[:, 128:, 0] -= 40.0  # the shadow: darker
+    lab[:, 128:, 1:] += 2.0   # and a little redder
+    lab[100:140, 40:80] = (120.0, 175.0, 150.0)  # lips
+    lab += np.random.default_rng(0).normal(0, 1.0, lab.shape).astype(np.float32)
+    mask = np.ones((256, 256), bool)
+    out = drawn.remove_skin_shading(lab, mask, mask, 1.0, 0.25)
+    step_before = lab[20:80, 140:250, 0].mean() - lab[20:80, 5:100, 0].mean()
+    step_after = out[20:80, 140:250, 0].mean() - out[20:80, 5:100, 0].mean()
+    assert abs(step_before) > 35 and abs(step_after) < 0.2 * abs(step_before)
+    assert np.abs(out[110:130, 50:70] - lab[110:130, 50:70]).mean() < 3.0
+    assert out[110:130, 50:70, 1].mean() - out[20:80, 5:100, 1].mean() > 20
