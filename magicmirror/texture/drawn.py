@@ -81,9 +81,10 @@ def skin_weight(lab: np.ndarray, mask: np.ndarray, keep: np.ndarray | None = Non
 def remove_skin_shading(lab: np.ndarray, mask: np.ndarray, covered: np.ndarray, amount: float, scale: float,
                         keep: np.ndarray | None = None) -> np.ndarray:
     """Lab with `amount` of the photo's shading on the skin of the covered (h, w) texels removed
-    (Retinex-style, subtractive in 8-bit Lab; skin told by the mask's (h, w) colours): the illumination is the skin texels' own average (skin_weight, SKIN_SHADING_SIGMA,
-    other texels left out so lips and brows do not darken it), its offset from the mask's median skin
-    colour taken off each skin texel in all three channels (a shadow is darker and redder).
+    (Retinex-style, subtractive in 8-bit Lab; skin told by the mask's (h, w) colours): the
+    illumination is the skin texels' own average (skin_weight, SKIN_SHADING_SIGMA, other texels left
+    out so lips and brows do not darken it), its offset from the median skin colour taken off each
+    skin texel in all three channels (a shadow is darker and redder).
     What remains is the skin's albedo: one tone for a palette, the shape left to the cel shading."""
     if amount <= 0:
         return lab
