@@ -153,19 +153,29 @@ def _smooth_offsets(laplacian: sp.csr_matrix, movable: np.ndarray, want: np.ndar
     return np.clip(e, -MAX_OFFSET_CM, MAX_OFFSET_CM)
 
 
-def _ramp(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray) -> np.ndarray:
-    """(n,) in [0, 1]: 0 at the fixed vertices, rising smoothly to 1 at RAMP_CM from them along
-    the surface."""
+def _fixed_distance(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarray) -> np.ndarray:
+    """(n,) cm along the surface from the nearest fixed vertex (inf with none fixed)."""
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     length = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
     n = len(vertices)
     graph = sp.coo_matrix((length, (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
     fixed = np.flatnonzero(~movable)
     if not len(fixed):
-        return np.ones(n)
-    distance = csgraph.dijkstra(graph, directed=False, indices=fixed, min_only=True)
-    x = np.clip(distance / RAMP_CM, 0.0, 1.0)
+        return np.full(n, np.inf)
+    return csgraph.dijkstra(graph, directed=False, indices=fixed, min_only=True)
+
+
+def _ramp(distance: np.ndarray, length: float) -> np.ndarray:
+    """(n,) in [0, 1]: 0 at the fixed vertices, rising smoothly (smoothstep) to 1 at `length` cm."""
+    x = np.clip(distance / length, 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
+
+
+def _ramp_length(scales: np.ndarray, reach_cm: float) -> float:
+    """The ramp (cm) over which a move of |scale - 1| x reach_cm starts: at least RAMP_CM and long
+    enough that the smoothstep's steepest rise (1.5 / length) times the move stays under 0.8 of the
+    surface's own length, so the scaled sheet cannot fold over the rings that stay next to the face."""
+    return max(RAMP_CM, 1.5 * float(np.max(np.abs(scales - 1.0))) * reach_cm / 0.8)
 
 
 def _scaled_cranium(vertices: np.ndarray, ramp: np.ndarray, pivot: np.ndarray, scales: np.ndarray) -> np.ndarray:
@@ -178,6 +188,12 @@ def _scaled_cranium(vertices: np.ndarray, ramp: np.ndarray, pivot: np.ndarray, s
                      (scales[1] - 1.0) * np.maximum(rel[:, 1], 0.0),
                      (scales[2] - 1.0) * rel[:, 2] * below], axis=1)
     return vertices + ramp[:, None] * move
+
+
+def _triangle_normals(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(f, 3) unnormalised normals (edge cross products) of the (f, 3) triangles."""
+    a, b, c = (vertices[triangles[:, k]] for k in range(3))
+    return np.cross(b - a, c - a)
 
 
 def _hull_mask(points: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
@@ -197,9 +213,19 @@ def coarse_scale(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarra
     bumps: neighbours on and off the outline moved by different amounts. First the cranium above
     the voters' lowest height is scaled per axis to the masks: the convex hull of the projected
     voters (the skull above the ears is convex in every view) against the mask above the same
-    image row, scales searched one axis at a time (height, width, depth, twice)."""
-    ramp = _ramp(vertices, triangles, movable)
+    image row, scales searched one axis at a time (height, width, depth, twice). A scale that turns
+    any triangle over is not taken: squashing a tall template onto a short head can fold the sheet
+    under the rings that stay next to the face, and the fold shows as a dark patch of back faces
+    where the caricature's shape moves the layers apart."""
+    distance = _fixed_distance(vertices, triangles, movable)
+    moving = np.flatnonzero((distance[triangles] > 0).any(axis=1))
+    rest_normals = _triangle_normals(vertices, triangles[moving])
     pivot = np.array([vertices[voters, 0].mean(), vertices[voters, 1].min(), vertices[voters, 2].mean()])
+    reach = float(np.abs(vertices[movable] - pivot).max()) if movable.any() else 0.0
+
+    def scaled(scales: np.ndarray, pick=slice(None)) -> np.ndarray:
+        ramp = _ramp(distance[pick], _ramp_length(scales, reach))
+        return _scaled_cranium(vertices[pick], ramp, pivot, scales)
     padded = []
     for camera, (target, region) in zip(cameras, targets, strict=True):
         scale, w, h = _scaled(camera)
@@ -209,7 +235,10 @@ def coarse_scale(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarra
         padded.append((camera, scale, np.pad(target & region, PAD_PX) & valid, valid))
 
     def score(scales: np.ndarray) -> float:
-        moved = _scaled_cranium(vertices[voters], ramp[voters], pivot, scales)
+        folded = _triangle_normals(scaled(scales), triangles[moving])
+        if np.any(np.einsum("fd,fd->f", folded, rest_normals) <= 0.0):
+            return -np.inf
+        moved = scaled(scales, voters)
         total = 0.0
         for camera, scale, mask, valid in padded:
             pix = camera.project(moved)[0] * scale + PAD_PX
@@ -220,7 +249,7 @@ def coarse_scale(vertices: np.ndarray, triangles: np.ndarray, movable: np.ndarra
     for axis in (1, 0, 2, 1, 0, 2):
         trials = [np.where(np.arange(3) == axis, s, best) for s in SCALE_STEPS]
         best = trials[int(np.argmax([score(t) for t in trials]))]
-    return _scaled_cranium(vertices, ramp, pivot, best), best
+    return scaled(best), best
 
 
 def usable_views(vertices, triangles, cameras, masks) -> tuple[list[int], dict[int, str]]:

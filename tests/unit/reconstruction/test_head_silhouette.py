@@ -64,8 +64,13 @@ def test_a_much_lower_narrower_cranium_is_scaled_first(setup):
     masks = [head_mask(render_mask(person, part.triangles, cam).astype(np.float32), cam, cut_points(head))
              for cam in views]
     voters = part.vertices[:, 1] > ear_y - 0.5 * head.shape.ear_axes[1]
-    _, scales = coarse_scale(part.vertices, part.triangles, head.movable(), voters & head.movable(), views, masks)
+    scaled, scales = coarse_scale(part.vertices, part.triangles, head.movable(), voters & head.movable(), views,
+                                  masks)
     assert scales[1] == pytest.approx(0.65, abs=0.1) and scales[0] == pytest.approx(0.9, abs=0.1)
+    # no triangle turned over: a fold under the rings kept next to the face showed as a dark patch
+    t = part.triangles
+    normal = lambda v: np.cross(v[t[:, 1]] - v[t[:, 0]], v[t[:, 2]] - v[t[:, 0]])  # noqa: E731
+    assert np.einsum("fd,fd->f", normal(scaled), normal(part.vertices)).min() > 0
     fit = fit_head_silhouettes(part.vertices, part.triangles, head.movable(),
                                laplacian(len(part.vertices), part.triangles), views, masks, voters)
     assert np.mean(fit.iou_before) < 0.8 and np.median(fit.iou_after) > 0.9
