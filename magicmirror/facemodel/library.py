@@ -17,7 +17,7 @@ import numpy as np
 
 from magicmirror.errors import InputError
 from magicmirror.facemodel.blendshapes import BlendshapeModel
-from magicmirror.facemodel.pack import FaceModel, load_pack
+from magicmirror.facemodel.pack import FaceModel, load_pack, save_npz_atomic
 
 BUILTIN = "builtin"
 ICT = "ict"
@@ -112,9 +112,6 @@ def ict_head_path(ict: IctFiles) -> Path:
 def build_ict_head_cache(ict: IctFiles, force: bool = False) -> Path:
     """Gather the ICT head's regions from ict.source into ict_head_path(ict) (skipped when a copy
     built by this code version is there); InputError without the source."""
-    import os
-    import tempfile
-
     from magicmirror.facemodel.ict_head import HEAD_BUILD_VERSION, IctHeadSource, ict_head_arrays
 
     path = ict_head_path(ict)
@@ -128,16 +125,9 @@ def build_ict_head_cache(ict: IctFiles, force: bool = False) -> Path:
     except (OSError, ValueError) as exc:
         raise InputError(f"{ict.source} is not an ICT-FaceKit Light .npz: {exc}") from exc
     src = ict_head_arrays(arrays)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".part")
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, n_face=np.array(src.n_face), meta=np.array(json.dumps(
-                {"build": {"version": HEAD_BUILD_VERSION}})), **{k: getattr(src, k) for k in IctHeadSource.ARRAYS})
-        tmp.replace(path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    meta = {"build": {"version": HEAD_BUILD_VERSION}}
+    save_npz_atomic(path, n_face=np.array(src.n_face), meta=np.array(json.dumps(meta)),
+                    **{k: getattr(src, k) for k in IctHeadSource.ARRAYS})
     return path
 
 

@@ -12,6 +12,7 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -97,25 +98,26 @@ _ARRAYS = ("neutral", "identity_modes", "expression_modes", "triangles", "uv", "
            "landmark_triangles", "landmark_barycentric")
 
 
-def save_pack(model: FaceModel, path: Path) -> None:
-    """Write a pack atomically (a uniquely named temporary file beside it, then rename), so that
-    concurrent writers of the same cache file cannot clash and readers never see half a file."""
-    model.validate()
+def save_npz_atomic(path: Path, **arrays: Any) -> None:
+    """Write a compressed .npz atomically (a uniquely named temporary file beside it, then rename),
+    so that concurrent writers of the same cache file cannot clash and readers never see half a file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".part")
     tmp = Path(tmp_name)
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(
-                f,
-                **{k: getattr(model, k) for k in _ARRAYS},
-                expression_names=np.array(model.expression_names),
-                meta=np.array(json.dumps(model.meta)),
-            )
+            np.savez_compressed(f, **arrays)
         tmp.replace(path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+def save_pack(model: FaceModel, path: Path) -> None:
+    """Write a pack atomically (save_npz_atomic)."""
+    model.validate()
+    save_npz_atomic(path, **{k: getattr(model, k) for k in _ARRAYS},
+                    expression_names=np.array(model.expression_names), meta=np.array(json.dumps(model.meta)))
 
 
 def load_pack(path: Path) -> FaceModel:
