@@ -6,6 +6,9 @@ import { PresentQueue, RateMeter } from "./metrics";
 import { applyFollow, followMap, gazeInfluences, restFace, type FollowExtras, type FollowMap } from "./follow";
 import { liveIndex, VertexNormals, vertexLight, type LiveIndex, type VertexLights } from "./livemesh";
 
+/** The share of the live view's height (or width) the avatar fills. */
+const FRAME_FILL = 0.8;
+
 const CM_TO_M = 0.01;
 /** Where the browser rasterizes WebGL on the CPU (no GPU), the cost of a frame grows with its
  * pixels (drawing, then copying the canvas to the screen): the 3D view is drawn at most this many
@@ -162,12 +165,21 @@ export class Viewer {
     this.head.clear();
     this.mesh = mesh;
     this.head.add(mesh);  // a whole head's other parts are its children
-    const r = mesh.geometry.boundingSphere?.radius ?? 0.1;
-    this.camera.position.set(0, 0, r * 4.5);
-    this.controls.target.set(0, 0, 0);
+    this.frameHead();
     this.controls.update();
     if (this.vertexLit) this.lightParts();
     this.requestRender();
+  }
+
+  /** Aims the camera at the centre of everything loaded, near enough that it fills FRAME_FILL of
+   * the view's height or width, whichever it reaches first (a whole head with its neck, or a face). */
+  private frameHead() {
+    const box = new THREE.Box3().setFromObject(this.head);
+    const centre = box.getCenter(new THREE.Vector3()), extent = box.getSize(new THREE.Vector3());
+    const tanHalf = Math.tan(THREE.MathUtils.degToRad(this.camera.fov / 2));
+    const distance = Math.max(extent.y / tanHalf, extent.x / (tanHalf * this.camera.aspect)) / (2 * FRAME_FILL);
+    this.camera.position.set(centre.x, centre.y, box.max.z + distance);
+    this.controls.target.copy(centre);
   }
 
   /** Follow maps and live indices of a whole-head GLB's meshes; the eyes keep only their gaze
