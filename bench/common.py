@@ -42,13 +42,15 @@ def write_result(name: str, data: dict) -> Path:
     return path
 
 
-def median_ms(fn: Callable[[], object], runs: int = 200, warmup: int = 10) -> float:
-    """Median wall time of fn() in milliseconds over `runs` calls after `warmup` calls."""
+def median_ms(fn: Callable[[], object], runs: int = 200, warmup: int = 10,
+              clock: Callable[[], float] = time.perf_counter) -> float:
+    """Median time of fn() in milliseconds over `runs` calls after `warmup` calls, by `clock`: wall
+    time by default; time.thread_time gives what a call costs when other work shares the cores."""
     for _ in range(warmup):
         fn()
     times = np.empty(runs)
     for i in range(runs):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times[i] = time.perf_counter() - t0
+        times[i] = clock() - t0
     return float(np.median(times) * 1e3)

@@ -234,17 +234,6 @@ def _kernel_ms(path: Path, feeds: dict, runs: int = 20) -> dict[str, float]:
             **{f"node {k}": v for k, v in top}}
 
 
-def _cpu_ms(fn, runs: int) -> float:
-    """Median thread-CPU ms of fn() over `runs` calls: what a call costs when other work shares the
-    cores (its wall time then counts the waits too)."""
-    times = np.empty(runs)
-    for i in range(runs):
-        t0 = time.thread_time()
-        fn()
-        times[i] = time.thread_time() - t0
-    return float(np.median(times) * 1e3)
-
-
 def ict_timing(runs: int) -> dict:
     """Per-frame translation of the ICT architecture, untrained: the VAEs as `magicmirror train
     --face-model ict` builds them (TrainConfig's latents, channels, K; the mesh pooling hierarchy),
@@ -293,7 +282,8 @@ def ict_timing(runs: int) -> dict:
         for _ in range(5):  # interleaved, so the machine's load hits every style alike
             for name, t in [("", translator), *styled.items()]:
                 rounds[name].append(median_ms(lambda t=t: t.translate(seq[next(frame)]), runs=max(1, runs // 5)))
-                cpu[name].append(_cpu_ms(lambda t=t: t.translate(seq[next(frame)]), max(1, runs // 5)))
+                cpu[name].append(median_ms(lambda t=t: t.translate(seq[next(frame)]), max(1, runs // 5), warmup=0,
+                                            clock=time.thread_time))
         ms = float(np.median(rounds[""]))
         styled_ms = {name: float(np.median(rounds[name])) for name in styled}
         cpu_ms = {name or "unstyled": float(np.median(v)) for name, v in cpu.items()}
