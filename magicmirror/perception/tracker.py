@@ -103,11 +103,9 @@ class VideoFaceTracker:
         """2 where the next frame may come at half size (process's scale): a face is tracked, no
         search is due, and every tracked face's crops would still have at least their model's
         input resolution (a face ROI of 384 px, an eye ROI of 128 px in the frame); else 1."""
-        due = len(self._tracks) < self.max_faces and (not self._tracks or self._since_search + 1 >= self.search_every)
-        if due or any(t.roi.size < 2 * CROP or (t.eye_size is not None and t.eye_size < 2 * EYE_CROP)
-                      for t in self._tracks):
-            return 1
-        return 2
+        too_small = any(t.roi.size < 2 * CROP or (t.eye_size is not None and t.eye_size < 2 * EYE_CROP)
+                        for t in self._tracks)
+        return 1 if too_small or self._search_due(len(self._tracks), self._since_search + 1) else 2
 
     def process(self, frame: np.ndarray, scale: float = 1.0) -> list[Face]:
         """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none.
@@ -123,7 +121,7 @@ class VideoFaceTracker:
                 faces.append(face)
                 kept.append(self._refine_eyes(frame, face, track.score, track, scale))
         self._since_search += 1
-        if len(kept) < self.max_faces and (not kept or self._since_search >= self.search_every):
+        if self._search_due(len(kept), self._since_search):
             self._since_search = 0
             self.detections_run += 1
             for det in self.landmarker.find_faces(frame):
@@ -141,6 +139,12 @@ class VideoFaceTracker:
         order = sorted(range(len(faces)), key=lambda i: -faces[i].area)
         self._tracks = [kept[i] for i in order]
         return [faces[i] for i in order]
+
+    def _search_due(self, tracked: int, since_search: int) -> bool:
+        """Whether the detector looks for faces on a frame with `tracked` faces kept and
+        `since_search` frames since its last search: always with none, every search_every frames
+        while fewer than max_faces are tracked."""
+        return tracked < self.max_faces and (tracked == 0 or since_search >= self.search_every)
 
     def _refine_eyes(self, frame: np.ndarray, face: Face, score: float, track: _Track | None,
                      scale: float = 1.0) -> _Track:
