@@ -50,3 +50,34 @@ cdef bint _clean(const double[:, ::1] x, const double[:, ::1] y, double s, const
         if c > 0.0 and -b > 0.0 and -b < 2.0 * c * s and 4.0 * aa * c - b * b <= 0.0:
             return False  # the vertex of a convex q within (0, s) reaches zero
     return True
+
+
+def any_folded(const double[:, ::1] a, const double[:, ::1] b, const long long[:, ::1] triangles) -> bool:
+    """Whether any triangle's normal in b (n, 3) float64 points against its normal in a (metrics.flipped's
+    test, stopping at the first fold): the data generator's per-trial check of a 9,409-vertex caricature."""
+    cdef bint found
+    with nogil:
+        found = _any_folded(a, b, triangles)
+    return found
+
+
+cdef inline void _normal(const double[:, ::1] v, Py_ssize_t i, Py_ssize_t j, Py_ssize_t k,
+                         double* nx, double* ny, double* nz) noexcept nogil:
+    cdef double ux = v[j, 0] - v[i, 0], uy = v[j, 1] - v[i, 1], uz = v[j, 2] - v[i, 2]
+    cdef double wx = v[k, 0] - v[i, 0], wy = v[k, 1] - v[i, 1], wz = v[k, 2] - v[i, 2]
+    nx[0] = uy * wz - uz * wy
+    ny[0] = uz * wx - ux * wz
+    nz[0] = ux * wy - uy * wx
+
+
+cdef bint _any_folded(const double[:, ::1] a, const double[:, ::1] b,
+                      const long long[:, ::1] triangles) noexcept nogil:
+    cdef Py_ssize_t t, i, j, k
+    cdef double ax, ay, az, bx, by, bz
+    for t in range(triangles.shape[0]):
+        i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        _normal(a, i, j, k, &ax, &ay, &az)
+        _normal(b, i, j, k, &bx, &by, &bz)
+        if ax * bx + ay * by + az * bz < 0.0:
+            return True
+    return False

@@ -31,9 +31,9 @@ import scipy.sparse as sp
 
 from magicmirror.facemodel.arkit import mirror
 from magicmirror.facemodel.pack import FaceModel
+from magicmirror.translation._guard import any_folded
 from magicmirror.translation.hierarchy import edges_from_triangles
 from magicmirror.translation.landmarks import REGION_ANCHORS
-from magicmirror.translation.metrics import flipped
 
 
 @dataclass(frozen=True)
@@ -183,13 +183,15 @@ def fold_free_caricature(mean: np.ndarray, shape: np.ndarray, regions: np.ndarra
     network trained on folded caricatures folds its outputs. The curvature goes first because it
     folds most while adding least distance from the mean (kept distance over the input's: 1.81×
     this way, 1.59× scaling the whole style at once, 2.66× folded). Returns (n, 3) float32."""
+    base = np.ascontiguousarray(shape, np.float64)
+    tri = np.ascontiguousarray(triangles, np.int64)
     for whole in (False, True):
         factor = 1.0
         for _ in range(20):
             trial = (scaled_style(style, factor) if whole
                      else Style(style.gain, style.region_gains, style.axis_gains, style.curvature * factor))
             y = exaggerate(mean, shape, regions, laplacian, trial)
-            if not flipped(shape, y, triangles).any():
+            if not any_folded(base, np.ascontiguousarray(y, np.float64), tri):
                 return y
             factor *= backoff
         style = Style(style.gain, style.region_gains, style.axis_gains, 0.0)

@@ -94,3 +94,24 @@ def test_fold_free_caricature_backs_off_only_as_needed(tiny_model):
     # bit-exact: with nothing folded the first trial, exaggerate's own output, is returned
     np.testing.assert_array_equal(fold_free_caricature(mean, shape, regions, lap, mild, tri),
                                   exaggerate(mean, shape, regions, lap, mild))
+
+
+def test_compiled_fold_check_agrees_with_flipped(tiny_model):
+    """The data generator's any_folded says what metrics.flipped(...).any() says, folds or none."""
+    from magicmirror.translation._guard import any_folded
+    from magicmirror.translation.metrics import flipped
+    names, regions = region_weights(tiny_model)
+    lap = umbrella_laplacian(tiny_model.n_vertices, tiny_model.triangles)
+    mean = tiny_model.neutral.astype(np.float64)
+    tri = np.ascontiguousarray(tiny_model.triangles, np.int64)
+    rng = np.random.default_rng(3)
+    seen = set()
+    for _ in range(40):
+        shape = mean + rng.normal(0, 1.5) * tiny_model.identity_modes[0]
+        style = Style(rng.uniform(1, 2.5), rng.uniform(0, 2, len(names)), rng.uniform(0.7, 1.3, 3),
+                      rng.uniform(0, 10))
+        y = exaggerate(mean, shape, regions, lap, style).astype(np.float64)
+        expected = bool(flipped(shape, y, tri).any())
+        assert any_folded(np.ascontiguousarray(shape), np.ascontiguousarray(y), tri) == expected
+        seen.add(expected)
+    assert seen == {True, False}  # both outcomes were tested
