@@ -4,13 +4,21 @@ A weights folder holds:
   encoder_g.onnx  vertices (1, n, 3) float32 cm -> code (b, latent_y): G(μ_X(x)), and
                   residual (b, n, 3) cm: x outside the X VAE's linear span (MeshVAE.linear_residual)
   decoder.onnx    code (1, latent_y) -> vertices (1, n, 3) float32 cm: D_Y
+                  With a proxy level (a mesh too big for the networks, e.g. ICT's 9,409 vertices)
+                  both graphs stop on the proxy level: the encoder's second output is `projection`
+                  (1, n_proxy, 3), MeshVAE.linear_projection, the decoder's `deviation` (1, n_proxy,
+                  3), MeshVAE.decode_deviation, and serving up-samples them (serving.npz's up_*):
+                  ONNX Runtime's Gather of 9,409 × 7 three-float rows cost ~0.6 ms a graph, a
+                  sparse product ~0.05 ms. meta.json's "proxy_outputs" says which.
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
   styles.npz      the shape styles' operators (magicmirror.translation.styles.style_arrays):
                   mean, gain_<style>, common_<style> (n, 3) float32; written by write_styles
   serving.npz     expression_basis (latent_y, r) float32: orthonormal basis of Ȳ's expression
                   subspace, for the identity anchoring (magicmirror.translation.anchoring);
-                  triangles (f, 3) int32, for the fold-safe strength (smoothing.apply_strength)
+                  triangles (f, 3) int32, for the fold-safe strength (smoothing.apply_strength);
+                  with proxy outputs also up_index (n, w) int64 and up_weight (n, w) float32 (the
+                  proxy level -> the mesh), x_mean, y_mean (n, 3) float32 cm, x_scale, y_scale
   meta.json       face model, vertex count, triangle checksum, latent sizes, μ_smo, configs, losses
 """
 
@@ -50,8 +58,10 @@ class EncoderG(torch.nn.Module):
         self.vae_x, self.g = vae_x, g
 
     def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        code = self.vae_x.encode(vertices)[0].clamp(-CODE_CLIP, CODE_CLIP)
-        return self.g(code), self.vae_x.linear_residual(vertices)
+        code = self.g(self.vae_x.encode(vertices)[0].clamp(-CODE_CLIP, CODE_CLIP))
+        if proxy_outputs(self.vae_x):
+            return code, self.vae_x.linear_projection(vertices)
+        return code, self.vae_x.linear_residual(vertices)
 
 
 class Decoder(torch.nn.Module):
@@ -60,7 +70,26 @@ class Decoder(torch.nn.Module):
         self.vae_y = vae_y
 
     def forward(self, code: torch.Tensor) -> torch.Tensor:
-        return self.vae_y.decode(code)
+        return self.vae_y.decode_deviation(code) if proxy_outputs(self.vae_y) else self.vae_y.decode(code)
+
+
+def proxy_outputs(vae: MeshVAE) -> bool:
+    """Whether the exported graphs stop on the VAE's proxy level (module docstring)."""
+    return getattr(vae, "proxy_level", 0) > 0
+
+
+def up_sampling_arrays(vae_x: MeshVAE, vae_y: MeshVAE) -> dict[str, np.ndarray]:
+    """serving.npz's arrays for proxy outputs: the proxy level -> mesh operator and both domains'
+    mean and scale (empty without a proxy level)."""
+    if not proxy_outputs(vae_y):
+        return {}
+    up = vae_y.from_proxy
+    index = up.index.reshape(up.rows, up.width).numpy()
+    if not np.array_equal(index, vae_x.from_proxy.index.reshape(up.rows, up.width).numpy()):
+        raise ValueError("the X and Y VAEs are on different proxy levels")
+    return {"up_index": index.astype(np.int64), "up_weight": up.weight[:, :, 0, 0].numpy().astype(np.float32),
+            "x_mean": vae_x.mean.numpy().astype(np.float32), "x_scale": np.float32(float(vae_x.scale)),
+            "y_mean": vae_y.mean.numpy().astype(np.float32), "y_scale": np.float32(float(vae_y.scale))}
 
 
 class IdentityNet(torch.nn.Module):
@@ -99,8 +128,10 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
     x = vae_x.mean[None].clone()
     with torch.no_grad():
         code = g(vae_x.encode(x)[0])
-    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code", "residual"), False),
-             "decoder.onnx": (Decoder(vae_y), code, ("code", "vertices"), False),
+    proxy = proxy_outputs(vae_y)
+    parts = {"encoder_g.onnx": (EncoderG(vae_x, g), x, ("vertices", "code", "projection" if proxy else "residual"),
+                                False),
+             "decoder.onnx": (Decoder(vae_y), code, ("code", "deviation" if proxy else "vertices"), False),
              "identity.onnx": (IdentityNet(vae_y, id_y), x, ("vertices", "feature"), True)}
     for name, (module, example, io, dynamic) in parts.items():
         tmp = out_dir / (name + ".part")
@@ -108,10 +139,12 @@ def export_models(out_dir: Path, vae_x: MeshVAE, vae_y: MeshVAE, id_y: IdentityH
         tmp.replace(out_dir / name)
     basis = expression_basis(encode_all(vae_y, caricature_expr.vertices), caricature_expr.identity)
     with open(out_dir / "serving.npz.part", "wb") as fh:
-        np.savez(fh, expression_basis=basis, triangles=np.asarray(triangles, np.int32))
+        np.savez(fh, expression_basis=basis, triangles=np.asarray(triangles, np.int32),
+                 **up_sampling_arrays(vae_x, vae_y))
     (out_dir / "serving.npz.part").replace(out_dir / "serving.npz")
     full = {**meta, "n_vertices": n, "triangles_sha256": triangles_checksum(triangles),
-            "latent_x": vae_x.latent, "latent_y": vae_y.latent, "expression_basis_rank": int(basis.shape[1])}
+            "latent_x": vae_x.latent, "latent_y": vae_y.latent, "expression_basis_rank": int(basis.shape[1]),
+            "proxy_outputs": proxy}
     (out_dir / "meta.json").write_text(json.dumps(full, indent=1) + "\n")
     return out_dir
 

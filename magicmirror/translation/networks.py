@@ -237,20 +237,30 @@ class MeshVAE(nn.Module):
         x = self._pooled(x).transpose(0, 1)
         return (x.reshape(x.shape[0], -1) @ self.enc_skip.weight.double().T).to(vertices.dtype)
 
+    def linear_projection(self, vertices: torch.Tensor) -> torch.Tensor:
+        """(b, n, 3) cm -> (b, n_proxy, 3): the linear (PCA) paths' reconstruction of each shape's
+        deviation from the mean, in scale units on the proxy level (the network's own level)."""
+        return self.dec_skip(self.whitened(vertices)).reshape(vertices.shape[0], -1, 3)
+
     def linear_residual(self, vertices: torch.Tensor) -> torch.Tensor:
         """(b, n, 3) cm -> the part of each shape outside the linear (PCA) paths' span, cm: the
         personal detail the domain's shape space cannot represent (zero on training shapes
         without a proxy level; with one, also the detail finer than the proxy level)."""
-        back = self.dec_skip(self.whitened(vertices)).reshape(vertices.shape[0], -1, 3).transpose(0, 1)
+        back = self.linear_projection(vertices).transpose(0, 1)
         return vertices - self.mean - self.scale * self._unpooled(back).transpose(0, 1)
 
-    def decode(self, z: torch.Tensor) -> torch.Tensor:
-        """(b, latent) -> (b, n, 3) cm."""
+    def decode_deviation(self, z: torch.Tensor) -> torch.Tensor:
+        """(b, latent) -> (b, n_proxy, 3): the decoded deviation from the mean, in scale units on
+        the proxy level (decode's output before the up-sampling to the full mesh)."""
         h = self.fc_dec(z).reshape(z.shape[0], *self.bottleneck).transpose(0, 1)
         for up, conv in zip(self.dec_ups, self.dec_convs, strict=True):
             h = self.act(conv(up(h)))
         skip = self.dec_skip(z).reshape(z.shape[0], -1, 3).transpose(0, 1)
-        return self.mean + self.scale * self._unpooled(self.out_conv(h) + skip).transpose(0, 1)
+        return (self.out_conv(h) + skip).transpose(0, 1)
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """(b, latent) -> (b, n, 3) cm."""
+        return self.mean + self.scale * self._unpooled(self.decode_deviation(z).transpose(0, 1)).transpose(0, 1)
 
     def forward(self, vertices: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         mu, logvar = self.encode(vertices)

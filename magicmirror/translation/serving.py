@@ -29,6 +29,7 @@ import numpy as np
 import onnxruntime as ort
 
 from magicmirror.errors import InputError
+from magicmirror.translation._proxy import up_sample
 from magicmirror.translation.anchoring import anchor
 from magicmirror.translation.hierarchy import edges_from_triangles
 from magicmirror.translation.smoothing import FOLD_MARGIN, MAX_STRENGTH, LatentSmoother, MeshGuard, apply_strength
@@ -73,11 +74,47 @@ def _load(weights_dir: str, threads: int) -> tuple[dict, ort.InferenceSession, o
     meta = json.loads((d / "meta.json").read_text())
     with np.load(d / "serving.npz", allow_pickle=False) as z:
         extra = {k: z[k] for k in ("expression_basis", "triangles")}
+        extra["proxy"] = ProxyOutputs.from_arrays(z) if meta.get("proxy_outputs") else None
     extra["styles"] = {}
     if (d / STYLES_FILE).is_file():
         with np.load(d / STYLES_FILE, allow_pickle=False) as z:
             extra["styles"] = operators_from_arrays({k: z[k] for k in z.files})
     return meta, _session(d / "encoder_g.onnx", threads), _session(d / "decoder.onnx", threads), extra
+
+
+class ProxyOutputs:
+    """How a weights folder's proxy-level graph outputs (export.py) become full-mesh centimetres:
+    the up-sampling U (n, n_proxy) as padded rows (index, weight (n, w)), and each domain's mean
+    and scale. Each method is one compiled pass (_proxy.up_sample)."""
+
+    def __init__(self, index: np.ndarray, weight: np.ndarray, x_mean: np.ndarray, x_scale: float,
+                 y_mean: np.ndarray, y_scale: float):
+        self.index = np.ascontiguousarray(index, np.int64)
+        self.weight = np.ascontiguousarray(weight, np.float32)
+        self.x_mean = np.ascontiguousarray(x_mean, np.float32)
+        self.y_mean = np.ascontiguousarray(y_mean, np.float32)
+        self.x_scale, self.y_scale = float(x_scale), float(y_scale)
+        self.mean_shift = self.y_mean - self.x_mean
+
+    @classmethod
+    def from_arrays(cls, z) -> ProxyOutputs:
+        return cls(z["up_index"], z["up_weight"], z["x_mean"], float(z["x_scale"]), z["y_mean"], float(z["y_scale"]))
+
+    def _up(self, values: np.ndarray, scale: float, base: np.ndarray) -> np.ndarray:
+        return up_sample(self.index, self.weight, np.ascontiguousarray(values, np.float32), scale,
+                         np.ascontiguousarray(base, np.float32))
+
+    def residual(self, x: np.ndarray, projection: np.ndarray) -> np.ndarray:
+        """(n, 3) cm input and its (n_proxy, 3) linear projection -> (n, 3) cm, x outside it."""
+        return self._up(projection, -self.x_scale, x - self.x_mean)
+
+    def decoded(self, deviation: np.ndarray) -> np.ndarray:
+        """(n_proxy, 3) decoded deviation -> (n, 3) cm, D_Y."""
+        return self._up(deviation, self.y_scale, self.y_mean)
+
+    def caricature(self, x: np.ndarray, deviation: np.ndarray, projection: np.ndarray) -> np.ndarray:
+        """D_Y + residual(x) with one up-sampling: x + (ȳ − x̄) + U (s_Y·deviation − s_X·projection)."""
+        return self._up(self.y_scale * deviation - self.x_scale * projection, 1.0, x + self.mean_shift)
 
 
 class Translator:
@@ -88,9 +125,9 @@ class Translator:
 
     def __init__(self, meta: dict, encoder: ort.InferenceSession, decoder: ort.InferenceSession,
                  expression_basis: np.ndarray, triangles: np.ndarray, mu_smo: float, strength: float,
-                 styles: dict[str, StyleOperator] | None = None):
+                 styles: dict[str, StyleOperator] | None = None, proxy: ProxyOutputs | None = None):
         self.meta = meta
-        self._encoder, self._decoder = encoder, decoder
+        self._encoder, self._decoder, self._proxy = encoder, decoder, proxy
         self._basis = expression_basis.astype(np.float32)
         self._triangles = triangles
         self._edges = edges_from_triangles(triangles)
@@ -118,7 +155,8 @@ class Translator:
             raise InputError(f"{d}: weights are for face model {meta.get('face_model')!r}, not {face_model_name!r}")
         apply_strength(np.zeros((1, 3)), np.zeros((1, 3)), strength)  # validates the range
         t = cls(meta, enc, dec, extra["expression_basis"], extra["triangles"],
-                float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength, extra["styles"])
+                float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength, extra["styles"],
+                extra["proxy"])
         if shape_style is not None:
             t.set_shape_style(shape_style)
         t.set_neutral(neutral)
@@ -173,24 +211,36 @@ class Translator:
     def _anchored(self, codes: np.ndarray) -> np.ndarray:
         return codes if self._neutral_code is None else anchor(codes, self._neutral_code, self._basis)
 
+    def _run_encoder(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One shape (n, 3) -> its code (latent_y,) and the graph's second output: the residual
+        (n, 3) cm, or with proxy outputs the linear projection (n_proxy, 3)."""
+        outs = self._encoder.run(None, {"vertices": x[None]})  # fixed batch of 1 (export.py)
+        return outs[0][0], outs[1][0] if len(outs) > 1 else np.zeros_like(x)  # exports before the residual
+
+    def _run_decoder(self, code: np.ndarray) -> np.ndarray:
+        """(latent_y,) -> (n, 3) cm D_Y, or with proxy outputs the deviation (n_proxy, 3)."""
+        return self._decoder.run(None, {"code": np.asarray(code, np.float32)[None]})[0][0]
+
     def _encode(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # The per-frame graphs have a fixed batch of 1 (export.py): run shape by shape.
-        outs = [self._encoder.run(None, {"vertices": v[None]}) for v in x]
-        code = np.concatenate([o[0] for o in outs])
-        residual = np.concatenate([o[1] for o in outs]) if len(outs[0]) > 1 else np.zeros_like(x)
-        return code, residual
+        codes, residuals = [], []
+        for v in x:
+            code, linear = self._run_encoder(v)
+            codes.append(code)
+            residuals.append(linear if self._proxy is None else self._proxy.residual(v, linear))
+        return np.stack(codes), np.stack(residuals).astype(np.float32)
 
     def decode(self, codes: np.ndarray) -> np.ndarray:
         """(m, latent_y) -> (m, n, 3) cm caricatures D_Y(ȳ)."""
-        codes = np.asarray(codes, dtype=np.float32)
-        return np.concatenate([self._decoder.run(None, {"code": c[None]})[0] for c in codes])
+        out = [self._run_decoder(c) for c in np.asarray(codes, dtype=np.float32)]
+        return np.stack(out if self._proxy is None else [self._proxy.decoded(d) for d in out]).astype(np.float32)
 
     def translate(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:
         """One frame (n, 3) cm -> its caricature (n, 3) cm, smoothed in Ȳ with this session's history."""
         x = self._check(vertices)
-        code, residual = self._encode(x[None])
-        y = self.decode(self.smoother(self._anchored(code)[0])[None])[0] + residual[0]
-        return self._strengthened(x, y, self.strength if strength is None else strength)
+        code, linear = self._run_encoder(x)
+        decoded = self._run_decoder(self.smoother(self._anchored(code[None])[0]))
+        y = decoded + linear if self._proxy is None else self._proxy.caricature(x, decoded, linear)
+        return self._strengthened(x, y.astype(np.float32, copy=False), self.strength if strength is None else strength)
 
     def _strengthened(self, x: np.ndarray, y: np.ndarray, strength: float) -> np.ndarray:
         """x + s (y − x), clean. With a style, y gets the style's offset; where that frame would fold

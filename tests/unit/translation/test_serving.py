@@ -89,3 +89,43 @@ def test_shipped_builtin_weights_translate_the_builtin_face():
     assert y.shape == x.shape and np.all(np.isfinite(y))
     rms = lambda v: np.sqrt(((v - model.neutral) ** 2).sum(-1).mean())  # noqa: E731
     assert rms(y) > rms(x)  # a caricature is farther from the mean face
+
+
+def test_proxy_level_exports_match_pytorch(tmp_path):
+    """A mesh the networks run on a coarser level of (ICT's case): the graphs stop on the proxy
+    level, serving up-samples their outputs, and the result is PyTorch's to 1e-4 cm."""
+    torch = pytest.importorskip("torch")
+    from magicmirror.translation.data import DomainSet
+    from magicmirror.translation.export import export_models
+    from magicmirror.translation.hierarchy import build_hierarchy
+    from magicmirror.translation.networks import IdentityHead, LatentMap, MeshVAE
+    from magicmirror.translation.synthetic import synthetic_face_model
+
+    torch.manual_seed(0)
+    model = synthetic_face_model(subdivisions=2, n_identity=6, n_expression=2, seed=1)  # 162 -> 41 -> 11
+    rng = np.random.default_rng(0)
+    shapes = (model.neutral + np.tensordot(rng.normal(size=(40, 6)), model.identity_modes, 1)).astype(np.float32)
+    h = build_hierarchy(model.neutral, model.triangles)
+    vaes = []
+    for latent, mean in ((8, shapes.mean(0)), (12, 1.1 * shapes.mean(0))):
+        vae = MeshVAE(h, mean, float(shapes.std()), latent=latent, channels=(4, 8), k=3, proxy_level=1)
+        vae.init_linear_paths(shapes)
+        with torch.no_grad():  # a non-zero convolution path, as after training
+            for layer in (vae.fc_mu, vae.out_conv.linear):
+                layer.weight.normal_(0, 0.05)
+        vaes.append(vae.eval())
+    vae_x, vae_y = vaes
+    g = LatentMap(8, 12).eval()
+    expr = DomainSet(shapes[:12], np.repeat(np.arange(3), 4).astype(np.int32), np.zeros((12, 2), np.float32))
+    export_models(tmp_path, vae_x, vae_y, IdentityHead(12, 3).eval(), g, model.triangles,
+                  {"face_model": model.name, "mu_smo": 1e-3}, expr)
+    x = shapes[30:36]
+    with torch.no_grad():
+        code = g(vae_x.encode(torch.from_numpy(x))[0].clamp(-3, 3))
+        ref = (vae_y.decode(code) + vae_x.linear_residual(torch.from_numpy(x))).numpy()
+    t = Translator.create(model.name, tmp_path)
+    assert t.meta["proxy_outputs"] and t._encoder.get_outputs()[1].shape == [1, h.sizes[1], 3]
+    assert np.abs(ref - x).max() > 0.05  # the mapping moves the shapes
+    np.testing.assert_allclose(t.translate_batch(x, 1.0), ref, atol=1e-4)
+    t.shape_style = None  # no styles were written: the trained mapping's own caricature
+    np.testing.assert_allclose(t.translate(x[0], 1.0), ref[0], atol=1e-4)  # the per-frame path
