@@ -1,6 +1,6 @@
 """Caricatures that read as this person, in every shape style (issue 16).
 
-`python -m bench.caricature [--quick]` scores the builtin pack's translation, as served (each
+`python -m bench.caricature [--quick] [--face-model ict]` scores a pack's translation, as served (each
 person's neutral face anchors the session; magicmirror.translation.serving), for every style of
 magicmirror.translation.styles on the multiview fixture people (b0 reconstructed from their photos,
 skipped without ../shared) plus 200 generated identities (the training data's identity law, a
@@ -17,8 +17,10 @@ stream of its own):
 - clean: folded triangles and the longest edge over its regular length at strength 2, over the
   people's neutral faces and the expression set;
 - time: the per-frame translation (wall and thread-CPU medians) for every style, and without a
-  style (the trained mapping), interleaved in one run.
-Writes bench/results/caricature.json.
+  style (the trained mapping), interleaved in one run: ≤ 2 ms for the builtin pack, ≤ 5 ms for ICT.
+Writes bench/results/caricature.json (builtin, the shipped weights) or caricature_ict.json (ICT, the
+weights `magicmirror train --face-model ict` wrote into the cache; skipped with the reason without
+them or without the pack).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ import numpy as np
 
 from bench.common import RESULTS_DIR, write_result
 from bench.translation import _identity_net, ours_and_baselines
-from magicmirror.facemodel import load_builtin
+from magicmirror.facemodel import load_face_model
 from magicmirror.settings import get_settings
 from magicmirror.translation.data import DataConfig, identity_coefficients, regular_test_set
 from magicmirror.translation.hierarchy import edges_from_triangles
@@ -45,7 +47,7 @@ from magicmirror.translation.metrics import (
     identification_ranks,
     similarity_align,
 )
-from magicmirror.translation.serving import PACKAGED, Translator
+from magicmirror.translation.serving import Translator, weights_dir_for
 from magicmirror.translation.styles import STYLES, artist_statistics
 
 MULTIVIEW = Path(os.environ.get("MM_SHARED", Path(__file__).resolve().parents[2] / "shared")) / \
@@ -55,7 +57,7 @@ GENERATED_SEED = 16
 
 
 def fixture_people(model) -> dict[str, np.ndarray]:
-    """{folder: b0 (n, 3) cm} reconstructed (builtin pack, no texture) from every multiview folder
+    """{folder: b0 (n, 3) cm} reconstructed (with the model's pack, no texture) from every multiview folder
     with at least two photos; folders the reconstruction refuses are left out with the reason."""
     from magicmirror.avatar.build import detect_landmarks
     from magicmirror.errors import InputError
@@ -199,7 +201,8 @@ def style_distances(caricatures: dict[str, np.ndarray]) -> dict[str, float]:
             for i, a in enumerate(names) for b in names[i + 1:]}
 
 
-def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float) -> dict[str, bool]:
+def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float, budget_ms: float,
+               budget_key: str) -> dict[str, bool]:
     ok = {"identification_rank1_ge_0_95": all(r["identification_rank1"] >= 0.95 for r in rows),
           "identification_rank1_fixtures_ge_0_95": all(r["identification_rank1_fixtures"] is None or
                                                        r["identification_rank1_fixtures"] >= 0.95 for r in rows),
@@ -217,17 +220,17 @@ def acceptance(rows: list[dict], distances: dict[str, float], trained_ms: float)
               for r in rows),
           "no_folds_at_strength_2": all(r["clean_at_strength_2"]["folded_triangles"] == 0 for r in rows),
           "edges_le_3x_at_strength_2": all(r["clean_at_strength_2"]["max_edge_ratio"] <= 3.0 for r in rows),
-          "translate_le_2_ms": all(r["translate_ms"] <= 2.0 for r in rows)}
+          budget_key: all(r["translate_ms"] <= budget_ms for r in rows)}
     print("acceptance:", ok, f"(trained mapping alone {trained_ms:.2f} ms)")
     return ok
 
 
-def timings(model, runs: int) -> tuple[dict[str, tuple[float, float]], tuple[float, float]]:
+def timings(model, weights: Path, runs: int) -> tuple[dict[str, tuple[float, float]], tuple[float, float]]:
     """({style: (wall, CPU) ms per frame}, the trained mapping's), interleaved so the load hits all
     alike."""
     test = regular_test_set(model, DataConfig())
-    translators = {name: Translator.create("builtin", shape_style=name) for name in STYLES}
-    trained = Translator.create("builtin")
+    translators = {name: Translator.create(model.name, weights, shape_style=name) for name in STYLES}
+    trained = Translator.create(model.name, weights)
     trained.shape_style = None  # the network's own caricature, for the time comparison
     rounds = {name: [] for name in [*STYLES, ""]}
     for _ in range(5):
@@ -250,15 +253,27 @@ def add_timings(result: dict, per_style: dict[str, tuple[float, float]], trained
           f"trained mapping {trained[0]:.3f} / {trained[1]:.3f} ms")
 
 
-def retime(model, load: float) -> int:
-    path = RESULTS_DIR / "caricature.json"
+# per-frame budget of each pack's translation (issue 16), ms
+BUDGET_MS = {"builtin": 2.0, "ict": 5.0}
+
+
+def result_name(model) -> str:
+    return "caricature" if model.name == "builtin" else f"caricature_{model.name}"
+
+
+def retime(model, weights: Path, load: float) -> int:
+    path = RESULTS_DIR / f"{result_name(model)}.json"
     result = json.loads(path.read_text())
-    per_style, trained = timings(model, 1000)
+    per_style, trained = timings(model, weights, 1000)
     add_timings(result, per_style, trained, load)
-    result["acceptance"]["translate_le_2_ms"] = all(v[0] <= 2.0 for v in per_style.values())
+    result["acceptance"][budget_key(model)] = all(v[0] <= BUDGET_MS[model.name] for v in per_style.values())
     result.pop("machine", None)
-    print(write_result("caricature", result))
+    print(write_result(result_name(model), result))
     return 0
+
+
+def budget_key(model) -> str:
+    return f"translate_le_{BUDGET_MS[model.name]:g}_ms"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -266,25 +281,37 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="40 generated people, no fixtures, fewer runs")
     parser.add_argument("--timing-only", action="store_true",
                         help="only re-time every style and the trained mapping into the existing JSON")
+    parser.add_argument("--face-model", default="builtin", choices=sorted(BUDGET_MS),
+                        help="ict: the weights trained into the cache by `magicmirror train --face-model ict`")
     args = parser.parse_args(argv)
-    model = load_builtin()
+    settings = get_settings()
+    ict = settings.ict_files()
+    if args.face_model == "ict" and not ict.present():
+        print(f"skipped: no ICT pack at {ict.pack} nor ICT-FaceKit source at {ict.source}")
+        return 0
+    model = load_face_model(args.face_model, ict)
+    weights = weights_dir_for(model.name, settings.cache_dir)
+    if not (weights / "meta.json").is_file():
+        print(f"skipped: no {model.name} translation weights at {weights} (run `magicmirror train "
+              f"--face-model {model.name}`)")
+        return 0
     load = os.getloadavg()[0]
     if args.timing_only:
-        return retime(model, load)
+        return retime(model, weights, load)
     fixtures = {} if args.quick else fixture_people(model)
     generated = generated_people(model, 40 if args.quick else 200)
     people = np.concatenate([np.stack(list(fixtures.values())), generated]) if fixtures else generated
     test = regular_test_set(model, DataConfig())
-    ident = _identity_net(PACKAGED / "builtin")
+    ident = _identity_net(weights)
     edges = edges_from_triangles(model.triangles)
     runs = 100 if args.quick else 400
     rows, caricatures = [], {}
     t0 = time.perf_counter()
     for name in STYLES:
-        row, caricatures[name] = style_row(name, Translator.create("builtin", shape_style=name), people,
+        row, caricatures[name] = style_row(name, Translator.create(model.name, weights, shape_style=name), people,
                                            len(fixtures), test, model, ident, edges)
         rows.append(row)
-    per_style, trained = timings(model, runs)
+    per_style, trained = timings(model, weights, runs)
     timing_load = os.getloadavg()[0]
     distances = style_distances(caricatures)
     agreement = artist_agreement(people, caricatures["classic"], model)
@@ -298,9 +325,9 @@ def main(argv: list[str] | None = None) -> int:
               "classic_vs_artist_statistics": agreement,
               "seconds": time.perf_counter() - t0}
     add_timings(result, per_style, trained, timing_load)
-    result["acceptance"] = acceptance(rows, distances, trained[0])
+    result["acceptance"] = acceptance(rows, distances, trained[0], BUDGET_MS[model.name], budget_key(model))
     if not args.quick:
-        print(write_result("caricature", result))
+        print(write_result(result_name(model), result))
     return 0
 
 

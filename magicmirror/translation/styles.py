@@ -33,6 +33,8 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
 
 from magicmirror.errors import InputError
 from magicmirror.translation.smoothing import MAX_EDGE_RATIO, edge_limit, fold_limit
@@ -133,12 +135,14 @@ def common_targets(style: ShapeStyle, stats: dict) -> dict[str, float]:
 class StyleOperator:
     """c(b) = mean + d + (gain − 1) ⊙ P d + common for one style on one mesh: mean, gain and
     common (n, 3) float32 (gain unitless, the others cm); modes (k, n, 3) the identity modes P
-    projects onto (None: P = identity)."""
+    projects onto (None: P = identity); smoothing (n, n) the spatial smoothing of the change
+    c(b) − b (None: none; see style_smoothing)."""
 
     mean: np.ndarray
     gain: np.ndarray
     common: np.ndarray
     modes: np.ndarray | None = None
+    smoothing: sp.csr_matrix | None = None
 
     def identity_part(self, deviation: np.ndarray) -> np.ndarray:
         """P d: (n, 3) deviation -> its least-squares fit by the identity modes, (n, 3) float64."""
@@ -152,7 +156,33 @@ class StyleOperator:
     def __call__(self, neutral: np.ndarray) -> np.ndarray:
         """(n, 3) cm neutral face -> (n, 3) float32 its caricature at strength 1."""
         d = np.asarray(neutral, np.float64) - self.mean
-        return (self.mean + d + (self.gain - 1.0) * self.identity_part(d) + self.common).astype(np.float32)
+        change = (self.gain - 1.0) * self.identity_part(d) + self.common
+        if self.smoothing is not None:
+            change = self.smoothing @ change
+        return (self.mean + d + change).astype(np.float32)
+
+
+# A fine mesh's thin parts (ICT-FaceKit's ears, nostrils and inner lips: triangles of ~0.003 cm²
+# against a median 0.03) fold under a doubled identity deviation long before the face's coarse
+# shape is exaggerated: on 12 generated ICT identities the clean back-off kept 16 % of the classic
+# style (1.15× along the person's own deviation). The change c(b) − b smoothed in space, a Gaussian
+# of σ = 0.8 cm over the mean face's vertices (which also moves an ear's front and back, or a lip's
+# two sides, together), kept 83 % (1.79×); σ = 0.4 cm kept 74 %, pooling to the networks' 589-vertex
+# level and back 56 %. Meshes as coarse as the builtin's (edges ~0.5-1 cm) are not smoothed.
+STYLE_SMOOTHING_CM = 0.8
+SMOOTHED_ABOVE_VERTICES = 1000
+
+
+def style_smoothing(mean: np.ndarray, sigma_cm: float) -> sp.csr_matrix:
+    """(n, n) row-normalised Gaussian weights of σ = sigma_cm between the (n, 3) cm mean face's
+    vertices, cut at 2.5 σ (ICT: ~350 neighbours a vertex, built in ~0.7 s)."""
+    pts = np.asarray(mean, np.float64)
+    pairs = cKDTree(pts).query_pairs(2.5 * sigma_cm, output_type="ndarray")
+    i = np.r_[pairs[:, 0], pairs[:, 1], np.arange(len(pts))]
+    j = np.r_[pairs[:, 1], pairs[:, 0], np.arange(len(pts))]
+    w = np.exp(-((pts[i] - pts[j]) ** 2).sum(1) / (2.0 * sigma_cm**2))
+    weights = sp.csr_matrix((w, (i, j)), shape=(len(pts), len(pts)))
+    return (sp.diags(1.0 / np.asarray(weights.sum(1)).ravel()) @ weights).tocsr()
 
 
 def _normalised(regions: np.ndarray) -> np.ndarray:
@@ -227,8 +257,11 @@ def style_operator(style: ShapeStyle, mean: np.ndarray, region_names: tuple[str,
 def style_arrays(mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray, landmark_vertices,
                  stats: dict, identity_modes: np.ndarray) -> dict[str, np.ndarray]:
     """Every style's operator as arrays (what a weights folder's styles.npz holds): mean (n, 3),
-    identity_modes (k, n, 3), gain_<style> and common_<style> (n, 3) float32."""
+    identity_modes (k, n, 3), gain_<style> and common_<style> (n, 3) float32, and for a fine mesh
+    smoothing_cm (the σ of style_smoothing)."""
     out = {"mean": np.asarray(mean, np.float32), "identity_modes": np.asarray(identity_modes, np.float32)}
+    if len(out["mean"]) > SMOOTHED_ABOVE_VERTICES:
+        out["smoothing_cm"] = np.array(STYLE_SMOOTHING_CM, np.float32)
     for name, style in STYLES.items():
         op = style_operator(style, mean, region_names, regions, landmark_vertices, stats)
         out[f"gain_{name}"], out[f"common_{name}"] = op.gain, op.common
@@ -247,8 +280,10 @@ def model_style_arrays(model) -> dict[str, np.ndarray]:
 
 def operators_from_arrays(arrays: dict[str, np.ndarray]) -> dict[str, StyleOperator]:
     """{style: StyleOperator} from style_arrays' arrays (the styles a folder has, in STYLES' order)."""
+    sigma = float(arrays["smoothing_cm"]) if "smoothing_cm" in arrays else 0.0
+    smoothing = style_smoothing(arrays["mean"], sigma) if sigma > 0 else None
     return {name: StyleOperator(arrays["mean"], arrays[f"gain_{name}"], arrays[f"common_{name}"],
-                                arrays.get("identity_modes"))
+                                arrays.get("identity_modes"), smoothing)
             for name in STYLES if f"gain_{name}" in arrays}
 
 

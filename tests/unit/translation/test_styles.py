@@ -182,3 +182,23 @@ def test_metrics_on_exact_cases(builtin, people):
     bulge = np.zeros_like(mean)
     bulge[:, 2] = 3.0 * np.exp(-((mean[:, :2] - mean[:, :2].mean(0)) ** 2).sum(1) / 8.0)
     assert identification_rank1(people, doubled + bulge, mean) == 1.0
+
+
+def test_a_fine_mesh_gets_a_smoothed_style():
+    """Above SMOOTHED_ABOVE_VERTICES the style's change is smoothed in space: detail finer than
+    its σ (what folds a fine mesh's thin parts) is gone, the change's coarse part is kept."""
+    from magicmirror.translation.synthetic import synthetic_face_model
+
+    model = synthetic_face_model(subdivisions=4, n_identity=6, n_expression=2, seed=2)
+    assert model.n_vertices > st.SMOOTHED_ABOVE_VERTICES
+    arrays = st.model_style_arrays(model)
+    assert float(arrays["smoothing_cm"]) == pytest.approx(st.STYLE_SMOOTHING_CM)
+    smooth = st.operators_from_arrays(arrays)["classic"]
+    raw = st.operators_from_arrays({k: v for k, v in arrays.items() if k != "smoothing_cm"})["classic"]
+    assert raw.smoothing is None and np.allclose(smooth.smoothing.sum(1), 1.0)  # weights sum to one
+    rng = np.random.default_rng(0)
+    noise = rng.normal(0, 0.05, model.neutral.shape)
+    assert np.linalg.norm(smooth.smoothing @ noise) < 0.3 * np.linalg.norm(noise)
+    b = (model.neutral + np.tensordot(rng.normal(0, 1.5, 6), model.identity_modes, 1)).astype(np.float32)
+    change, raw_change = smooth(b) - b, raw(b) - b
+    assert 0.5 * np.linalg.norm(raw_change) < np.linalg.norm(change) < np.linalg.norm(raw_change)
