@@ -1,5 +1,8 @@
 # cython: language_level=3, boundscheck=False, wraparound=False, cdivision=True, initializedcheck=False
-"""MeshGuard's per-frame clean-path test (translation.smoothing), compiled: one pass, no temporaries."""
+"""MeshGuard's per-frame clean-path test and the fold and edge limits (translation.smoothing), compiled:
+one pass each, no temporaries."""
+
+from libc.math cimport INFINITY, fabs, sqrt
 
 
 def path_is_clean(const double[:, ::1] x, const double[:, ::1] y, double s, const long long[:, ::1] triangles,
@@ -81,3 +84,88 @@ cdef bint _any_folded(const double[:, ::1] a, const double[:, ::1] b,
         if ax * bx + ay * by + az * bz < 0.0:
             return True
     return False
+
+
+def fold_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] triangles,
+               double start) -> float:
+    """smoothing.fold_limit, compiled: the largest s ≥ start for which no triangle unfolded at start
+    gets folded (against x) on x + s'(y − x); inf when none does. x, y (n, 3) float64."""
+    cdef double out
+    with nogil:
+        out = _fold_limit(x, y, triangles, start)
+    return out
+
+
+cdef double _fold_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] triangles,
+                        double start) noexcept nogil:
+    cdef Py_ssize_t t, i, j, k
+    cdef double e1x, e1y, e1z, e2x, e2y, e2z, f1x, f1y, f1z, f2x, f2y, f2z, nx, ny, nz
+    cdef double a, b, c, disc, root, r, best = INFINITY, above
+    for t in range(triangles.shape[0]):
+        i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
+        e1x, e1y, e1z = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
+        e2x, e2y, e2z = x[k, 0] - x[i, 0], x[k, 1] - x[i, 1], x[k, 2] - x[i, 2]
+        f1x = (y[j, 0] - x[j, 0]) - (y[i, 0] - x[i, 0])
+        f1y = (y[j, 1] - x[j, 1]) - (y[i, 1] - x[i, 1])
+        f1z = (y[j, 2] - x[j, 2]) - (y[i, 2] - x[i, 2])
+        f2x = (y[k, 0] - x[k, 0]) - (y[i, 0] - x[i, 0])
+        f2y = (y[k, 1] - x[k, 1]) - (y[i, 1] - x[i, 1])
+        f2z = (y[k, 2] - x[k, 2]) - (y[i, 2] - x[i, 2])
+        nx = e1y * e2z - e1z * e2y
+        ny = e1z * e2x - e1x * e2z
+        nz = e1x * e2y - e1y * e2x
+        a = nx * nx + ny * ny + nz * nz
+        b = ((e1y * f2z - e1z * f2y) + (f1y * e2z - f1z * e2y)) * nx \
+            + ((e1z * f2x - e1x * f2z) + (f1z * e2x - f1x * e2z)) * ny \
+            + ((e1x * f2y - e1y * f2x) + (f1x * e2y - f1y * e2x)) * nz
+        c = (f1y * f2z - f1z * f2y) * nx + (f1z * f2x - f1x * f2z) * ny + (f1x * f2y - f1y * f2x) * nz
+        if not (a > 0.0 and a + b * start + c * start * start > 0.0):
+            continue  # folded at start, or degenerate: no orientation to keep
+        above = INFINITY
+        if fabs(c) < 1e-12 * a:
+            if b != 0.0:
+                r = -a / b
+                if r > start:
+                    above = r
+        else:
+            disc = b * b - 4.0 * a * c
+            if disc >= 0.0:
+                root = sqrt(disc)
+                r = (-b - root) / (2.0 * c)
+                if r > start and r < above:
+                    above = r
+                r = (-b + root) / (2.0 * c)
+                if r > start and r < above:
+                    above = r
+        if above < best:
+            best = above
+    return best
+
+
+def edge_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] edges,
+               double ratio) -> float:
+    """smoothing.edge_limit, compiled: the largest s ≥ 0 with every edge of x + s (y − x) at most
+    ratio × its length on x; inf when no edge changes. x, y (n, 3) float64."""
+    cdef double out
+    with nogil:
+        out = _edge_limit(x, y, edges, ratio)
+    return out
+
+
+cdef double _edge_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] edges,
+                        double ratio) noexcept nogil:
+    cdef Py_ssize_t k, p, q
+    cdef double ex, ey, ez, dx, dy, dz, ee, ed, dd, s, best = INFINITY
+    for k in range(edges.shape[0]):
+        p, q = edges[k, 0], edges[k, 1]
+        ex, ey, ez = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], x[q, 2] - x[p, 2]
+        dx, dy, dz = (y[q, 0] - y[p, 0]) - ex, (y[q, 1] - y[p, 1]) - ey, (y[q, 2] - y[p, 2]) - ez
+        ee = ex * ex + ey * ey + ez * ez
+        ed = ex * dx + ey * dy + ez * dz
+        dd = dx * dx + dy * dy + dz * dz
+        if not dd > 1e-18 * (ee if ee > 1e-30 else 1e-30):
+            continue
+        s = (-ed + sqrt(ed * ed + (ratio * ratio - 1.0) * ee * dd)) / dd
+        if s < best:
+            best = s
+    return best

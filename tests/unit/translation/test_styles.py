@@ -86,10 +86,29 @@ def test_safe_caricature_is_clean_at_strength_one(builtin, people):
     assert max(shares) == 1.0 and 0.0 < min(shares)
 
 
+def _reference_fold_limit(x: np.ndarray, y: np.ndarray, triangles: np.ndarray, start: float) -> float:
+    """fold_limit in numpy, every triangle's roots at once (the compiled loop's reference)."""
+    x, d = np.asarray(x, np.float64)[triangles], (np.asarray(y, np.float64) - x)[triangles]
+    e1, e2, f1, f2 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], d[:, 1] - d[:, 0], d[:, 2] - d[:, 0]
+    n0 = np.cross(e1, e2)
+    a, b, c = (n0 * n0).sum(1), ((np.cross(e1, f2) + np.cross(f1, e2)) * n0).sum(1), (np.cross(f1, f2) * n0).sum(1)
+    disc = b * b - 4 * a * c
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        roots = np.stack([-a / b, (-b - root) / (2 * c), (-b + root) / (2 * c)])
+    linear = np.abs(c) < 1e-12 * a
+    valid = np.stack([linear & (b != 0), ~linear & (disc >= 0), ~linear & (disc >= 0)]) & (roots > start)
+    unfolded = (a + b * start + c * start * start > 0) & (a > 0)
+    return float(np.where(unfolded, np.where(valid, roots, np.inf).min(0), np.inf).min())
+
+
 def test_mesh_guard_matches_the_reference_limits(builtin, people):
     edges = edges_from_triangles(builtin.triangles)
     guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
     x, y = people[0], people[0] + 2.0 * (people[0] - builtin.neutral)
+    for start in (0.0, 0.5):
+        assert fold_limit(x, y, builtin.triangles, start) == pytest.approx(
+            _reference_fold_limit(x, y, builtin.triangles, start), rel=1e-12)
     assert guard.fold_limit(x, y) == pytest.approx(fold_limit(x, y, builtin.triangles))
     s = edge_limit(x, y, edges, 3.0)
     assert guard.edge_limit(x, y) == pytest.approx(s)
@@ -102,7 +121,7 @@ def test_mesh_guard_matches_the_reference_limits(builtin, people):
 
 def test_compiled_clean_test_agrees_with_the_limits_on_expressive_frames(builtin, people):
     """is_clean (compiled, the per-frame test) says clean exactly where the solved limits
-    (fold_limit, edge_limit: numpy, per triangle and edge) lie beyond the strength, on frames with
+    (fold_limit, edge_limit: per triangle and edge roots) lie beyond the strength, on frames with
     expressions pushed through a doubled deviation (some fold, some overstretch, some stay clean)."""
     edges = edges_from_triangles(builtin.triangles)
     guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
