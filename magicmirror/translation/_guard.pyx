@@ -4,9 +4,15 @@ one pass each, no temporaries."""
 
 from libc.math cimport INFINITY, fabs, sqrt
 
+# Coordinates float32 or float64 (computed in double), indices int32: the ICT mesh's vertices,
+# triangles and edges then fit a core's cache, which the int64 / float64 copies did not.
+ctypedef fused real:
+    float
+    double
 
-def path_is_clean(const double[:, ::1] x, const double[:, ::1] y, double s, const long long[:, ::1] triangles,
-                  const long long[:, ::1] edges, double max_ratio_sq) -> bool:
+
+def path_is_clean(const real[:, ::1] x, const real[:, ::1] y, double s, const int[:, ::1] triangles,
+                  const int[:, ::1] edges, double max_ratio_sq) -> bool:
     """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
     length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
     cdef bint clean
@@ -15,8 +21,8 @@ def path_is_clean(const double[:, ::1] x, const double[:, ::1] y, double s, cons
     return clean
 
 
-cdef bint _clean(const double[:, ::1] x, const double[:, ::1] y, double s, const long long[:, ::1] triangles,
-                 const long long[:, ::1] edges, double max_ratio_sq) noexcept nogil:
+cdef bint _clean(const real[:, ::1] x, const real[:, ::1] y, double s, const int[:, ::1] triangles,
+                 const int[:, ::1] edges, double max_ratio_sq) noexcept nogil:
     """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
     length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
     cdef Py_ssize_t k, a, t, i, j, p, q, r
@@ -27,18 +33,18 @@ cdef bint _clean(const double[:, ::1] x, const double[:, ::1] y, double s, const
         ee = 0.0
         gg = 0.0
         for a in range(3):
-            e = x[j, a] - x[i, a]
-            g = e + s * ((y[j, a] - y[i, a]) - e)
+            e = <double>x[j, a] - <double>x[i, a]
+            g = e + s * ((<double>y[j, a] - <double>y[i, a]) - e)
             ee += e * e
             gg += g * g
         if gg > max_ratio_sq * ee:  # a squared length is convex in s': longest at an end
             return False
     for t in range(triangles.shape[0]):
         p, q, r = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        e1x, e1y, e1z = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], x[q, 2] - x[p, 2]
-        e2x, e2y, e2z = x[r, 0] - x[p, 0], x[r, 1] - x[p, 1], x[r, 2] - x[p, 2]
-        f1x, f1y, f1z = y[q, 0] - y[p, 0] - e1x, y[q, 1] - y[p, 1] - e1y, y[q, 2] - y[p, 2] - e1z
-        f2x, f2y, f2z = y[r, 0] - y[p, 0] - e2x, y[r, 1] - y[p, 1] - e2y, y[r, 2] - y[p, 2] - e2z
+        e1x, e1y, e1z = <double>x[q, 0] - <double>x[p, 0], <double>x[q, 1] - <double>x[p, 1], <double>x[q, 2] - <double>x[p, 2]
+        e2x, e2y, e2z = <double>x[r, 0] - <double>x[p, 0], <double>x[r, 1] - <double>x[p, 1], <double>x[r, 2] - <double>x[p, 2]
+        f1x, f1y, f1z = <double>y[q, 0] - <double>y[p, 0] - e1x, <double>y[q, 1] - <double>y[p, 1] - e1y, <double>y[q, 2] - <double>y[p, 2] - e1z
+        f2x, f2y, f2z = <double>y[r, 0] - <double>y[p, 0] - e2x, <double>y[r, 1] - <double>y[p, 1] - e2y, <double>y[r, 2] - <double>y[p, 2] - e2z
         nx, ny, nz = e1y * e2z - e1z * e2y, e1z * e2x - e1x * e2z, e1x * e2y - e1y * e2x
         aa = nx * nx + ny * ny + nz * nz
         if aa <= 0.0:
@@ -55,7 +61,7 @@ cdef bint _clean(const double[:, ::1] x, const double[:, ::1] y, double s, const
     return True
 
 
-def any_folded(const double[:, ::1] a, const double[:, ::1] b, const long long[:, ::1] triangles) -> bool:
+def any_folded(const real[:, ::1] a, const real[:, ::1] b, const int[:, ::1] triangles) -> bool:
     """Whether any triangle's normal in b (n, 3) float64 points against its normal in a (metrics.flipped's
     test, stopping at the first fold): the data generator's per-trial check of a 9,409-vertex caricature."""
     cdef bint found
@@ -64,17 +70,17 @@ def any_folded(const double[:, ::1] a, const double[:, ::1] b, const long long[:
     return found
 
 
-cdef inline void _normal(const double[:, ::1] v, Py_ssize_t i, Py_ssize_t j, Py_ssize_t k,
+cdef inline void _normal(const real[:, ::1] v, Py_ssize_t i, Py_ssize_t j, Py_ssize_t k,
                          double* nx, double* ny, double* nz) noexcept nogil:
-    cdef double ux = v[j, 0] - v[i, 0], uy = v[j, 1] - v[i, 1], uz = v[j, 2] - v[i, 2]
-    cdef double wx = v[k, 0] - v[i, 0], wy = v[k, 1] - v[i, 1], wz = v[k, 2] - v[i, 2]
+    cdef double ux = <double>v[j, 0] - <double>v[i, 0], uy = <double>v[j, 1] - <double>v[i, 1], uz = <double>v[j, 2] - <double>v[i, 2]
+    cdef double wx = <double>v[k, 0] - <double>v[i, 0], wy = <double>v[k, 1] - <double>v[i, 1], wz = <double>v[k, 2] - <double>v[i, 2]
     nx[0] = uy * wz - uz * wy
     ny[0] = uz * wx - ux * wz
     nz[0] = ux * wy - uy * wx
 
 
-cdef bint _any_folded(const double[:, ::1] a, const double[:, ::1] b,
-                      const long long[:, ::1] triangles) noexcept nogil:
+cdef bint _any_folded(const real[:, ::1] a, const real[:, ::1] b,
+                      const int[:, ::1] triangles) noexcept nogil:
     cdef Py_ssize_t t, i, j, k
     cdef double ax, ay, az, bx, by, bz
     for t in range(triangles.shape[0]):
@@ -86,7 +92,7 @@ cdef bint _any_folded(const double[:, ::1] a, const double[:, ::1] b,
     return False
 
 
-def fold_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] triangles,
+def fold_limit(const real[:, ::1] x, const real[:, ::1] y, const int[:, ::1] triangles,
                double start) -> float:
     """smoothing.fold_limit, compiled: the largest s ≥ start for which no triangle unfolded at start
     gets folded (against x) on x + s'(y − x); inf when none does. x, y (n, 3) float64."""
@@ -96,21 +102,21 @@ def fold_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:
     return out
 
 
-cdef double _fold_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] triangles,
+cdef double _fold_limit(const real[:, ::1] x, const real[:, ::1] y, const int[:, ::1] triangles,
                         double start) noexcept nogil:
     cdef Py_ssize_t t, i, j, k
     cdef double e1x, e1y, e1z, e2x, e2y, e2z, f1x, f1y, f1z, f2x, f2y, f2z, nx, ny, nz
     cdef double a, b, c, disc, root, r, best = INFINITY, above
     for t in range(triangles.shape[0]):
         i, j, k = triangles[t, 0], triangles[t, 1], triangles[t, 2]
-        e1x, e1y, e1z = x[j, 0] - x[i, 0], x[j, 1] - x[i, 1], x[j, 2] - x[i, 2]
-        e2x, e2y, e2z = x[k, 0] - x[i, 0], x[k, 1] - x[i, 1], x[k, 2] - x[i, 2]
-        f1x = (y[j, 0] - x[j, 0]) - (y[i, 0] - x[i, 0])
-        f1y = (y[j, 1] - x[j, 1]) - (y[i, 1] - x[i, 1])
-        f1z = (y[j, 2] - x[j, 2]) - (y[i, 2] - x[i, 2])
-        f2x = (y[k, 0] - x[k, 0]) - (y[i, 0] - x[i, 0])
-        f2y = (y[k, 1] - x[k, 1]) - (y[i, 1] - x[i, 1])
-        f2z = (y[k, 2] - x[k, 2]) - (y[i, 2] - x[i, 2])
+        e1x, e1y, e1z = <double>x[j, 0] - <double>x[i, 0], <double>x[j, 1] - <double>x[i, 1], <double>x[j, 2] - <double>x[i, 2]
+        e2x, e2y, e2z = <double>x[k, 0] - <double>x[i, 0], <double>x[k, 1] - <double>x[i, 1], <double>x[k, 2] - <double>x[i, 2]
+        f1x = (<double>y[j, 0] - <double>x[j, 0]) - (<double>y[i, 0] - <double>x[i, 0])
+        f1y = (<double>y[j, 1] - <double>x[j, 1]) - (<double>y[i, 1] - <double>x[i, 1])
+        f1z = (<double>y[j, 2] - <double>x[j, 2]) - (<double>y[i, 2] - <double>x[i, 2])
+        f2x = (<double>y[k, 0] - <double>x[k, 0]) - (<double>y[i, 0] - <double>x[i, 0])
+        f2y = (<double>y[k, 1] - <double>x[k, 1]) - (<double>y[i, 1] - <double>x[i, 1])
+        f2z = (<double>y[k, 2] - <double>x[k, 2]) - (<double>y[i, 2] - <double>x[i, 2])
         nx = e1y * e2z - e1z * e2y
         ny = e1z * e2x - e1x * e2z
         nz = e1x * e2y - e1y * e2x
@@ -142,7 +148,7 @@ cdef double _fold_limit(const double[:, ::1] x, const double[:, ::1] y, const lo
     return best
 
 
-def edge_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] edges,
+def edge_limit(const real[:, ::1] x, const real[:, ::1] y, const int[:, ::1] edges,
                double ratio) -> float:
     """smoothing.edge_limit, compiled: the largest s ≥ 0 with every edge of x + s (y − x) at most
     ratio × its length on x; inf when no edge changes. x, y (n, 3) float64."""
@@ -152,14 +158,14 @@ def edge_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:
     return out
 
 
-cdef double _edge_limit(const double[:, ::1] x, const double[:, ::1] y, const long long[:, ::1] edges,
+cdef double _edge_limit(const real[:, ::1] x, const real[:, ::1] y, const int[:, ::1] edges,
                         double ratio) noexcept nogil:
     cdef Py_ssize_t k, p, q
     cdef double ex, ey, ez, dx, dy, dz, ee, ed, dd, s, best = INFINITY
     for k in range(edges.shape[0]):
         p, q = edges[k, 0], edges[k, 1]
-        ex, ey, ez = x[q, 0] - x[p, 0], x[q, 1] - x[p, 1], x[q, 2] - x[p, 2]
-        dx, dy, dz = (y[q, 0] - y[p, 0]) - ex, (y[q, 1] - y[p, 1]) - ey, (y[q, 2] - y[p, 2]) - ez
+        ex, ey, ez = <double>x[q, 0] - <double>x[p, 0], <double>x[q, 1] - <double>x[p, 1], <double>x[q, 2] - <double>x[p, 2]
+        dx, dy, dz = (<double>y[q, 0] - <double>y[p, 0]) - ex, (<double>y[q, 1] - <double>y[p, 1]) - ey, (<double>y[q, 2] - <double>y[p, 2]) - ez
         ee = ex * ex + ey * ey + ez * ez
         ed = ex * dx + ey * dy + ez * dz
         dd = dx * dx + dy * dy + dz * dz

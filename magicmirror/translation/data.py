@@ -184,7 +184,7 @@ def fold_free_caricature(mean: np.ndarray, shape: np.ndarray, regions: np.ndarra
     folds most while adding least distance from the mean (kept distance over the input's: 1.81×
     this way, 1.59× scaling the whole style at once, 2.66× folded). Returns (n, 3) float32."""
     base = np.ascontiguousarray(shape, np.float64)
-    tri = np.ascontiguousarray(triangles, np.int64)
+    tri = np.ascontiguousarray(triangles, np.int32)
     for whole in (False, True):
         factor = 1.0
         for _ in range(20):

@@ -78,7 +78,7 @@ def edge_limit(regular: np.ndarray, caricature: np.ndarray, edges: np.ndarray, r
     """The largest s ≥ 0 with every edge (e, 2) of x + s (y − x) at most `ratio` (> 1) × its length on
     x (n, 3): per edge |e + s d|² = ratio² |e|², a quadratic with one positive root (compiled:
     _guard.edge_limit)."""
-    return _guard.edge_limit(_f64(regular), _f64(caricature), np.ascontiguousarray(edges, np.int64), float(ratio))
+    return _guard.edge_limit(*_coordinates(regular, caricature), _indices(edges), float(ratio))
 
 
 def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarray, start: float = 0.0) -> float:
@@ -91,11 +91,17 @@ def fold_limit(regular: np.ndarray, caricature: np.ndarray, triangles: np.ndarra
     there is none). Triangles already folded at start are left out: they stay what they are.
     Compiled (_guard.fold_limit): 0.67 against 4.7 ms in numpy on the ICT mesh's 18,460 triangles,
     where a styled frame that is not clean solves it up to ten times."""
-    return _guard.fold_limit(_f64(regular), _f64(caricature), np.ascontiguousarray(triangles, np.int64), float(start))
+    return _guard.fold_limit(*_coordinates(regular, caricature), _indices(triangles), float(start))
 
 
-def _f64(v: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(v, np.float64)
+def _coordinates(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two (n, 3) arrays for the compiled loops: contiguous, both float32 when both are, else float64."""
+    dtype = np.float32 if np.asarray(a).dtype == np.float32 and np.asarray(b).dtype == np.float32 else np.float64
+    return np.ascontiguousarray(a, dtype), np.ascontiguousarray(b, dtype)
+
+
+def _indices(v: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(v, np.int32)
 
 
 class MeshGuard:
@@ -110,23 +116,21 @@ class MeshGuard:
     when it is at s and, for a convex q, at its vertex."""
 
     def __init__(self, triangles: np.ndarray, edges: np.ndarray, n_vertices: int):
-        self._triangles = np.ascontiguousarray(triangles, np.int64)
-        self._edges = np.ascontiguousarray(edges, np.int64)
+        self._triangles, self._edges = _indices(triangles), _indices(edges)
         # the compiled loops do not check bounds
         if max(int(self._triangles.max(initial=0)), int(self._edges.max(initial=0))) >= n_vertices:
             raise ValueError(f"triangles or edges index past the mesh's {n_vertices} vertices")
 
     def is_clean(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> bool:
         """Whether x + s'(y − x) is clean for every s' in [0, strength] (no root solving)."""
-        return bool(_guard.path_is_clean(np.ascontiguousarray(regular, np.float64),
-                                   np.ascontiguousarray(caricature, np.float64), float(strength),
-                                   self._triangles, self._edges, MAX_EDGE_RATIO**2))
+        return bool(_guard.path_is_clean(*_coordinates(regular, caricature), float(strength),
+                                         self._triangles, self._edges, MAX_EDGE_RATIO**2))
 
     def fold_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
-        return _guard.fold_limit(_f64(regular), _f64(caricature), self._triangles, 0.0)
+        return _guard.fold_limit(*_coordinates(regular, caricature), self._triangles, 0.0)
 
     def edge_limit(self, regular: np.ndarray, caricature: np.ndarray) -> float:
-        return _guard.edge_limit(_f64(regular), _f64(caricature), self._edges, MAX_EDGE_RATIO)
+        return _guard.edge_limit(*_coordinates(regular, caricature), self._edges, MAX_EDGE_RATIO)
 
     def clean_strength(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> float:
         if self.is_clean(regular, caricature, strength):

@@ -28,7 +28,7 @@ centimetres in the model frame (docs/conventions.md).
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -247,15 +247,17 @@ def common_change(mean: np.ndarray, landmark_vertices, targets: dict[str, float]
 
 
 def style_operator(style: ShapeStyle, mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray,
-                   landmark_vertices, stats: dict) -> StyleOperator:
-    """The style's operator on a mesh: mean (n, 3) cm, its soft regions (r, n) (data.region_weights)."""
+                   landmark_vertices, stats: dict, gain_scale: float = 1.0) -> StyleOperator:
+    """The style's operator on a mesh: mean (n, 3) cm, its soft regions (r, n) (data.region_weights);
+    gain_scale multiplies the style's exaggeration gain − 1 (identity_gain_scale)."""
     mean = np.asarray(mean, np.float64)
-    return StyleOperator(mean.astype(np.float32), vertex_gains(style, region_names, regions, stats),
+    scaled = replace(style, gain=1.0 + (style.gain - 1.0) * gain_scale)
+    return StyleOperator(mean.astype(np.float32), vertex_gains(scaled, region_names, regions, stats),
                          common_change(mean, landmark_vertices, common_targets(style, stats), stats))
 
 
 def style_arrays(mean: np.ndarray, region_names: tuple[str, ...], regions: np.ndarray, landmark_vertices,
-                 stats: dict, identity_modes: np.ndarray) -> dict[str, np.ndarray]:
+                 stats: dict, identity_modes: np.ndarray, gain_scale: float = 1.0) -> dict[str, np.ndarray]:
     """Every style's operator as arrays (what a weights folder's styles.npz holds): mean (n, 3),
     identity_modes (k, n, 3), gain_<style> and common_<style> (n, 3) float32, and for a fine mesh
     smoothing_cm (the σ of style_smoothing)."""
@@ -263,19 +265,41 @@ def style_arrays(mean: np.ndarray, region_names: tuple[str, ...], regions: np.nd
     if len(out["mean"]) > SMOOTHED_ABOVE_VERTICES:
         out["smoothing_cm"] = np.array(STYLE_SMOOTHING_CM, np.float32)
     for name, style in STYLES.items():
-        op = style_operator(style, mean, region_names, regions, landmark_vertices, stats)
+        op = style_operator(style, mean, region_names, regions, landmark_vertices, stats, gain_scale)
         out[f"gain_{name}"], out[f"common_{name}"] = op.gain, op.common
     return out
 
 
+def identity_spread(model) -> float:
+    """How far the pack's people lie from its mean face: the RMS landmark deviation of an identity
+    with unit coefficients on every mode (the packs' priors are N(0, 1)) over the inter-ocular
+    distance (outer corners 33, 263). Builtin 0.090; ICT-FaceKit 0.046."""
+    mean = np.asarray(model.neutral, np.float64)
+    lm = model.landmark_vertices(mean)
+    modes = np.stack([model.landmark_vertices(mean + m) - lm for m in np.asarray(model.identity_modes, np.float64)])
+    return float(np.sqrt((modes**2).sum(-1).sum(0).mean()) / np.linalg.norm(lm[33] - lm[263]))
+
+
+def identity_gain_scale(model) -> float:
+    """The factor on a style's exaggeration (gain − 1) for this pack: the builtin pack's identity
+    spread over this pack's (1 for the builtin). The styles were set on the builtin pack, whose
+    people spread about twice as far from the mean as ICT-FaceKit's (identity_spread): with the
+    same gain an ICT face's own deviation grew half as much beside the same common change, which
+    was then 52-65 % of the change in three of the four styles (bench.caricature --face-model ict)."""
+    from magicmirror.facemodel import load_builtin
+
+    return 1.0 if model.name == "builtin" else identity_spread(load_builtin()) / identity_spread(model)
+
+
 def model_style_arrays(model) -> dict[str, np.ndarray]:
-    """style_arrays for a FaceModel (its mean face, soft regions and landmarks)."""
+    """style_arrays for a FaceModel (its mean face, soft regions and landmarks), the exaggeration
+    scaled to the pack's identity spread (identity_gain_scale)."""
     from magicmirror.translation.data import region_weights
 
     names, regions = region_weights(model)
     return style_arrays(model.neutral, names, regions,
                         lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics(),
-                        model.identity_modes)
+                        model.identity_modes, identity_gain_scale(model))
 
 
 def operators_from_arrays(arrays: dict[str, np.ndarray]) -> dict[str, StyleOperator]:

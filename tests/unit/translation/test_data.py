@@ -103,7 +103,7 @@ def test_compiled_fold_check_agrees_with_flipped(tiny_model):
     names, regions = region_weights(tiny_model)
     lap = umbrella_laplacian(tiny_model.n_vertices, tiny_model.triangles)
     mean = tiny_model.neutral.astype(np.float64)
-    tri = np.ascontiguousarray(tiny_model.triangles, np.int64)
+    tri = np.ascontiguousarray(tiny_model.triangles, np.int32)
     rng = np.random.default_rng(3)
     seen = set()
     for _ in range(40):
