@@ -261,20 +261,22 @@ class Translator:
         if self._guard.is_clean(x, y, strength):
             return full
         base = x + strength * self._identity_change
-        if self._guard.clean_strength(x, base, 1.0) < 1.0:
-            return (x + self._guard.clean_strength(x, y, strength) * (y - x)).astype(np.float32)
+        # is_clean is exact (MeshGuard), so a failed test needs no limits solved to say "not clean";
+        # the limits are solved once, for the strength that is kept (ICT's big_head: ~1 ms a frame)
+        if not self._guard.is_clean(x, base, 1.0):
+            return (x + self._guard.kept_strength(x, y, strength) * (y - x)).astype(np.float32)
         return self._cleanest_blend(x, base, full).astype(np.float32)
 
     def _cleanest_blend(self, x: np.ndarray, base: np.ndarray, full: np.ndarray, steps: int = 8) -> np.ndarray:
         """base + β (full − base) with the largest β in [0, 1] found clean against x (base is):
         FOLD_MARGIN of the way to base→full's first fold, else bisection below it."""
         hi = min(1.0, FOLD_MARGIN * self._guard.fold_limit(base, full))
-        if self._guard.clean_strength(x, base + hi * (full - base), 1.0) >= 1.0:
+        if self._guard.is_clean(x, base + hi * (full - base), 1.0):
             return base + hi * (full - base)
         lo = 0.0
         for _ in range(steps):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self._guard.clean_strength(x, base + mid * (full - base), 1.0) >= 1.0 else (lo, mid)
+            lo, hi = (mid, hi) if self._guard.is_clean(x, base + mid * (full - base), 1.0) else (lo, mid)
         return base + lo * (full - base)
 
     def translate_batch(self, vertices: np.ndarray, strength: float | None = None) -> np.ndarray:

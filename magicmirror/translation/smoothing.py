@@ -135,5 +135,9 @@ class MeshGuard:
     def clean_strength(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> float:
         if self.is_clean(regular, caricature, strength):
             return float(strength)
+        return self.kept_strength(regular, caricature, strength)
+
+    def kept_strength(self, regular: np.ndarray, caricature: np.ndarray, strength: float) -> float:
+        """clean_strength for a path already found not clean at `strength`: the limits solved."""
         limit = min(self.fold_limit(regular, caricature), self.edge_limit(regular, caricature))
         return float(strength if limit >= strength else FOLD_MARGIN * limit)
