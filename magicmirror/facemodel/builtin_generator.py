@@ -115,7 +115,15 @@ def generate(raw_landmarks: np.ndarray, conn: Connections) -> FaceModel:
     triangles = triangulate_edges(conn.edges["FACEMESH_TESSELATION"], shape)
     first = ExpressionAuthor(shape, triangles, a, sigma).all_shapes()
     neutral, neutral_weights = neutralize(shape, first, a)
-    neutral = symmetrize(neutral, sigma)
+    return model_on_neutral(symmetrize(neutral, sigma), triangles, a, sigma, conn, neutral_weights)
+
+
+def model_on_neutral(neutral: np.ndarray, triangles: np.ndarray, a: Anatomy, sigma: np.ndarray, conn: Connections,
+                     neutral_weights: dict[str, float]) -> FaceModel:
+    """generate's second half: the modes, UVs and correspondences authored on the (468, 3) cm neutral.
+    Its own entry point because the authoring's region radii are sharp: the landmark model's output
+    drifts by up to ~1e-3 cm between CPUs, enough to move a vertex across a radius, so the committed
+    pack is checked by re-authoring its modes on its own neutral (tests/unit/facemodel)."""
     shapes = ExpressionAuthor(neutral, triangles, a, sigma).all_shapes()
     ids, id_names = identity_modes(neutral, a, sigma)
     tri_of, bary = vertex_correspondence(triangles, len(neutral))

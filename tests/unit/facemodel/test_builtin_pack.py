@@ -209,14 +209,29 @@ def test_regions_cover_the_named_parts(model):
 
 
 def test_generator_reproduces_the_committed_pack(model):
+    """The landmark model on the astronaut gives the pack's neutral to within its drift between CPUs
+    (9e-4 cm seen), and the modes authored on the pack's own neutral are the pack's: authored on
+    the drifted neutral, a vertex ~1e-3 cm from a region's radius can move in or out (noseSneer, 0.036 cm)."""
     from magicmirror.facemodel.astronaut import astronaut_landmarks
-    from magicmirror.facemodel.builtin_generator import generate, load_connections_cached
+    from magicmirror.facemodel.builtin_generator import (
+        canonical_shape,
+        generate,
+        landmarks_to_model,
+        load_connections_cached,
+        model_on_neutral,
+    )
 
-    fresh = generate(astronaut_landmarks(get_settings().model_dir), load_connections_cached(get_settings().model_dir))
+    conn = load_connections_cached(get_settings().model_dir)
+    raw = astronaut_landmarks(get_settings().model_dir)
+    fresh = generate(raw, conn)
     np.testing.assert_array_equal(fresh.triangles, model.triangles)
     np.testing.assert_allclose(fresh.neutral, model.neutral, atol=1e-3)
-    np.testing.assert_allclose(fresh.expression_modes, model.expression_modes, atol=1e-3)
-    np.testing.assert_allclose(fresh.identity_modes, model.identity_modes, atol=1e-3)
+    _, sigma, anatomy = canonical_shape(landmarks_to_model(raw), conn)
+    again = model_on_neutral(model.neutral.astype(np.float64), model.triangles, anatomy, sigma, conn,
+                             model.meta["neutralization_weights"])
+    np.testing.assert_allclose(again.expression_modes, model.expression_modes, atol=1e-5)
+    np.testing.assert_allclose(again.identity_modes, model.identity_modes, atol=1e-5)
+    assert again.meta["regions"] == model.meta["regions"]
 
 
 def test_contours_are_the_published_sets_on_the_right_sides(model):
