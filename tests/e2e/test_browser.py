@@ -247,12 +247,14 @@ def test_4_live_with_calibrate_strength_style_reconnect_and_record(session, stac
     page.wait_for_function(f"window.mm.live.results > {before + 10}", timeout=20_000)
     page.wait_for_function("window.mm.live.rate.rate(performance.now()) >= 5", timeout=30_000)  # recovered
 
-    # A take of N = 4 s holds at least 0.8 × N × the results per second that arrived meanwhile.
-    n0, t0 = page.evaluate("[window.mm.live.results, performance.now()]")
-    page.click("#record")
+    # A take of N = 4 s holds at least 0.8 × N × the results per second that arrived meanwhile. The
+    # counter is read in the same task as the click: at ~5 results/s on a loaded machine, a click's
+    # round trip alone moves the window by a frame or two at each end.
+    toggle = ("(() => { document.getElementById('record').click();"
+              " return [window.mm.live.results, performance.now()]; })()")
+    n0, t0 = page.evaluate(toggle)
     time.sleep(4)
-    page.click("#record")
-    n1, t1 = page.evaluate("[window.mm.live.results, performance.now()]")
+    n1, t1 = page.evaluate(toggle)
     rate = (n1 - n0) / ((t1 - t0) / 1000)
     with page.expect_download() as got:
         page.click("#take-glb")
