@@ -8,6 +8,8 @@ Used by the integration tests and bench/live.py (asyncio, many sessions in one p
     report.results_per_s, report.latency_ms(95), report.dropped
 
 Latency is the client's: from just before a frame is sent to the moment its result arrives.
+As the browser page does, the client follows each result's max_downscale: the next frames go as
+smaller JPEGs of the same camera frame (LiveFrame.frame_width/height), until a result says otherwise.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -58,10 +61,27 @@ def encode_video(path: str | Path, n: int = 300, quality: int = 80,
     return frames
 
 
-def frame_message(seq: int, jpeg: bytes, width: int, height: int) -> bytes:
-    frame = pb.LiveFrame(seq=seq, capture_ts_ms=int(time.time() * 1000), image=jpeg,
-                         width=width, height=height)
+def frame_message(seq: int, jpeg: bytes, width: int, height: int, downscale: float = 1.0) -> bytes:
+    """A frame of width x height px; downscale > 1 sends it as downscaled()'s smaller JPEG."""
+    frame = pb.LiveFrame(seq=seq, capture_ts_ms=int(time.time() * 1000))
+    if downscale > 1.0:
+        jpeg, w, h = downscaled(jpeg, width, height, downscale)
+        frame.image, frame.width, frame.height = jpeg, w, h
+        frame.frame_width, frame.frame_height = width, height
+    else:
+        frame.image, frame.width, frame.height = jpeg, width, height
     return pb.ClientMessage(frame=frame).SerializeToString()
+
+
+@lru_cache(maxsize=4096)
+def downscaled(jpeg: bytes, width: int, height: int, factor: float, quality: int = 80) -> tuple[bytes, int, int]:
+    """A width x height JPEG reduced by factor (area-averaged, as a browser's canvas draws it),
+    re-encoded at quality; cached, since sessions loop over the same clip."""
+    w, h = max(1, round(width / factor)), max(1, round(height / factor))
+    small = cv2.resize(cv2.imdecode(np.frombuffer(jpeg, np.uint8), cv2.IMREAD_COLOR), (w, h),
+                       interpolation=cv2.INTER_AREA)
+    ok, buf = cv2.imencode(".jpg", small, [cv2.IMWRITE_JPEG_QUALITY, quality])
+    return buf.tobytes(), w, h
 
 
 @dataclass
@@ -98,9 +118,11 @@ class SessionReport:
 
 async def stream(url: str, frames: list[tuple[bytes, int, int]], fps: float = 30.0,
                  headers: dict[str, str] | None = None, control: pb.LiveControl | None = None,
-                 settle_s: float = 0.5, wait_start_s: float = 10.0) -> SessionReport:
+                 settle_s: float = 0.5, wait_start_s: float = 10.0,
+                 follow_downscale: bool = True) -> SessionReport:
     """Open a session, wait for SessionStart, send `frames` at `fps` (fps <= 0: as fast as the
-    socket takes them), wait `settle_s` for the last results, close; the report of it all."""
+    socket takes them), wait `settle_s` for the last results, close; the report of it all.
+    follow_downscale: send each frame reduced by the last result's max_downscale (the page does)."""
     report = SessionReport()
     sent_at: dict[int, float] = {}
     # No permessage-deflate: JPEG frames do not compress (21.6 -> 21.5 kB) and deflating one
@@ -123,9 +145,10 @@ async def stream(url: str, frames: list[tuple[bytes, int, int]], fps: float = 30
                 if delay > 0:
                     await asyncio.sleep(delay)
             seq = i + 1
+            factor = report.results[-1].max_downscale if report.results and follow_downscale else 1.0
             sent_at[seq] = time.perf_counter()
             try:
-                await ws.send(frame_message(seq, jpeg, w, h))
+                await ws.send(frame_message(seq, jpeg, w, h, factor))
             except ConnectionClosed:  # the server ended the session; the receiver has why
                 break
             report.sent += 1

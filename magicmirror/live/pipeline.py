@@ -21,7 +21,7 @@ from magicmirror.facemodel.blendshapes import BlendshapeModel
 from magicmirror.frames import default_camera
 from magicmirror.live import steps
 from magicmirror.live.dropping import DropCounter, select_newest
-from magicmirror.live.wire import decode_vertices, encode_vertices, error_message
+from magicmirror.live.wire import decode_vertices, downscale_level, encode_vertices, error_message, frame_geometry
 from magicmirror.offline.driver import CalibratingTracker
 from magicmirror.proto_gen import live_pb2 as pb
 from magicmirror.translation.styles import style_names
@@ -142,16 +142,18 @@ class TrackingPipeline:
         frame = entry.message.frame
         picked = now_ms()
         t0 = time.perf_counter()
-        reduction = self.face_tracker.reduction()
+        frame_w, frame_h, scale = frame_geometry(frame)
+        # an image the client already reduced is decoded whole
+        reduction = self.face_tracker.reduction() if scale == 1.0 else 1
         try:
             rgb = steps.decode_frame(frame, self.max_pixels, reduction)
         except InputError as exc:
             self.failures.failed(str(exc))
             return "out", error_message(pb.Error.BAD_IMAGE, str(exc), seq=frame.seq)
         t1 = time.perf_counter()
-        face = steps.find_face(self.face_tracker, rgb, 1.0 if rgb.shape[1] == frame.width else 2.0)
+        face = steps.find_face(self.face_tracker, rgb, scale * (1.0 if rgb.shape[1] == frame.width else 2.0))
         t2 = time.perf_counter()
-        driver = self._driver(default_camera(frame.width, frame.height))
+        driver = self._driver(default_camera(frame_w, frame_h))
         frame_result, apple = driver.track(entry.received_ts_ms / 1000.0, face.landmarks if face else None,
                                        face.iris_offsets if face else None)
         t3 = time.perf_counter()
@@ -165,7 +167,8 @@ class TrackingPipeline:
         t4 = time.perf_counter()
         result = pb.LiveResult(seq=frame.seq, capture_ts_ms=frame.capture_ts_ms, mode=mode,
                                strength=self.controls.strength, shape_style=self.controls.shape_style,
-                               dropped=self.drops.dropped)
+                               dropped=self.drops.dropped,
+                               max_downscale=downscale_level(self.face_tracker.max_scale()))
         encoding = pb.VERTEX_FLOAT32 if self.split else self.encoding
         steps.fill_result(result, frame_result, vertices, encoding, apple)
         tm = result.timings

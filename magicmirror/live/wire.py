@@ -23,6 +23,27 @@ _JPEG = b"\xff\xd8\xff"
 _WEBP_RIFF, _WEBP_TAG = b"RIFF", b"WEBP"
 
 
+# The factors a client may send a frame reduced by (LiveResult.max_downscale): a few fixed steps,
+# so a browser resizes its capture canvas only when the face's size crosses one.
+DOWNSCALE_LEVELS = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0)
+# The share of the largest lossless factor a result offers: the face may come nearer before the
+# next frame (on liveportrait d3 a tracked face's largest factor moves by up to 4 % a frame).
+DOWNSCALE_MARGIN = 0.85
+
+
+def downscale_level(max_scale: float) -> float:
+    """The largest of DOWNSCALE_LEVELS within DOWNSCALE_MARGIN of max_scale (1.0 at least)."""
+    fitting = [s for s in DOWNSCALE_LEVELS if s <= DOWNSCALE_MARGIN * max_scale]
+    return fitting[-1] if fitting else 1.0
+
+
+def frame_geometry(frame: pb.LiveFrame) -> tuple[int, int, float]:
+    """(camera frame width, height in px, how many frame px one image px spans) of a checked frame."""
+    if not frame.frame_width:
+        return frame.width, frame.height, 1.0
+    return frame.frame_width, frame.frame_height, frame.frame_width / frame.width
+
+
 @dataclass(frozen=True)
 class Limits:
     """What one live session accepts: bytes per WebSocket message and frame size in pixels."""
@@ -87,6 +108,24 @@ def _check_frame(frame: pb.LiveFrame, limits: Limits) -> None:
         raise WireError(ErrorCode.TOO_LARGE if frame.width and frame.height else ErrorCode.BAD_MESSAGE,
                         f"frame size {frame.width}x{frame.height} must be within 1..{limits.max_width}"
                         f" x 1..{limits.max_height}", seq)
+    if frame.frame_width or frame.frame_height:
+        _check_downscaled(frame, limits)
+
+
+def _check_downscaled(frame: pb.LiveFrame, limits: Limits) -> None:
+    """A reduced image of a larger camera frame: both sizes set, within limits, one factor for
+    both sides (to a pixel of rounding) and at most the largest of DOWNSCALE_LEVELS."""
+    fw, fh, seq = frame.frame_width, frame.frame_height, frame.seq
+    if not (fw <= limits.max_width and fh <= limits.max_height):
+        raise WireError(ErrorCode.TOO_LARGE, f"camera frame {fw}x{fh} must be within "
+                        f"{limits.max_width}x{limits.max_height}", seq)
+    scale = fw / frame.width
+    top = DOWNSCALE_LEVELS[-1]
+    if not (fw >= frame.width and fh >= frame.height and scale <= top + 1e-6
+            and abs(fh / scale - frame.height) <= 1.0):
+        raise WireError(ErrorCode.BAD_MESSAGE,
+                        f"a {frame.width}x{frame.height} image cannot be camera frame {fw}x{fh} reduced "
+                        f"by one factor of 1..{top:g} (set frame_width and frame_height both, or neither)", seq)
 
 
 def _check_control(control: pb.LiveControl, limits: Limits) -> None:

@@ -99,13 +99,19 @@ class VideoFaceTracker:
         self._tracks = []
         self._since_search = 0
 
+    def max_scale(self) -> float:
+        """How many times smaller the next frame may be with every tracked face's crops still at
+        their model's input resolution or more (a face ROI over CROP px, an eye ROI over EYE_CROP
+        px, after the reduction); 1.0 while no face is tracked or a search of the whole frame is due."""
+        if not self._tracks or self._search_due(len(self._tracks), self._since_search + 1):
+            return 1.0
+        sides = [s for t in self._tracks for s in (t.roi.size / CROP,
+                                                    *(() if t.eye_size is None else (t.eye_size / EYE_CROP,)))]
+        return max(1.0, min(sides))
+
     def reduction(self) -> int:
-        """2 where the next frame may come at half size (process's scale): a face is tracked, no
-        search is due, and every tracked face's crops would still have at least their model's
-        input resolution (a face ROI of 384 px, an eye ROI of 128 px in the frame); else 1."""
-        too_small = any(t.roi.size < 2 * CROP or (t.eye_size is not None and t.eye_size < 2 * EYE_CROP)
-                        for t in self._tracks)
-        return 1 if too_small or self._search_due(len(self._tracks), self._since_search + 1) else 2
+        """2 where the next frame may be decoded at half size (process's scale), by max_scale; else 1."""
+        return 2 if self.max_scale() >= 2.0 else 1
 
     def process(self, frame: np.ndarray, scale: float = 1.0) -> list[Face]:
         """(h, w, 3) uint8 RGB frame -> faces (landmarks as in Face), largest first; [] if none.

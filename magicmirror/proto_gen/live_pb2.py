@@ -24,39 +24,39 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x19magicmirror/v1/live.proto\x12\x0emagicmirror.v1\"q\n\tLiveFrame\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x0b\n\x03seq\x18\x02 \x01(\r\x12\x15\n\rcapture_ts_ms\x18\x03 \x01(\x04\x12\r\n\x05image\x18\x04 \x01(\x0c\x12\r\n\x05width\x18\x05 \x01(\r\x12\x0e\n\x06height\x18\x06 \x01(\r\"k\n\x0bLiveControl\x12\x10\n\x08strength\x18\x01 \x01(\x02\x12\"\n\x04mode\x18\x02 \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x11\n\tcalibrate\x18\x03 \x01(\x08\x12\x13\n\x0bshape_style\x18\x04 \x01(\t\"r\n\rClientMessage\x12*\n\x05\x66rame\x18\x01 \x01(\x0b\x32\x19.magicmirror.v1.LiveFrameH\x00\x12.\n\x07\x63ontrol\x18\x02 \x01(\x0b\x32\x1b.magicmirror.v1.LiveControlH\x00\x42\x05\n\x03msg\"~\n\x07Timings\x12\x11\n\tdecode_ms\x18\x01 \x01(\x02\x12\x10\n\x08track_ms\x18\x02 \x01(\x02\x12\x14\n\x0ctranslate_ms\x18\x03 \x01(\x02\x12\x10\n\x08total_ms\x18\x04 \x01(\x02\x12\x10\n\x08queue_ms\x18\x05 \x01(\x02\x12\x14\n\x0clandmarks_ms\x18\x06 \x01(\x02\"\xc7\x02\n\nLiveResult\x12\x0b\n\x03seq\x18\x01 \x01(\r\x12\x0c\n\x04lost\x18\x02 \x01(\x08\x12\x10\n\x08rotation\x18\x03 \x03(\x02\x12\x13\n\x0btranslation\x18\x04 \x03(\x02\x12\x0f\n\x07weights\x18\x05 \x03(\x02\x12\x10\n\x08vertices\x18\x06 \x01(\x0c\x12\x37\n\x0fvertex_encoding\x18\x07 \x01(\x0e\x32\x1e.magicmirror.v1.VertexEncoding\x12(\n\x07timings\x18\x08 \x01(\x0b\x32\x17.magicmirror.v1.Timings\x12\x0f\n\x07\x64ropped\x18\t \x01(\x04\x12\x15\n\rcapture_ts_ms\x18\n \x01(\x04\x12\"\n\x04mode\x18\x0b \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x10\n\x08strength\x18\x0c \x01(\x02\x12\x13\n\x0bshape_style\x18\r \x01(\t\"\xde\x01\n\x0cSessionStart\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x11\n\tavatar_id\x18\x02 \x01(\t\x12\x18\n\x10\x62lendshape_names\x18\x03 \x03(\t\x12\x12\n\nn_vertices\x18\x04 \x01(\r\x12\x37\n\x0fvertex_encoding\x18\x05 \x01(\x0e\x32\x1e.magicmirror.v1.VertexEncoding\x12\x19\n\x11max_message_bytes\x18\x06 \x01(\r\x12\x11\n\tmax_width\x18\x07 \x01(\r\x12\x12\n\nmax_height\x18\x08 \x01(\r\"\\\n\nSessionEnd\x12\x0e\n\x06reason\x18\x01 \x01(\t\x12\x17\n\x0f\x66rames_received\x18\x02 \x01(\x04\x12\x14\n\x0cresults_sent\x18\x03 \x01(\x04\x12\x0f\n\x07\x64ropped\x18\x04 \x01(\x04\"\xf7\x01\n\x05\x45rror\x12(\n\x04\x63ode\x18\x01 \x01(\x0e\x32\x1a.magicmirror.v1.Error.Code\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x0b\n\x03seq\x18\x03 \x01(\r\x12\r\n\x05\x66\x61tal\x18\x04 \x01(\x08\"\x96\x01\n\x04\x43ode\x12\x14\n\x10\x43ODE_UNSPECIFIED\x10\x00\x12\x0f\n\x0b\x42\x41\x44_MESSAGE\x10\x01\x12\r\n\tTOO_LARGE\x10\x02\x12\r\n\tBAD_IMAGE\x10\x03\x12\x14\n\x10\x41VATAR_NOT_READY\x10\x04\x12\x0e\n\nNO_SERVICE\x10\x05\x12\x0c\n\x08INTERNAL\x10\x06\x12\x15\n\x11TOO_MANY_SESSIONS\x10\x07\"\xc6\x01\n\rServerMessage\x12-\n\x05start\x18\x01 \x01(\x0b\x32\x1c.magicmirror.v1.SessionStartH\x00\x12,\n\x06result\x18\x02 \x01(\x0b\x32\x1a.magicmirror.v1.LiveResultH\x00\x12)\n\x03\x65nd\x18\x03 \x01(\x0b\x32\x1a.magicmirror.v1.SessionEndH\x00\x12&\n\x05\x65rror\x18\x04 \x01(\x0b\x32\x15.magicmirror.v1.ErrorH\x00\x42\x05\n\x03msg\"a\n\x08\x42usInput\x12\r\n\x05index\x18\x01 \x01(\x04\x12\x16\n\x0ereceived_ts_ms\x18\x02 \x01(\x01\x12.\n\x07message\x18\x03 \x01(\x0b\x32\x1d.magicmirror.v1.ClientMessage\"\x9b\x01\n\nBusTracked\x12*\n\x06result\x18\x01 \x01(\x0b\x32\x1a.magicmirror.v1.LiveResult\x12\x16\n\x0ereceived_ts_ms\x18\x02 \x01(\x01\x12\"\n\x04mode\x18\x03 \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x10\n\x08strength\x18\x04 \x01(\x02\x12\x13\n\x0bshape_style\x18\x05 \x01(\t*C\n\x04Mode\x12\x14\n\x10MODE_UNSPECIFIED\x10\x00\x12\x10\n\x0cMODE_REGULAR\x10\x01\x12\x13\n\x0fMODE_CARICATURE\x10\x02*Y\n\x0eVertexEncoding\x12\x1f\n\x1bVERTEX_ENCODING_UNSPECIFIED\x10\x00\x12\x12\n\x0eVERTEX_FLOAT32\x10\x01\x12\x12\n\x0eVERTEX_FLOAT16\x10\x02\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x19magicmirror/v1/live.proto\x12\x0emagicmirror.v1\"\x9c\x01\n\tLiveFrame\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x0b\n\x03seq\x18\x02 \x01(\r\x12\x15\n\rcapture_ts_ms\x18\x03 \x01(\x04\x12\r\n\x05image\x18\x04 \x01(\x0c\x12\r\n\x05width\x18\x05 \x01(\r\x12\x0e\n\x06height\x18\x06 \x01(\r\x12\x13\n\x0b\x66rame_width\x18\x07 \x01(\r\x12\x14\n\x0c\x66rame_height\x18\x08 \x01(\r\"k\n\x0bLiveControl\x12\x10\n\x08strength\x18\x01 \x01(\x02\x12\"\n\x04mode\x18\x02 \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x11\n\tcalibrate\x18\x03 \x01(\x08\x12\x13\n\x0bshape_style\x18\x04 \x01(\t\"r\n\rClientMessage\x12*\n\x05\x66rame\x18\x01 \x01(\x0b\x32\x19.magicmirror.v1.LiveFrameH\x00\x12.\n\x07\x63ontrol\x18\x02 \x01(\x0b\x32\x1b.magicmirror.v1.LiveControlH\x00\x42\x05\n\x03msg\"~\n\x07Timings\x12\x11\n\tdecode_ms\x18\x01 \x01(\x02\x12\x10\n\x08track_ms\x18\x02 \x01(\x02\x12\x14\n\x0ctranslate_ms\x18\x03 \x01(\x02\x12\x10\n\x08total_ms\x18\x04 \x01(\x02\x12\x10\n\x08queue_ms\x18\x05 \x01(\x02\x12\x14\n\x0clandmarks_ms\x18\x06 \x01(\x02\"\xde\x02\n\nLiveResult\x12\x0b\n\x03seq\x18\x01 \x01(\r\x12\x0c\n\x04lost\x18\x02 \x01(\x08\x12\x10\n\x08rotation\x18\x03 \x03(\x02\x12\x13\n\x0btranslation\x18\x04 \x03(\x02\x12\x0f\n\x07weights\x18\x05 \x03(\x02\x12\x10\n\x08vertices\x18\x06 \x01(\x0c\x12\x37\n\x0fvertex_encoding\x18\x07 \x01(\x0e\x32\x1e.magicmirror.v1.VertexEncoding\x12(\n\x07timings\x18\x08 \x01(\x0b\x32\x17.magicmirror.v1.Timings\x12\x0f\n\x07\x64ropped\x18\t \x01(\x04\x12\x15\n\rcapture_ts_ms\x18\n \x01(\x04\x12\"\n\x04mode\x18\x0b \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x10\n\x08strength\x18\x0c \x01(\x02\x12\x13\n\x0bshape_style\x18\r \x01(\t\x12\x15\n\rmax_downscale\x18\x0e \x01(\x02\"\xde\x01\n\x0cSessionStart\x12\x12\n\nsession_id\x18\x01 \x01(\t\x12\x11\n\tavatar_id\x18\x02 \x01(\t\x12\x18\n\x10\x62lendshape_names\x18\x03 \x03(\t\x12\x12\n\nn_vertices\x18\x04 \x01(\r\x12\x37\n\x0fvertex_encoding\x18\x05 \x01(\x0e\x32\x1e.magicmirror.v1.VertexEncoding\x12\x19\n\x11max_message_bytes\x18\x06 \x01(\r\x12\x11\n\tmax_width\x18\x07 \x01(\r\x12\x12\n\nmax_height\x18\x08 \x01(\r\"\\\n\nSessionEnd\x12\x0e\n\x06reason\x18\x01 \x01(\t\x12\x17\n\x0f\x66rames_received\x18\x02 \x01(\x04\x12\x14\n\x0cresults_sent\x18\x03 \x01(\x04\x12\x0f\n\x07\x64ropped\x18\x04 \x01(\x04\"\xf7\x01\n\x05\x45rror\x12(\n\x04\x63ode\x18\x01 \x01(\x0e\x32\x1a.magicmirror.v1.Error.Code\x12\x0f\n\x07message\x18\x02 \x01(\t\x12\x0b\n\x03seq\x18\x03 \x01(\r\x12\r\n\x05\x66\x61tal\x18\x04 \x01(\x08\"\x96\x01\n\x04\x43ode\x12\x14\n\x10\x43ODE_UNSPECIFIED\x10\x00\x12\x0f\n\x0b\x42\x41\x44_MESSAGE\x10\x01\x12\r\n\tTOO_LARGE\x10\x02\x12\r\n\tBAD_IMAGE\x10\x03\x12\x14\n\x10\x41VATAR_NOT_READY\x10\x04\x12\x0e\n\nNO_SERVICE\x10\x05\x12\x0c\n\x08INTERNAL\x10\x06\x12\x15\n\x11TOO_MANY_SESSIONS\x10\x07\"\xc6\x01\n\rServerMessage\x12-\n\x05start\x18\x01 \x01(\x0b\x32\x1c.magicmirror.v1.SessionStartH\x00\x12,\n\x06result\x18\x02 \x01(\x0b\x32\x1a.magicmirror.v1.LiveResultH\x00\x12)\n\x03\x65nd\x18\x03 \x01(\x0b\x32\x1a.magicmirror.v1.SessionEndH\x00\x12&\n\x05\x65rror\x18\x04 \x01(\x0b\x32\x15.magicmirror.v1.ErrorH\x00\x42\x05\n\x03msg\"a\n\x08\x42usInput\x12\r\n\x05index\x18\x01 \x01(\x04\x12\x16\n\x0ereceived_ts_ms\x18\x02 \x01(\x01\x12.\n\x07message\x18\x03 \x01(\x0b\x32\x1d.magicmirror.v1.ClientMessage\"\x9b\x01\n\nBusTracked\x12*\n\x06result\x18\x01 \x01(\x0b\x32\x1a.magicmirror.v1.LiveResult\x12\x16\n\x0ereceived_ts_ms\x18\x02 \x01(\x01\x12\"\n\x04mode\x18\x03 \x01(\x0e\x32\x14.magicmirror.v1.Mode\x12\x10\n\x08strength\x18\x04 \x01(\x02\x12\x13\n\x0bshape_style\x18\x05 \x01(\t*C\n\x04Mode\x12\x14\n\x10MODE_UNSPECIFIED\x10\x00\x12\x10\n\x0cMODE_REGULAR\x10\x01\x12\x13\n\x0fMODE_CARICATURE\x10\x02*Y\n\x0eVertexEncoding\x12\x1f\n\x1bVERTEX_ENCODING_UNSPECIFIED\x10\x00\x12\x12\n\x0eVERTEX_FLOAT32\x10\x01\x12\x12\n\x0eVERTEX_FLOAT16\x10\x02\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
 _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'magicmirror.v1.live_pb2', _globals)
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
-  _globals['_MODE']._serialized_start=1870
-  _globals['_MODE']._serialized_end=1937
-  _globals['_VERTEXENCODING']._serialized_start=1939
-  _globals['_VERTEXENCODING']._serialized_end=2028
-  _globals['_LIVEFRAME']._serialized_start=45
-  _globals['_LIVEFRAME']._serialized_end=158
-  _globals['_LIVECONTROL']._serialized_start=160
-  _globals['_LIVECONTROL']._serialized_end=267
-  _globals['_CLIENTMESSAGE']._serialized_start=269
-  _globals['_CLIENTMESSAGE']._serialized_end=383
-  _globals['_TIMINGS']._serialized_start=385
-  _globals['_TIMINGS']._serialized_end=511
-  _globals['_LIVERESULT']._serialized_start=514
-  _globals['_LIVERESULT']._serialized_end=841
-  _globals['_SESSIONSTART']._serialized_start=844
-  _globals['_SESSIONSTART']._serialized_end=1066
-  _globals['_SESSIONEND']._serialized_start=1068
-  _globals['_SESSIONEND']._serialized_end=1160
-  _globals['_ERROR']._serialized_start=1163
-  _globals['_ERROR']._serialized_end=1410
-  _globals['_ERROR_CODE']._serialized_start=1260
-  _globals['_ERROR_CODE']._serialized_end=1410
-  _globals['_SERVERMESSAGE']._serialized_start=1413
-  _globals['_SERVERMESSAGE']._serialized_end=1611
-  _globals['_BUSINPUT']._serialized_start=1613
-  _globals['_BUSINPUT']._serialized_end=1710
-  _globals['_BUSTRACKED']._serialized_start=1713
-  _globals['_BUSTRACKED']._serialized_end=1868
+  _globals['_MODE']._serialized_start=1937
+  _globals['_MODE']._serialized_end=2004
+  _globals['_VERTEXENCODING']._serialized_start=2006
+  _globals['_VERTEXENCODING']._serialized_end=2095
+  _globals['_LIVEFRAME']._serialized_start=46
+  _globals['_LIVEFRAME']._serialized_end=202
+  _globals['_LIVECONTROL']._serialized_start=204
+  _globals['_LIVECONTROL']._serialized_end=311
+  _globals['_CLIENTMESSAGE']._serialized_start=313
+  _globals['_CLIENTMESSAGE']._serialized_end=427
+  _globals['_TIMINGS']._serialized_start=429
+  _globals['_TIMINGS']._serialized_end=555
+  _globals['_LIVERESULT']._serialized_start=558
+  _globals['_LIVERESULT']._serialized_end=908
+  _globals['_SESSIONSTART']._serialized_start=911
+  _globals['_SESSIONSTART']._serialized_end=1133
+  _globals['_SESSIONEND']._serialized_start=1135
+  _globals['_SESSIONEND']._serialized_end=1227
+  _globals['_ERROR']._serialized_start=1230
+  _globals['_ERROR']._serialized_end=1477
+  _globals['_ERROR_CODE']._serialized_start=1327
+  _globals['_ERROR_CODE']._serialized_end=1477
+  _globals['_SERVERMESSAGE']._serialized_start=1480
+  _globals['_SERVERMESSAGE']._serialized_end=1678
+  _globals['_BUSINPUT']._serialized_start=1680
+  _globals['_BUSINPUT']._serialized_end=1777
+  _globals['_BUSTRACKED']._serialized_start=1780
+  _globals['_BUSTRACKED']._serialized_end=1935
 # @@protoc_insertion_point(module_scope)

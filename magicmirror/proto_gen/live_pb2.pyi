@@ -26,20 +26,24 @@ VERTEX_FLOAT32: VertexEncoding
 VERTEX_FLOAT16: VertexEncoding
 
 class LiveFrame(_message.Message):
-    __slots__ = ("session_id", "seq", "capture_ts_ms", "image", "width", "height")
+    __slots__ = ("session_id", "seq", "capture_ts_ms", "image", "width", "height", "frame_width", "frame_height")
     SESSION_ID_FIELD_NUMBER: _ClassVar[int]
     SEQ_FIELD_NUMBER: _ClassVar[int]
     CAPTURE_TS_MS_FIELD_NUMBER: _ClassVar[int]
     IMAGE_FIELD_NUMBER: _ClassVar[int]
     WIDTH_FIELD_NUMBER: _ClassVar[int]
     HEIGHT_FIELD_NUMBER: _ClassVar[int]
+    FRAME_WIDTH_FIELD_NUMBER: _ClassVar[int]
+    FRAME_HEIGHT_FIELD_NUMBER: _ClassVar[int]
     session_id: str
     seq: int
     capture_ts_ms: int
     image: bytes
     width: int
     height: int
-    def __init__(self, session_id: _Optional[str] = ..., seq: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., image: _Optional[bytes] = ..., width: _Optional[int] = ..., height: _Optional[int] = ...) -> None: ...
+    frame_width: int
+    frame_height: int
+    def __init__(self, session_id: _Optional[str] = ..., seq: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., image: _Optional[bytes] = ..., width: _Optional[int] = ..., height: _Optional[int] = ..., frame_width: _Optional[int] = ..., frame_height: _Optional[int] = ...) -> None: ...
 
 class LiveControl(_message.Message):
     __slots__ = ("strength", "mode", "calibrate", "shape_style")
@@ -78,7 +82,7 @@ class Timings(_message.Message):
     def __init__(self, decode_ms: _Optional[float] = ..., track_ms: _Optional[float] = ..., translate_ms: _Optional[float] = ..., total_ms: _Optional[float] = ..., queue_ms: _Optional[float] = ..., landmarks_ms: _Optional[float] = ...) -> None: ...
 
 class LiveResult(_message.Message):
-    __slots__ = ("seq", "lost", "rotation", "translation", "weights", "vertices", "vertex_encoding", "timings", "dropped", "capture_ts_ms", "mode", "strength", "shape_style")
+    __slots__ = ("seq", "lost", "rotation", "translation", "weights", "vertices", "vertex_encoding", "timings", "dropped", "capture_ts_ms", "mode", "strength", "shape_style", "max_downscale")
     SEQ_FIELD_NUMBER: _ClassVar[int]
     LOST_FIELD_NUMBER: _ClassVar[int]
     ROTATION_FIELD_NUMBER: _ClassVar[int]
@@ -92,6 +96,7 @@ class LiveResult(_message.Message):
     MODE_FIELD_NUMBER: _ClassVar[int]
     STRENGTH_FIELD_NUMBER: _ClassVar[int]
     SHAPE_STYLE_FIELD_NUMBER: _ClassVar[int]
+    MAX_DOWNSCALE_FIELD_NUMBER: _ClassVar[int]
     seq: int
     lost: bool
     rotation: _containers.RepeatedScalarFieldContainer[float]
@@ -105,7 +110,8 @@ class LiveResult(_message.Message):
     mode: Mode
     strength: float
     shape_style: str
-    def __init__(self, seq: _Optional[int] = ..., lost: _Optional[bool] = ..., rotation: _Optional[_Iterable[float]] = ..., translation: _Optional[_Iterable[float]] = ..., weights: _Optional[_Iterable[float]] = ..., vertices: _Optional[bytes] = ..., vertex_encoding: _Optional[_Union[VertexEncoding, str]] = ..., timings: _Optional[_Union[Timings, _Mapping]] = ..., dropped: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ..., shape_style: _Optional[str] = ...) -> None: ...
+    max_downscale: float
+    def __init__(self, seq: _Optional[int] = ..., lost: _Optional[bool] = ..., rotation: _Optional[_Iterable[float]] = ..., translation: _Optional[_Iterable[float]] = ..., weights: _Optional[_Iterable[float]] = ..., vertices: _Optional[bytes] = ..., vertex_encoding: _Optional[_Union[VertexEncoding, str]] = ..., timings: _Optional[_Union[Timings, _Mapping]] = ..., dropped: _Optional[int] = ..., capture_ts_ms: _Optional[int] = ..., mode: _Optional[_Union[Mode, str]] = ..., strength: _Optional[float] = ..., shape_style: _Optional[str] = ..., max_downscale: _Optional[float] = ...) -> None: ...
 
 class SessionStart(_message.Message):
     __slots__ = ("session_id", "avatar_id", "blendshape_names", "n_vertices", "vertex_encoding", "max_message_bytes", "max_width", "max_height")

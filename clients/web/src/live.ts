@@ -2,7 +2,7 @@
 // A socket that drops (not closed by us, not ended by the server) is reopened with backoff.
 import { FramePacer, LatencyWindow, RateMeter } from "./metrics";
 import {
-  decodeServer, decodeVertices, encodeControl, encodeFrame, Mode, toNumber, type LiveResult,
+  decodeServer, decodeVertices, downscaledSize, encodeControl, encodeFrame, Mode, toNumber, type LiveResult,
 } from "./proto";
 
 export interface LiveCallbacks {
@@ -42,6 +42,7 @@ export class LiveSession {
   lastStrength = NaN;
   lastMode = 0;
   private encoding = 0;
+  private downscale = 1; // the last result's maxDownscale
 
   /** url: makes the socket's URL for each connection (a one-time ticket each: api.liveUrl). */
   constructor(private url: () => Promise<string>, private video: HTMLVideoElement, private cb: LiveCallbacks,
@@ -137,7 +138,9 @@ export class LiveSession {
     this.encoding++;
     try {
       const scale = Math.min(1, this.maxWidth / v.videoWidth);
-      const w = Math.round(v.videoWidth * scale), h = Math.round(v.videoHeight * scale);
+      const fw = Math.round(v.videoWidth * scale), fh = Math.round(v.videoHeight * scale);
+      // a big face needs fewer pixels: the service says how much smaller the frame may go
+      const [w, h] = downscaledSize(fw, fh, this.downscale);
       // Resizing a canvas reallocates it: only when the camera's size changes, not every frame.
       if (this.canvas.width !== w || this.canvas.height !== h) {
         this.canvas.width = w;
@@ -149,7 +152,7 @@ export class LiveSession {
       const bytes = new Uint8Array(await blob.arrayBuffer());
       const seq = ++this.seq;
       this.pacer.sent(seq, performance.now());
-      ws.send(encodeFrame(seq, Date.now(), bytes, w, h));
+      ws.send(w === fw ? encodeFrame(seq, Date.now(), bytes, w, h) : encodeFrame(seq, Date.now(), bytes, w, h, fw, fh));
     } finally {
       this.encoding--;
     }
@@ -160,6 +163,7 @@ export class LiveSession {
     switch (msg.case) {
       case "start":
         this.attempts = 0;
+        this.downscale = 1; // a new owner has no face tracked yet
         this.cb.onStart(msg.value.blendshapeNames, msg.value.nVertices);
         return;
       case "error":
@@ -184,6 +188,7 @@ export class LiveSession {
     this.dropped = toNumber(r.dropped);
     this.lastStrength = r.strength;
     this.lastMode = r.mode;
+    this.downscale = r.lost ? 1 : r.maxDownscale;
     const verts = !r.lost && r.vertices.length ? decodeVertices(r.vertices, r.vertexEncoding) : null;
     this.cb.onResult(r, verts);
   }

@@ -8,10 +8,21 @@ import {
 export { Mode, VertexEncoding, type LiveResult };
 export type ServerEnvelope = ServerMessage["msg"];
 
-export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, width: number, height: number) {
+/** width x height: the image's size; frameWidth x frameHeight: the camera frame it was reduced
+ * from (LiveResult.maxDownscale), 0 when the image is the whole frame at full size. */
+export function encodeFrame(seq: number, captureTs: number, image: Uint8Array, width: number, height: number,
+                            frameWidth = 0, frameHeight = 0) {
   return toBinary(ClientMessageSchema, create(ClientMessageSchema, {
-    msg: { case: "frame", value: { seq, captureTsMs: BigInt(Math.round(captureTs)), image, width, height } },
+    msg: { case: "frame", value: { seq, captureTsMs: BigInt(Math.round(captureTs)), image, width, height,
+                                   frameWidth, frameHeight } },
   }));
+}
+
+/** The image size to send a fw x fh camera frame at, reduced by the last result's maxDownscale
+ * (0 or 1: full size). */
+export function downscaledSize(fw: number, fh: number, maxDownscale: number): [number, number] {
+  const f = maxDownscale > 1 ? maxDownscale : 1;
+  return [Math.max(1, Math.round(fw / f)), Math.max(1, Math.round(fh / f))];
 }
 
 /** Strength and mode apply from the next frame; calibrate: the driver holds a neutral face (the

@@ -1,7 +1,9 @@
 import { create, fromBinary, toBinary } from "@bufbuild/protobuf";
 import { describe, expect, it } from "vitest";
 import { ClientMessageSchema, ServerMessageSchema } from "../src/gen/magicmirror/v1/live_pb";
-import { decodeServer, decodeVertices, encodeControl, encodeFrame, halfToFloat, Mode, VertexEncoding } from "../src/proto";
+import {
+  decodeServer, decodeVertices, downscaledSize, encodeControl, encodeFrame, halfToFloat, Mode, VertexEncoding,
+} from "../src/proto";
 
 describe("live wire format", () => {
   it("encodes a frame the schema decodes back", () => {
@@ -12,6 +14,14 @@ describe("live wire format", () => {
     expect(msg.value.captureTsMs).toBe(123456n);
     expect(msg.value.width).toBe(640);
     expect(Array.from(msg.value.image)).toEqual([0xff, 0xd8, 1, 2]);
+  });
+  it("sends a reduced image with the camera frame's size, as the service offers", () => {
+    expect(downscaledSize(400, 300, 0)).toEqual([400, 300]);
+    expect(downscaledSize(400, 300, 1.5)).toEqual([267, 200]);
+    const msg = fromBinary(ClientMessageSchema,
+      encodeFrame(8, 1, new Uint8Array([0xff, 0xd8]), 267, 200, 400, 300)).msg;
+    expect(msg.case === "frame" && [msg.value.width, msg.value.frameWidth, msg.value.frameHeight])
+      .toEqual([267, 400, 300]);
   });
   it("encodes a control message, with calibrate when asked", () => {
     const msg = fromBinary(ClientMessageSchema, encodeControl(1.5, Mode.CARICATURE, true)).msg;

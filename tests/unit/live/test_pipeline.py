@@ -199,3 +199,29 @@ def test_a_big_face_is_decoded_at_half_size_with_the_same_result(pipeline_parts,
     assert half.face_tracker.reduction() == 2
     np.testing.assert_allclose(results["half"].weights, results["full"].weights, atol=0.1)
     np.testing.assert_allclose(results["half"].translation, results["full"].translation, rtol=0.01)
+
+
+def test_a_client_following_max_downscale_gets_the_full_size_result(pipeline_parts, astronaut):
+    """Results offer a big face a smaller next frame; sent at that size (with the camera frame's
+    size), the weights are within 0.1 and the head's position within 1 % of full-size frames'."""
+    big = cv2.resize(astronaut, (1536, 1536), interpolation=cv2.INTER_CUBIC)
+    first = pb.ServerMessage.FromString(make(pipeline_parts).handle([entry(1, 1, big)])[0][1]).result
+    assert first.max_downscale >= 1.5
+    follower, full = make(pipeline_parts), make(pipeline_parts)
+    factor, results = 1.0, {}
+    for i in range(1, 4):
+        results["full"] = pb.ServerMessage.FromString(full.handle([entry(i, i, big)])[0][1]).result
+        side = round(1536 / factor)
+        small = cv2.resize(big, (side, side), interpolation=cv2.INTER_AREA)
+        frame = {"frame_width": 1536, "frame_height": 1536} if factor > 1 else {}
+        out = pb.ServerMessage.FromString(follower.handle([entry(i, i, small, **frame)])[0][1]).result
+        factor, results["follower"] = out.max_downscale, out
+    assert factor >= 1.5 and not results["follower"].lost
+    np.testing.assert_allclose(results["follower"].weights, results["full"].weights, atol=0.1)
+    np.testing.assert_allclose(results["follower"].translation, results["full"].translation, rtol=0.01)
+
+
+def test_no_face_offers_no_downscale(pipeline_parts):
+    out = pb.ServerMessage.FromString(make(pipeline_parts).handle(
+        [entry(1, 1, np.full((240, 320, 3), 90, np.uint8))])[0][1]).result
+    assert out.lost and out.max_downscale == 1.0

@@ -9,10 +9,14 @@ import numpy as np
 import pytest
 
 from magicmirror.live.wire import (
+    DOWNSCALE_LEVELS,
+    DOWNSCALE_MARGIN,
     Limits,
     WireError,
     decode_vertices,
+    downscale_level,
     encode_vertices,
+    frame_geometry,
     image_format,
     parse_client_message,
 )
@@ -27,8 +31,8 @@ def jpeg(rgb: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
-def frame_message(image: bytes, width: int, height: int, seq: int = 7) -> bytes:
-    frame = pb.LiveFrame(seq=seq, capture_ts_ms=123, image=image, width=width, height=height)
+def frame_message(image: bytes, width: int, height: int, seq: int = 7, **frame_size) -> bytes:
+    frame = pb.LiveFrame(seq=seq, capture_ts_ms=123, image=image, width=width, height=height, **frame_size)
     return pb.ClientMessage(frame=frame).SerializeToString()
 
 
@@ -66,6 +70,26 @@ def test_oversized_message_is_refused_before_parsing():
 def test_frame_dimensions_over_limit(astronaut):
     assert code_of(frame_message(jpeg(astronaut), 4000, 512)) == pb.Error.TOO_LARGE
     assert code_of(frame_message(jpeg(astronaut), 0, 0)) == pb.Error.BAD_MESSAGE
+
+
+def test_a_reduced_image_names_its_camera_frame(astronaut):
+    data = jpeg(astronaut)
+    msg = parse_client_message(frame_message(data, 341, 256, frame_width=512, frame_height=384), LIMITS)
+    assert frame_geometry(msg.frame) == (512, 384, pytest.approx(1.5, abs=0.01))
+    assert frame_geometry(parse_client_message(frame_message(data, 512, 512), LIMITS).frame) == (512, 512, 1.0)
+    for bad in ({"frame_width": 512}, {"frame_width": 200, "frame_height": 200},   # one side; enlarged
+                {"frame_width": 1024, "frame_height": 512}):                     # two factors
+        assert code_of(frame_message(data, 341, 341, **bad)) == pb.Error.BAD_MESSAGE, bad
+    over = {"frame_width": 1200, "frame_height": 1200}                           # over the largest level
+    assert code_of(frame_message(data, 256, 256, **over)) == pb.Error.BAD_MESSAGE
+    assert code_of(frame_message(data, 512, 512, frame_width=4000, frame_height=4000)) == pb.Error.TOO_LARGE
+
+
+def test_downscale_levels_keep_a_margin():
+    assert downscale_level(1.0) == 1.0 and downscale_level(1.7) == 1.25
+    assert downscale_level(2.36) == 2.0 and downscale_level(100.0) == DOWNSCALE_LEVELS[-1]
+    assert all(downscale_level(m) <= DOWNSCALE_MARGIN * m or downscale_level(m) == 1.0
+               for m in np.linspace(1.0, 6.0, 101))
 
 
 def test_non_image_bytes_are_a_bad_image():
