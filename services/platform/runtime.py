@@ -3,7 +3,11 @@
 The main loop (`Instance.run`) every `scan_s`: renews its leases (dropping sessions it lost),
 claims unowned sessions it wants (least-loaded instance first, see ownership.LeaseTiming),
 and touches a heartbeat file. A worker thread per session blocks on the session's input stream,
-hands everything waiting to the session's pipeline and publishes what it returns. Redis
+hands everything waiting to the session's pipeline and publishes what it returns. The pipelines
+compute in turn, `compute_slots` at a time (default one): threads of one process that compute
+together hand the GIL back and forth at every model call (four sessions on four threads: 8.7 ms
+of CPU a frame against 7.6 taking turns and 7.3 run in one thread), so an instance uses about one
+core and a machine runs one instance per core (leases spread the sessions). Redis
 outages are ridden out with backoff, never a busy loop; a session whose pipeline keeps failing
 ends with a fatal Error that says why.
 """
@@ -53,8 +57,9 @@ class Worker:
 class Instance:
     def __init__(self, r: redis.Redis, role: Role, max_sessions: int = 8,
                  timing: LeaseTiming | None = None, heartbeat_file: Path | None = None,
-                 instance_id: str | None = None) -> None:
+                 instance_id: str | None = None, compute_slots: int = 1) -> None:
         self.r, self.role, self.max_sessions = r, role, max_sessions
+        self._compute = threading.BoundedSemaphore(compute_slots)
         self.timing = timing or LeaseTiming()
         self.id = instance_id or f"{role.name}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
         self.leases = Leases(r, self.id, role.name, self.timing)
@@ -184,7 +189,8 @@ class Instance:
             if not entries:
                 continue
             last_id = entries[-1][0]
-            outputs = pipeline.handle([payload for _, payload in entries])
+            with self._compute:
+                outputs = pipeline.handle([payload for _, payload in entries])
             self._publish(sid, outputs, pipeline)
 
     def _publish(self, sid: str, outputs: list, pipeline) -> None:
