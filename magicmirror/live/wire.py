@@ -27,7 +27,8 @@ _WEBP_RIFF, _WEBP_TAG = b"RIFF", b"WEBP"
 # so a browser resizes its capture canvas only when the face's size crosses one.
 DOWNSCALE_LEVELS = (1.0, 1.25, 1.5, 2.0, 2.5, 3.0, 4.0)
 # The share of the largest lossless factor a result offers: the face may come nearer before the
-# next frame (on liveportrait d3 a tracked face's largest factor moves by up to 4 % a frame).
+# next frame (over 22 fixture videos that factor shrank by at most 10 % from one frame to the
+# next, 7 % at the 99.9th percentile).
 DOWNSCALE_MARGIN = 0.85
 
 

@@ -19,6 +19,7 @@ import os
 import threading
 import time
 import uuid
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +48,33 @@ class Role:
     make_pipeline: Callable[[bus.SessionInfo, redis.Redis], object]
 
 
+class Turns:
+    """At most `slots` holders at once, served in the order they asked: a session whose frame
+    waits gets the next turn (threading.Lock wakes any waiter, and a thread that just released it
+    may take it again first)."""
+
+    def __init__(self, slots: int) -> None:
+        self._cond = threading.Condition()
+        self._free = slots
+        self._waiting: deque[object] = deque()
+
+    def __enter__(self) -> None:
+        me = object()
+        with self._cond:
+            self._waiting.append(me)
+            while self._waiting[0] is not me or not self._free:
+                self._cond.wait()
+            self._waiting.popleft()
+            self._free -= 1
+            if self._free and self._waiting:
+                self._cond.notify_all()  # the next in line may take a free slot too
+
+    def __exit__(self, *exc: object) -> None:
+        with self._cond:
+            self._free += 1
+            self._cond.notify_all()
+
+
 @dataclass
 class Worker:
     info: bus.SessionInfo
@@ -59,7 +87,7 @@ class Instance:
                  timing: LeaseTiming | None = None, heartbeat_file: Path | None = None,
                  instance_id: str | None = None, compute_slots: int = 1) -> None:
         self.r, self.role, self.max_sessions = r, role, max_sessions
-        self._compute = threading.BoundedSemaphore(compute_slots)
+        self._compute = Turns(compute_slots)
         self.timing = timing or LeaseTiming()
         self.id = instance_id or f"{role.name}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
         self.leases = Leases(r, self.id, role.name, self.timing)

@@ -95,11 +95,11 @@ def _validated_photos(services: ServicesDep, photos: list[UploadFile]) -> list[t
     for i, upload in enumerate(photos):
         name = f"photo {i + 1} ({upload.filename or 'unnamed'})"
         data = read_upload(upload, limits.max_photo_bytes, name)
-        with services.decode_slots:
-            image = decode_image(data, max_pixels=services.settings.max_photo_pixels, name=name,
-                                 max_side=VALIDATION_SIDE)
-        if min(image.shape[:2]) < 64:
-            raise Unprocessable(f"{name}: {image.shape[1]}x{image.shape[0]} pixels is too small; "
+        with services.decode_slots:  # only the size leaves: no decoded array outlives its slot
+            h, w = decode_image(data, max_pixels=services.settings.max_photo_pixels, name=name,
+                                max_side=VALIDATION_SIDE).shape[:2]
+        if min(h, w) < 64:
+            raise Unprocessable(f"{name}: {w}x{h} pixels is too small; "
                                 "send photos at least 64 pixels on each side")
         out.append((f"photo_{i:02d}{safe_suffix(upload.filename, '.img')}", data))
     return out
