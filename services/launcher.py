@@ -2,8 +2,7 @@
 
 Starts an embedded redis-server with persistence in MM_DATA_DIR/redis (unless REDIS_URL is
 given) and, when neither REDIS_URL nor LIVE_REDIS_URL is given, a memory-only one for the live
-session streams; then the gateway, MM_WORKERS workers and the live services (tracking, one instance
-per core unless MM_TRACKING_INSTANCES says otherwise; translation) as
+session streams; then the gateway, MM_WORKERS workers and the live services (tracking, translation) as
 child processes sharing one environment; prints the URL and the development API key; restarts a
 child that dies (with backoff); stops everything in reverse order on Ctrl-C or SIGTERM.
 """
@@ -28,8 +27,7 @@ from services.platform.connection import Backoff
 from services.platform.redis_server import EmbeddedRedis
 
 log = logging.getLogger("services.launcher")
-TRACKING, TRANSLATION = "services.tracking", "services.translation"
-LIVE_SERVICES = (TRACKING, TRANSLATION)
+LIVE_SERVICES = ("services.tracking", "services.translation")
 
 
 @dataclass
@@ -71,15 +69,10 @@ class Child:
             self.proc.wait(5)
 
 
-def plan_children(settings: GatewaySettings, env: dict[str, str], workers: int,
-                  tracking_instances: int = 1) -> list[Child]:
-    """The gateway, the workers, `tracking_instances` tracking instances (each computes one frame
-    at a time: one per core) and the translation service."""
+def plan_children(settings: GatewaySettings, env: dict[str, str], workers: int) -> list[Child]:
     children = [Child("gateway", "services.gateway", env)]
     children += [Child(f"worker-{i + 1}", "services.worker", env) for i in range(workers)]
-    children += [Child("tracking" if i == 0 else f"tracking-{i + 1}", TRACKING, env)
-                 for i in range(tracking_instances)]
-    children += [Child("translation", TRANSLATION, env)]
+    children += [Child(m.rsplit(".", 1)[1], m, env) for m in LIVE_SERVICES]
     return children
 
 
@@ -157,8 +150,7 @@ def main() -> int:
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
     signal.signal(signal.SIGINT, lambda *_: stop.set())
-    children = plan_children(settings, env, settings.workers,
-                             settings.tracking_instances or max(1, os.cpu_count() or 1))
+    children = plan_children(settings, env, settings.workers)
     try:
         for child in children:
             child.start()

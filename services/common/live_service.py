@@ -16,7 +16,7 @@ def serve(role: Role, settings: LiveServiceSettings) -> int:
     wait_for_redis(url)
     r = connect(url, decode_responses=False)  # payloads are protobuf bytes
     instance = Instance(r, role, settings.max_sessions, LeaseTiming(lease_s=settings.lease_s),
-                        settings.heartbeat_file, compute_slots=settings.compute_slots)
+                        settings.heartbeat_file)
     signal.signal(signal.SIGTERM, lambda *_: instance.stop())
     signal.signal(signal.SIGINT, lambda *_: instance.stop())
     instance.run()

@@ -143,8 +143,6 @@ class LauncherSettings(GatewaySettings):
     """`make run` (services.launcher): the gateway's settings and how many processes to start."""
 
     workers: int = Field(1, description="static-modeling workers `make run` starts")
-    tracking_instances: int = Field(0, ge=0, description="tracking instances `make run` starts "
-                                    "(0: one per CPU core, each computing one frame at a time)")
     redis_port: int = Field(0, description="the embedded job-store Redis's port (0: any free one)")
 
 
@@ -167,10 +165,6 @@ class LiveServiceSettings(CommonSettings):
     max_frame_age_ms: float = Field(250.0, description="older frames are dropped, not processed")
     translate_inline: bool = Field(True, description="tracking also translates (sessions whose "
                                    "translation is 'inline'); see docs/architecture-live.md")
-    compute_slots: int = Field(1, ge=1, description="frames one instance computes at once: its "
-                               "sessions' threads take turns, since threads of one process computing "
-                               "together hand the GIL back and forth (four sessions: 8.7 against 7.6 "
-                               "ms of CPU a frame); scale out with one instance per core instead")
 
 
 def env_names(cls: type[BaseSettings]) -> dict[str, tuple[type[BaseSettings], str]]:

@@ -3,11 +3,7 @@
 The main loop (`Instance.run`) every `scan_s`: renews its leases (dropping sessions it lost),
 claims unowned sessions it wants (least-loaded instance first, see ownership.LeaseTiming),
 and touches a heartbeat file. A worker thread per session blocks on the session's input stream,
-hands everything waiting to the session's pipeline and publishes what it returns. The pipelines
-compute in turn, `compute_slots` at a time (default one): threads of one process that compute
-together hand the GIL back and forth at every model call (four sessions on four threads: 8.7 ms
-of CPU a frame against 7.6 taking turns and 7.3 run in one thread), so an instance uses about one
-core and a machine runs one instance per core (leases spread the sessions). Redis
+hands everything waiting to the session's pipeline and publishes what it returns. Redis
 outages are ridden out with backoff, never a busy loop; a session whose pipeline keeps failing
 ends with a fatal Error that says why.
 """
@@ -19,7 +15,6 @@ import os
 import threading
 import time
 import uuid
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,33 +43,6 @@ class Role:
     make_pipeline: Callable[[bus.SessionInfo, redis.Redis], object]
 
 
-class Turns:
-    """At most `slots` holders at once, served in the order they asked: a session whose frame
-    waits gets the next turn (threading.Lock wakes any waiter, and a thread that just released it
-    may take it again first)."""
-
-    def __init__(self, slots: int) -> None:
-        self._cond = threading.Condition()
-        self._free = slots
-        self._waiting: deque[object] = deque()
-
-    def __enter__(self) -> None:
-        me = object()
-        with self._cond:
-            self._waiting.append(me)
-            while self._waiting[0] is not me or not self._free:
-                self._cond.wait()
-            self._waiting.popleft()
-            self._free -= 1
-            if self._free and self._waiting:
-                self._cond.notify_all()  # the next in line may take a free slot too
-
-    def __exit__(self, *exc: object) -> None:
-        with self._cond:
-            self._free += 1
-            self._cond.notify_all()
-
-
 @dataclass
 class Worker:
     info: bus.SessionInfo
@@ -85,9 +53,8 @@ class Worker:
 class Instance:
     def __init__(self, r: redis.Redis, role: Role, max_sessions: int = 8,
                  timing: LeaseTiming | None = None, heartbeat_file: Path | None = None,
-                 instance_id: str | None = None, compute_slots: int = 1) -> None:
+                 instance_id: str | None = None) -> None:
         self.r, self.role, self.max_sessions = r, role, max_sessions
-        self._compute = Turns(compute_slots)
         self.timing = timing or LeaseTiming()
         self.id = instance_id or f"{role.name}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
         self.leases = Leases(r, self.id, role.name, self.timing)
@@ -217,8 +184,7 @@ class Instance:
             if not entries:
                 continue
             last_id = entries[-1][0]
-            with self._compute:
-                outputs = pipeline.handle([payload for _, payload in entries])
+            outputs = pipeline.handle([payload for _, payload in entries])
             self._publish(sid, outputs, pipeline)
 
     def _publish(self, sid: str, outputs: list, pipeline) -> None:
