@@ -152,7 +152,7 @@ export class LiveSession {
       const bytes = new Uint8Array(await blob.arrayBuffer());
       const seq = ++this.seq;
       this.pacer.sent(seq, performance.now());
-      ws.send(w === fw ? encodeFrame(seq, Date.now(), bytes, w, h) : encodeFrame(seq, Date.now(), bytes, w, h, fw, fh));
+      ws.send(encodeFrame(seq, Date.now(), bytes, w, h, fw, fh));
     } finally {
       this.encoding--;
     }
