@@ -2,7 +2,9 @@
 
 1. bus: round trip of a 30 kB message through Redis Streams, pub/sub and lists (bench.live_bus).
 2. steps: per-frame time of each named step, in process, one thread, on a real video.
-3. vertices: float16 vs float32 result size and error on real tracked meshes.
+3. followed downscale: the clip sent as a client following max_downscale sends it, against full
+   size (bytes, decode time, landmark shift); vertices: float16 vs float32 result size and error
+   on real tracked meshes.
 4. sessions: the real gateway, Redis and tracking processes on loopback; one session streaming
    the video at 30 fps, then 4 and 8 at once (two tracking instances, one per core), then one at
    120 fps to show dropping. Frame-to-result latency is measured by the client (send -> result);
@@ -132,6 +134,38 @@ def step_timings(frames) -> dict:
         "whole_frame_p95_ms": round(float(np.percentile(handle_ms[10:], 95)), 2),
         "cpu_ms_mean_per_frame": cpu_ms,
     }, meshes
+
+
+def followed_downscale(frames) -> dict:
+    """The clip as a client that follows max_downscale sends it, against full-size frames, in
+    process: the factors offered, bytes and decode time a frame, and how far the landmarks move
+    (mean and p95 of the per-frame mean distance, in % of the inter-ocular distance)."""
+    from bench.loadgen import downscaled
+    from magicmirror.live.wire import downscale_level
+    from magicmirror.perception import VideoFaceTracker, create_landmarker
+    from magicmirror.tracking.landmark_sets import interocular
+
+    landmarker = create_landmarker(get_settings().model_dir, threads=1)
+    runs = {}
+    for follow in (False, True):
+        tracker, factor, rows = VideoFaceTracker(landmarker), 1.0, []
+        for jpeg, w, h in frames:
+            image, iw, _ = downscaled(jpeg, w, h, factor) if factor > 1.0 else (jpeg, w, h)
+            t0 = time.thread_time()
+            rgb = cv2.imdecode(np.frombuffer(image, np.uint8), cv2.IMREAD_COLOR_RGB)
+            decode = time.thread_time() - t0
+            faces = tracker.process(rgb, w / iw)
+            rows.append((factor, len(image), decode, faces[0].landmarks[:, :2] if faces else None))
+            factor = downscale_level(tracker.max_scale()) if follow else 1.0
+        runs[follow] = rows
+    diff = [float(np.linalg.norm(a[3] - b[3], axis=1).mean() / interocular(b[3]) * 100)
+            for a, b in zip(runs[True], runs[False], strict=True) if a[3] is not None and b[3] is not None]
+    return {"factor_median": float(np.median([r[0] for r in runs[True]])),
+            **{f"{k}_bytes": int(np.mean([r[1] for r in runs[f]])) for k, f in (("full", False), ("followed", True))},
+            **{f"{k}_decode_ms": round(float(np.mean([r[2] for r in runs[f]])) * 1e3, 3)
+               for k, f in (("full", False), ("followed", True))},
+            "landmark_shift_iod_pct_mean": round(float(np.mean(diff)), 3),
+            "landmark_shift_iod_pct_p95": round(float(np.percentile(diff, 95)), 3)}
 
 
 def vertex_encodings(meshes) -> dict:
@@ -282,6 +316,8 @@ def main() -> int:
     print("bus:", result["bus_round_trip_30kB"], flush=True)
     result["steps"], meshes = step_timings(frames[:150])
     print("steps:", result["steps"], flush=True)
+    result["followed_downscale"] = followed_downscale(frames[:150])
+    print("followed downscale:", result["followed_downscale"], flush=True)
     result["vertices"] = vertex_encodings(meshes)
     print("vertices:", result["vertices"], flush=True)
     result.update(run_sessions(frames))
