@@ -15,17 +15,28 @@ def path_is_clean(const real[:, ::1] x, const real[:, ::1] y, double s, const in
                   const int[:, ::1] edges, double max_ratio_sq) -> bool:
     """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
     length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
-    cdef bint clean
+    cdef Py_ssize_t failing
     with nogil:
-        clean = _clean(x, y, s, triangles, edges, max_ratio_sq)
-    return clean
+        failing = _failing(x, y, s, triangles, edges, max_ratio_sq, NULL)
+    return failing == 0
 
 
-cdef bint _clean(const real[:, ::1] x, const real[:, ::1] y, double s, const int[:, ::1] triangles,
-                 const int[:, ::1] edges, double max_ratio_sq) noexcept nogil:
-    """Whether x + s'(y − x), s' in [0, s], keeps every edge within max_ratio_sq (squared) of its
-    length on x and folds no triangle of x that has an orientation; x, y (n, 3) float64."""
-    cdef Py_ssize_t k, a, t, i, j, p, q, r
+def mark_failing(const real[:, ::1] x, const real[:, ::1] y, double s, const int[:, ::1] triangles,
+                 const int[:, ::1] edges, double max_ratio_sq, unsigned char[::1] mark) -> int:
+    """path_is_clean's test of every element: sets mark (n,) to 1 at the vertices of each edge and
+    triangle that fails it; returns how many failed."""
+    cdef Py_ssize_t failing
+    with nogil:
+        failing = _failing(x, y, s, triangles, edges, max_ratio_sq, &mark[0])
+    return failing
+
+
+cdef Py_ssize_t _failing(const real[:, ::1] x, const real[:, ::1] y, double s, const int[:, ::1] triangles,
+                         const int[:, ::1] edges, double max_ratio_sq, unsigned char* mark) noexcept nogil:
+    """The count of edges longer than max_ratio_sq (squared) × their length on x somewhere on
+    x + s'(y − x), s' in [0, s], and of triangles of x with an orientation that fold there; with
+    mark NULL it stops at the first, else it sets mark to 1 at their vertices."""
+    cdef Py_ssize_t k, a, t, i, j, p, q, r, failing = 0
     cdef double ee, gg, e, g
     cdef double e1x, e1y, e1z, e2x, e2y, e2z, f1x, f1y, f1z, f2x, f2y, f2z, nx, ny, nz, bx, by, bz, aa, b, c
     for k in range(edges.shape[0]):
@@ -38,7 +49,11 @@ cdef bint _clean(const real[:, ::1] x, const real[:, ::1] y, double s, const int
             ee += e * e
             gg += g * g
         if gg > max_ratio_sq * ee:  # a squared length is convex in s': longest at an end
-            return False
+            failing += 1
+            if mark == NULL:
+                return failing
+            mark[i] = 1
+            mark[j] = 1
     for t in range(triangles.shape[0]):
         p, q, r = triangles[t, 0], triangles[t, 1], triangles[t, 2]
         e1x, e1y, e1z = <double>x[q, 0] - <double>x[p, 0], <double>x[q, 1] - <double>x[p, 1], <double>x[q, 2] - <double>x[p, 2]
@@ -54,11 +69,15 @@ cdef bint _clean(const real[:, ::1] x, const real[:, ::1] y, double s, const int
         bz = e1x * f2y - e1y * f2x + f1x * e2y - f1y * e2x
         b = bx * nx + by * ny + bz * nz
         c = (f1y * f2z - f1z * f2y) * nx + (f1z * f2x - f1x * f2z) * ny + (f1x * f2y - f1y * f2x) * nz
-        if aa + s * (b + s * c) <= 0.0:
-            return False
-        if c > 0.0 and -b > 0.0 and -b < 2.0 * c * s and 4.0 * aa * c - b * b <= 0.0:
-            return False  # the vertex of a convex q within (0, s) reaches zero
-    return True
+        # the vertex of a convex q within (0, s) may reach zero before the end does
+        if aa + s * (b + s * c) <= 0.0 or (c > 0.0 and -b > 0.0 and -b < 2.0 * c * s and 4.0 * aa * c - b * b <= 0.0):
+            failing += 1
+            if mark == NULL:
+                return failing
+            mark[p] = 1
+            mark[q] = 1
+            mark[r] = 1
+    return failing
 
 
 def any_folded(const real[:, ::1] a, const real[:, ::1] b, const int[:, ::1] triangles) -> bool:

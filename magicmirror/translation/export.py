@@ -13,7 +13,8 @@ A weights folder holds:
   identity.onnx   vertices (b, n, 3) -> feature (b, 128): the caricature identity network
                   (E_Y then the Fig. 8 head), used by the quality benchmark
   styles.npz      the shape styles' operators (magicmirror.translation.styles.style_arrays):
-                  mean, gain_<style>, common_<style> (n, 3) float32; written by write_styles
+                  mean, gain_<style>, common_<style> (n, 3) float32; for a fine mesh also
+                  expression_probes (p, n, 3) float16 (styles.expression_probes); written by write_styles
   serving.npz     expression_basis (latent_y, r) float32: orthonormal basis of Ȳ's expression
                   subspace, for the identity anchoring (magicmirror.translation.anchoring);
                   triangles (f, 3) int32, for the fold-safe strength (smoothing.apply_strength);

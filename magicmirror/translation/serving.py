@@ -9,7 +9,10 @@ the caricature's identity is the session's shape style (magicmirror.translation.
     y_k = N(x_k) + (c(b0) − N(b0)),   N(x) = D_Y(ȳ*) + residual, c the style's operator,
 
 so the network brings the expression (what x_k adds to b0) and the style the person's caricature
-(c(b0) is what y is for the neutral face). The offset is computed once per session and style:
+(c(b0) is what y is for the neutral face). Where the weights ship expression probes (a fine mesh:
+styles.expression_safe), c(b0) − b0 first gives way around the thin parts that a full expression
+would fold under it (a shut lid, a wide mouth's corners), so every frame keeps the same identity
+instead of the frames that would fold losing their style. The offset is computed once per session and style:
 every style costs the same per frame: one vector addition and one compiled pass over the mesh
 that checks the frame is clean (smoothing.MeshGuard.is_clean). Without a neutral face (the paper's
 per-frame codes) the output is the trained mapping's own, N(x).
@@ -36,6 +39,7 @@ from magicmirror.translation.smoothing import FOLD_MARGIN, MAX_STRENGTH, LatentS
 from magicmirror.translation.styles import (
     DEFAULT_STYLE,
     StyleOperator,
+    expression_safe,
     get_style,
     operators_from_arrays,
     safe_caricature,
@@ -75,10 +79,12 @@ def _load(weights_dir: str, threads: int) -> tuple[dict, ort.InferenceSession, o
     with np.load(d / "serving.npz", allow_pickle=False) as z:
         extra = {k: z[k] for k in ("expression_basis", "triangles")}
         extra["proxy"] = ProxyOutputs.from_arrays(z) if meta.get("proxy_outputs") else None
-    extra["styles"] = {}
+    extra["styles"], extra["probes"] = {}, None
     if (d / STYLES_FILE).is_file():
         with np.load(d / STYLES_FILE, allow_pickle=False) as z:
             extra["styles"] = operators_from_arrays({k: z[k] for k in z.files})
+            if "expression_probes" in z.files:
+                extra["probes"] = z["expression_probes"].astype(np.float32)
     return meta, _session(d / "encoder_g.onnx", threads), _session(d / "decoder.onnx", threads), extra
 
 
@@ -125,7 +131,8 @@ class Translator:
 
     def __init__(self, meta: dict, encoder: ort.InferenceSession, decoder: ort.InferenceSession,
                  expression_basis: np.ndarray, triangles: np.ndarray, mu_smo: float, strength: float,
-                 styles: dict[str, StyleOperator] | None = None, proxy: ProxyOutputs | None = None):
+                 styles: dict[str, StyleOperator] | None = None, proxy: ProxyOutputs | None = None,
+                 probes: np.ndarray | None = None):
         self.meta = meta
         self._encoder, self._decoder, self._proxy = encoder, decoder, proxy
         self._basis = expression_basis.astype(np.float32)
@@ -133,6 +140,7 @@ class Translator:
         self._edges = edges_from_triangles(triangles)
         self._guard = MeshGuard(triangles, self._edges, int(meta["n_vertices"]))
         self._styles = styles or {}
+        self._probes = probes  # styles.expression_probes: what the session's identity change must stay clean on
         self.shape_style: str | None = DEFAULT_STYLE if DEFAULT_STYLE in self._styles else None
         self.style_share = 1.0  # the share of the style this person's face keeps (styles.safe_caricature)
         self._neutral_code: np.ndarray | None = None
@@ -156,7 +164,7 @@ class Translator:
         apply_strength(np.zeros((1, 3)), np.zeros((1, 3)), strength)  # validates the range
         t = cls(meta, enc, dec, extra["expression_basis"], extra["triangles"],
                 float(meta.get("mu_smo", 1e-3)) if mu_smo is None else mu_smo, strength, extra["styles"],
-                extra["proxy"])
+                extra["proxy"], extra["probes"])
         if shape_style is not None:
             t.set_shape_style(shape_style)
         t.set_neutral(neutral)
@@ -190,6 +198,8 @@ class Translator:
             return
         b0, network_b0 = self._neutral
         styled, self.style_share = safe_caricature(self._styles[self.shape_style], b0, self._triangles, self._edges)
+        if self._probes is not None:
+            styled, _ = expression_safe(b0, styled, self._probes, self._triangles, self._edges)
         self._offset = (styled - network_b0).astype(np.float32)
         self._identity_change = (styled - b0).astype(np.float32)
 

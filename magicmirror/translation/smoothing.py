@@ -141,3 +141,16 @@ class MeshGuard:
         """clean_strength for a path already found not clean at `strength`: the limits solved."""
         limit = min(self.fold_limit(regular, caricature), self.edge_limit(regular, caricature))
         return float(strength if limit >= strength else FOLD_MARGIN * limit)
+
+
+
+def failing_vertices(regular: np.ndarray, caricature: np.ndarray, strength: float, triangles: np.ndarray,
+                     edges: np.ndarray) -> np.ndarray:
+    """(n,) bool: the vertices of the edges and triangles that make x + s'(y − x), s' in [0, strength],
+    not clean (MeshGuard.is_clean's rules: an edge past MAX_EDGE_RATIO × its length on x, or a
+    triangle of x with an orientation that folds). x, y (n, 3) cm. Compiled (_guard.mark_failing):
+    where a path fails, not just whether."""
+    x, y = _coordinates(regular, caricature)
+    mark = np.zeros(len(x), np.uint8)
+    _guard.mark_failing(x, y, float(strength), _indices(triangles), _indices(edges), MAX_EDGE_RATIO**2, mark)
+    return mark.astype(bool)

@@ -37,7 +37,8 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from magicmirror.errors import InputError
-from magicmirror.translation.smoothing import MAX_EDGE_RATIO, edge_limit, fold_limit
+from magicmirror.facemodel.arkit import mirror
+from magicmirror.translation.smoothing import MAX_EDGE_RATIO, edge_limit, failing_vertices, fold_limit
 
 ARTIST_STATISTICS = Path(__file__).resolve().parents[1] / "data" / "caricature" / "artist_statistics.json"
 AXES = {"x": 0, "y": 1}
@@ -297,9 +298,24 @@ def model_style_arrays(model) -> dict[str, np.ndarray]:
     from magicmirror.translation.data import region_weights
 
     names, regions = region_weights(model)
-    return style_arrays(model.neutral, names, regions,
-                        lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics(),
-                        model.identity_modes, identity_gain_scale(model))
+    arrays = style_arrays(model.neutral, names, regions,
+                          lambda v: model.landmark_vertices(np.asarray(v, np.float64)), artist_statistics(),
+                          model.identity_modes, identity_gain_scale(model))
+    if model.n_vertices > SMOOTHED_ABOVE_VERTICES:
+        arrays["expression_probes"] = expression_probes(model.expression_modes, model.expression_names)
+    return arrays
+
+
+def expression_probes(modes: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
+    """(p, n, 3) float16 cm: the pack's expression deltas at full weight, each alone and each
+    left/right pair together (both lids shut, both corners pulled): the extremes a session's
+    identity change must stay clean on (expression_safe). float16 keeps the shipped file small;
+    a probe only has to say where a fold would be."""
+    index = {n: i for i, n in enumerate(names)}
+    pairs = sorted({tuple(sorted((i, index[mirror(n)]))) for n, i in index.items()
+                    if mirror(n) in index and mirror(n) != n})
+    modes = np.asarray(modes, np.float32)
+    return np.concatenate([modes, np.stack([modes[i] + modes[j] for i, j in pairs])]).astype(np.float16)
 
 
 def operators_from_arrays(arrays: dict[str, np.ndarray]) -> dict[str, StyleOperator]:
@@ -328,3 +344,44 @@ def safe_caricature(operator: StyleOperator, neutral: np.ndarray, triangles: np.
     limit = min(fold_limit(b, full, triangles, start=0.0), edge_limit(b, full, edges, MAX_EDGE_RATIO))
     t = min(1.0, SAFETY * limit)
     return (b + t * (full - b)).astype(np.float32), float(t)
+
+
+# expression_safe: each round halves the identity change at the failing elements' vertices and
+# less so around them (a Gaussian of the distance to the nearest one), so the change stays smooth
+# (a cut that stops at a ring of the fine ICT mesh folds the triangles there) and the face keeps
+# its style elsewhere.
+GIVE_WAY = 0.5
+GIVE_WAY_CM = 0.8
+GIVE_WAY_ROUNDS = 8
+
+
+def expression_safe(neutral: np.ndarray, styled: np.ndarray, probes: np.ndarray, triangles: np.ndarray,
+                    edges: np.ndarray, strength: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """(the styled neutral (n, 3) float32 cm whose identity change c = styled − neutral stays clean
+    on every probe expression, (n,) bool the vertices where it gave way: within 3 GIVE_WAY_CM of
+    them c is smaller, elsewhere it is untouched).
+
+    A frame puts the session's identity change on the person's expression, x + s·c; where a probe
+    expression p (p, n, 3) (expression_probes: a shut lid's squashed triangles, a wide mouth's
+    corners) folds a triangle or over-stretches an edge of neutral + p under s·c, c gives way
+    around those elements' vertices (GIVE_WAY), for up to GIVE_WAY_ROUNDS rounds. Done once per
+    session and style: every frame then gets the same identity (a face whose caricature changed
+    only on the frames that would fold reads as another person on those frames), and the
+    per-frame back-off (Translator) is left for what no probe foresaw."""
+    b = np.asarray(neutral, np.float64)
+    change = np.asarray(styled, np.float64) - b
+    triangles, edges = np.ascontiguousarray(triangles, np.int32), np.ascontiguousarray(edges, np.int32)
+    probes = np.asarray(probes, np.float64)
+    cut = np.zeros(len(b), bool)
+    for _ in range(GIVE_WAY_ROUNDS):
+        failing = np.zeros(len(b), bool)
+        for p in probes:
+            x = b + p
+            failing |= failing_vertices(x, x + change, strength, triangles, edges)
+        if not failing.any():
+            break
+        cut |= failing
+        distance, _ = cKDTree(b[failing]).query(b, distance_upper_bound=3.0 * GIVE_WAY_CM)
+        level = np.exp(-np.minimum(distance, 1e6) ** 2 / (2.0 * GIVE_WAY_CM**2))
+        change *= (1.0 - GIVE_WAY * level)[:, None]
+    return (b + change).astype(np.float32), cut

@@ -16,7 +16,7 @@ from magicmirror.translation.metrics import (
     similarity_align,
 )
 from magicmirror.translation.serving import PACKAGED, STYLES_FILE, Translator
-from magicmirror.translation.smoothing import MeshGuard, edge_limit, fold_limit
+from magicmirror.translation.smoothing import MAX_EDGE_RATIO, MeshGuard, edge_limit, failing_vertices, fold_limit
 
 
 @pytest.fixture(scope="module")
@@ -140,6 +140,101 @@ def test_compiled_clean_test_agrees_with_the_limits_on_expressive_frames(builtin
     degenerate = builtin.triangles.copy()
     degenerate[0, 2] = degenerate[0, 1]  # a triangle with no orientation on x cannot fold
     assert MeshGuard(degenerate, edges, builtin.n_vertices).is_clean(builtin.neutral, builtin.neutral, 1.0)
+
+
+def _reference_failing(x: np.ndarray, y: np.ndarray, s: float, triangles: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """failing_vertices in numpy, every element at once (the compiled loop's reference)."""
+    x, d = np.asarray(x, np.float64), np.asarray(y, np.float64) - x
+    e = x[edges[:, 1]] - x[edges[:, 0]]
+    g = e + s * (d[edges[:, 1]] - d[edges[:, 0]])
+    long_edges = (g * g).sum(1) > MAX_EDGE_RATIO**2 * (e * e).sum(1)
+    xt, dt = x[triangles], d[triangles]
+    e1, e2, f1, f2 = xt[:, 1] - xt[:, 0], xt[:, 2] - xt[:, 0], dt[:, 1] - dt[:, 0], dt[:, 2] - dt[:, 0]
+    n = np.cross(e1, e2)
+    a, b, c = (n * n).sum(1), ((np.cross(e1, f2) + np.cross(f1, e2)) * n).sum(1), (np.cross(f1, f2) * n).sum(1)
+    vertex = (c > 0) & (-b > 0) & (-b < 2 * c * s) & (4 * a * c - b * b <= 0)
+    folds = (a > 0) & ((a + s * (b + s * c) <= 0) | vertex)
+    out = np.zeros(len(x), bool)
+    out[edges[long_edges].ravel()] = True
+    out[triangles[folds].ravel()] = True
+    return out
+
+
+def test_failing_vertices_marks_the_elements_the_clean_test_rejects(builtin, people):
+    edges = edges_from_triangles(builtin.triangles)
+    guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
+    rng = np.random.default_rng(4)
+    counts = []
+    for b in people:
+        x = b + np.tensordot(rng.uniform(0.0, 1.0, len(builtin.expression_modes)) * (rng.random(
+            len(builtin.expression_modes)) < 0.1), builtin.expression_modes, 1).astype(np.float32)
+        y = x + 2.0 * (b - builtin.neutral) + rng.normal(0.0, 0.05, x.shape).astype(np.float32)
+        for s in (0.5, 1.0, 2.0):
+            got = failing_vertices(x, y, s, builtin.triangles, edges)
+            np.testing.assert_array_equal(got, _reference_failing(x, y, s, builtin.triangles, edges))
+            assert got.any() != guard.is_clean(x, y, s)
+            counts.append(int(got.sum()))
+    assert min(counts) == 0 < max(counts)  # clean and failing paths both met
+
+
+def test_expression_safe_identity_change_is_clean_on_every_probe_and_local(builtin, people):
+    """The session's identity change gives way where a full expression (a probe) would fold it,
+    and only there: every probe then takes it cleanly, and far from the cut it is untouched."""
+    edges = edges_from_triangles(builtin.triangles)
+    guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
+    probes = st.expression_probes(builtin.expression_modes, builtin.expression_names).astype(np.float32)
+    assert len(probes) > len(builtin.expression_modes)  # the left/right pairs too
+    op = st.operators_from_arrays(st.model_style_arrays(builtin))["classic"]
+    gave_way = 0
+    for b in people:
+        styled, _ = st.safe_caricature(op, b, builtin.triangles, edges)
+        failing_before = sum(not guard.is_clean(b + p, styled + p, 1.0) for p in probes)
+        safe, cut = st.expression_safe(b, styled, probes, builtin.triangles, edges)
+        after = [guard.is_clean(b + p, safe + p, 1.0) for p in probes]
+        assert all(after) or sum(not a for a in after) < failing_before
+        if failing_before == 0:
+            assert not cut.any() and np.array_equal(safe, styled)
+            continue
+        gave_way += 1
+        near = np.linalg.norm(b[:, None] - b[cut][None], axis=2).min(1) <= 3.0 * st.GIVE_WAY_CM
+        np.testing.assert_array_equal(safe[~near], styled[~near])  # local: the rest keeps its style
+        assert (np.linalg.norm(safe - b, axis=1) <= np.linalg.norm(styled - b, axis=1) + 1e-5).all()  # only gives way
+    assert gave_way > 0
+
+
+def test_only_a_fine_mesh_ships_expression_probes(builtin):
+    from magicmirror.translation.synthetic import synthetic_face_model
+
+    assert "expression_probes" not in st.model_style_arrays(builtin)
+    model = synthetic_face_model(subdivisions=4, n_identity=6, n_expression=2, seed=2)
+    probes = st.model_style_arrays(model)["expression_probes"]
+    assert probes.shape[1:] == model.neutral.shape and probes.dtype == np.float16
+
+
+def test_translator_gives_way_on_the_probes_its_weights_ship(builtin, people, tmp_path):
+    """A weights folder whose styles.npz has expression_probes (a fine mesh's) serves the
+    session's styled face made expression-safe; without them, the plain safe caricature."""
+    import shutil
+
+    weights = tmp_path / "builtin"
+    shutil.copytree(PACKAGED / "builtin", weights)
+    probes = st.expression_probes(builtin.expression_modes, builtin.expression_names)
+    with np.load(weights / STYLES_FILE) as z:
+        arrays = {k: z[k] for k in z.files}
+    np.savez(weights / STYLES_FILE, **arrays, expression_probes=probes)
+    edges = edges_from_triangles(builtin.triangles)
+    classic = st.operators_from_arrays(arrays)["classic"]
+
+    def styled_and_safe(b):
+        styled, _ = st.safe_caricature(classic, b, builtin.triangles, edges)
+        return styled, *st.expression_safe(b, styled, probes.astype(np.float32), builtin.triangles, edges)
+
+    b0 = next(b for b in people if styled_and_safe(b)[2].any())  # a face some probe folds
+    styled, safe, _ = styled_and_safe(b0)
+    with_probes = Translator.create("builtin", weights, neutral=b0)
+    plain = Translator.create("builtin", neutral=b0)
+    np.testing.assert_allclose(with_probes.translate_batch(b0[None], 1.0)[0], safe, atol=1e-4)
+    np.testing.assert_allclose(plain.translate_batch(b0[None], 1.0)[0], styled, atol=1e-4)
 
 
 def test_translator_serves_every_style_clean_up_to_strength_two(builtin):
