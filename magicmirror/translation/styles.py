@@ -307,13 +307,15 @@ def model_style_arrays(model) -> dict[str, np.ndarray]:
 
 
 def expression_probes(modes: np.ndarray, names: tuple[str, ...]) -> np.ndarray:
-    """(p, n, 3) float16 cm: the pack's expression deltas at full weight, each alone and each
-    left/right pair together (both lids shut, both corners pulled): the extremes a session's
-    identity change must stay clean on (expression_safe). float16 keeps the shipped file small;
-    a probe only has to say where a fold would be."""
+    """(p, n, 3) float16 cm: the pack's expression deltas at full weight, each alone, each
+    left/right pair together (both lids shut, both corners pulled) and the open jaw with each mouth
+    shape (an open smile): the extremes a session's identity change must stay clean on
+    (expression_safe). float16 keeps the file small; a probe only has to say where a fold would be."""
     index = {n: i for i, n in enumerate(names)}
     pairs = sorted({tuple(sorted((i, index[mirror(n)]))) for n, i in index.items()
                     if mirror(n) in index and mirror(n) != n})
+    if "jawOpen" in index:
+        pairs += [(index["jawOpen"], i) for n, i in index.items() if n.startswith("mouth")]
     modes = np.asarray(modes, np.float32)
     return np.concatenate([modes, np.stack([modes[i] + modes[j] for i, j in pairs])]).astype(np.float16)
 
@@ -348,10 +350,12 @@ def safe_caricature(operator: StyleOperator, neutral: np.ndarray, triangles: np.
 
 # expression_safe: each round halves the identity change at the failing elements' vertices and
 # less so around them (a Gaussian of the distance to the nearest one), so the change stays smooth
-# (a cut that stops at a ring of the fine ICT mesh folds the triangles there) and the face keeps
-# its style elsewhere.
+# and the face keeps its style elsewhere. Measured on ICT's 240 held-out frames (classic): a cut
+# that stops at a ring of the mesh folds the triangles there (unclean frame bases 33 -> 126);
+# σ 0.8 cm left 6 but crumpled the neck below an open jaw's failing chin and left long_face at
+# 41 -> 42; σ 1.6 cm, a smooth neck, 8 and 9.
 GIVE_WAY = 0.5
-GIVE_WAY_CM = 0.8
+GIVE_WAY_CM = 1.6
 GIVE_WAY_ROUNDS = 8
 
 
