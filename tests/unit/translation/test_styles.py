@@ -119,18 +119,25 @@ def test_mesh_guard_matches_the_reference_limits(builtin, people):
     assert guard.clean_strength(x, y, 0.5 * limit) == 0.5 * limit
 
 
+def _expressive_frames(builtin, people, seed: int):
+    """(x, y) per person: a random sparse expression, and it pushed through a doubled deviation with
+    noise (some paths fold, some overstretch, some stay clean)."""
+    rng = np.random.default_rng(seed)
+    k = len(builtin.expression_modes)
+    for b in people:
+        x = b + np.tensordot(rng.uniform(0.0, 1.0, k) * (rng.random(k) < 0.1), builtin.expression_modes,
+                             1).astype(np.float32)
+        yield x, x + 2.0 * (b - builtin.neutral) + rng.normal(0.0, 0.05, x.shape).astype(np.float32)
+
+
 def test_compiled_clean_test_agrees_with_the_limits_on_expressive_frames(builtin, people):
     """is_clean (compiled, the per-frame test) says clean exactly where the solved limits
     (fold_limit, edge_limit: per triangle and edge roots) lie beyond the strength, on frames with
     expressions pushed through a doubled deviation (some fold, some overstretch, some stay clean)."""
     edges = edges_from_triangles(builtin.triangles)
     guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
-    rng = np.random.default_rng(3)
     verdicts = []
-    for b in people:
-        x = b + np.tensordot(rng.uniform(0.0, 1.0, len(builtin.expression_modes)) * (rng.random(
-            len(builtin.expression_modes)) < 0.1), builtin.expression_modes, 1).astype(np.float32)
-        y = x + 2.0 * (b - builtin.neutral) + rng.normal(0.0, 0.05, x.shape).astype(np.float32)
+    for x, y in _expressive_frames(builtin, people, seed=3):
         limit = min(fold_limit(x, y, builtin.triangles), edge_limit(x, y, edges, 3.0))
         for s in (0.25, 0.5, 1.0, 1.5, 2.0):
             if abs(limit - s) > 1e-6:
@@ -163,12 +170,8 @@ def _reference_failing(x: np.ndarray, y: np.ndarray, s: float, triangles: np.nda
 def test_failing_vertices_marks_the_elements_the_clean_test_rejects(builtin, people):
     edges = edges_from_triangles(builtin.triangles)
     guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
-    rng = np.random.default_rng(4)
     counts = []
-    for b in people:
-        x = b + np.tensordot(rng.uniform(0.0, 1.0, len(builtin.expression_modes)) * (rng.random(
-            len(builtin.expression_modes)) < 0.1), builtin.expression_modes, 1).astype(np.float32)
-        y = x + 2.0 * (b - builtin.neutral) + rng.normal(0.0, 0.05, x.shape).astype(np.float32)
+    for x, y in _expressive_frames(builtin, people, seed=4):
         for s in (0.5, 1.0, 2.0):
             got = failing_vertices(x, y, s, builtin.triangles, edges)
             np.testing.assert_array_equal(got, _reference_failing(x, y, s, builtin.triangles, edges))
