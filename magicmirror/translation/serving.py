@@ -256,10 +256,12 @@ class Translator:
         """x + s (y − x), clean. With a style, y gets the style's offset; where that frame would fold
         a triangle or grow an edge past 3× at s (an expression the network moves across a thin lip
         triangle of the styled face: 16 of 240 held-out shapes), the frame keeps the styled identity
-        with its own expression and as much of the network's expression change as stays clean; only
-        where that base is not clean is the whole strength lowered (a frame drawn near the regular
-        face bends the expression changes most: one such frame took ΔΘ from 0.934 to 0.898).
-        Without a style, the trained mapping's own policy (apply_strength)."""
+        with its own expression and as much of the network's expression change as stays clean. Where
+        that base is not clean either (the identity change folds under this expression), the frame
+        takes the share of the identity change it can take cleanly, and the expression change on
+        that: lowering the whole strength instead drew those frames near the regular face (ICT:
+        identity within 0.970 -> 0.972). Without a style, the trained mapping's own policy
+        (apply_strength)."""
         if self._offset is None:
             return apply_strength(x, y, strength, self._triangles, self._edges)
         if not 0.0 <= strength <= MAX_STRENGTH:
@@ -274,7 +276,9 @@ class Translator:
         # is_clean is exact (MeshGuard), so a failed test needs no limits solved to say "not clean";
         # the limits are solved once, for the strength that is kept (ICT's big_head: ~1 ms a frame)
         if not self._guard.is_clean(x, base, 1.0):
-            return (x + self._guard.kept_strength(x, y, strength) * (y - x)).astype(np.float32)
+            # this frame takes the share of the identity it can take cleanly, and its expression on that
+            kept = x + self._guard.kept_strength(x, base, 1.0) * (base - x)
+            return self._cleanest_blend(x, kept, kept + (full - base)).astype(np.float32)
         return self._cleanest_blend(x, base, full).astype(np.float32)
 
     def _cleanest_blend(self, x: np.ndarray, base: np.ndarray, full: np.ndarray, steps: int = 8) -> np.ndarray:

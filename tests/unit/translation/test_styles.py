@@ -261,6 +261,37 @@ def test_translator_serves_every_style_clean_up_to_strength_two(builtin):
     assert np.abs(outputs["long_face"] - outputs["wide_face"]).max() > 0.2  # cm: the styles differ
 
 
+def test_a_frame_whose_styled_identity_folds_keeps_a_clean_share_of_it(builtin):
+    """Where the identity change c itself folds under a frame's expression x, the frame takes the
+    share k of c that stays clean, and a clean part β of the network's expression change E on that:
+    out = x + k c + β E, not the whole caricature scaled down towards the regular face."""
+    test = regular_test_set(builtin, DataConfig())
+    edges = edges_from_triangles(builtin.triangles)
+    guard = MeshGuard(builtin.triangles, edges, builtin.n_vertices)
+    t = Translator.create("builtin", shape_style="classic")
+    neutral = ~np.any(test.expression > 0, axis=1)
+    betas = []
+    for pid in np.unique(test.identity):
+        rows = np.flatnonzero(test.identity == pid)
+        t.set_neutral(test.vertices[rows[neutral[rows]][0]])
+        c = t._identity_change.astype(np.float64)
+        for x in test.vertices[rows]:
+            if guard.is_clean(x, x + c, 1.0):
+                continue
+            code, residual = t._encode(x[None])
+            network = (t.decode(t._anchored(code)) + residual)[0] + t._offset  # the styled frame at strength 1
+            if guard.is_clean(x, network, 1.0):
+                continue  # the styled frame is clean as it is
+            e = network - x - c
+            out = t.translate_batch(x[None], 1.0)[0].astype(np.float64)
+            assert guard.is_clean(x, out, 1.0)
+            rest = out - x - guard.kept_strength(x, x + c, 1.0) * c
+            beta = float((rest * e).sum() / (e * e).sum())
+            np.testing.assert_allclose(rest, beta * e, atol=1e-3)
+            betas.append(beta)
+    assert betas and all(-1e-6 <= b <= 1.0 + 1e-6 for b in betas) and max(betas) > 0.5
+
+
 def test_style_changes_mid_session_and_bad_names(builtin):
     b0 = builtin.neutral
     t = Translator.create("builtin", neutral=b0)
