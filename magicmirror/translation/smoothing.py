@@ -143,7 +143,6 @@ class MeshGuard:
         return float(strength if limit >= strength else FOLD_MARGIN * limit)
 
 
-
 def failing_vertices(regular: np.ndarray, caricature: np.ndarray, strength: float, triangles: np.ndarray,
                      edges: np.ndarray) -> np.ndarray:
     """(n,) bool: the vertices of the edges and triangles that make x + s'(y − x), s' in [0, strength],

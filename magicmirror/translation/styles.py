@@ -353,7 +353,7 @@ def safe_caricature(operator: StyleOperator, neutral: np.ndarray, triangles: np.
 # and the face keeps its style elsewhere. Measured on ICT's 240 held-out frames (classic): a cut
 # that stops at a ring of the mesh folds the triangles there (unclean frame bases 33 -> 126);
 # σ 0.8 cm left 6 but crumpled the neck below an open jaw's failing chin and left long_face at
-# 41 -> 42; σ 1.6 cm, a smooth neck, 8 and 9.
+# 41 -> 42; σ 1.6 cm, with the open jaw and mouth pairs among the probes: a smooth neck, 6 and 8.
 GIVE_WAY = 0.5
 GIVE_WAY_CM = 1.6
 GIVE_WAY_ROUNDS = 8
@@ -375,7 +375,6 @@ def expression_safe(neutral: np.ndarray, styled: np.ndarray, probes: np.ndarray,
     b = np.asarray(neutral, np.float64)
     change = np.asarray(styled, np.float64) - b
     triangles, edges = np.ascontiguousarray(triangles, np.int32), np.ascontiguousarray(edges, np.int32)
-    probes = np.asarray(probes, np.float64)
     cut = np.zeros(len(b), bool)
     for _ in range(GIVE_WAY_ROUNDS):
         failing = np.zeros(len(b), bool)
