@@ -86,12 +86,17 @@ def test_safe_caricature_is_clean_at_strength_one(builtin, people):
     assert max(shares) == 1.0 and 0.0 < min(shares)
 
 
-def _reference_fold_limit(x: np.ndarray, y: np.ndarray, triangles: np.ndarray, start: float) -> float:
-    """fold_limit in numpy, every triangle's roots at once (the compiled loop's reference)."""
+def _fold_quadratics(x: np.ndarray, y: np.ndarray, triangles: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each triangle's q(s) = a + b s + c s²: its normal on x + s (y − x) dotted with its normal on x."""
     x, d = np.asarray(x, np.float64)[triangles], (np.asarray(y, np.float64) - x)[triangles]
     e1, e2, f1, f2 = x[:, 1] - x[:, 0], x[:, 2] - x[:, 0], d[:, 1] - d[:, 0], d[:, 2] - d[:, 0]
     n0 = np.cross(e1, e2)
-    a, b, c = (n0 * n0).sum(1), ((np.cross(e1, f2) + np.cross(f1, e2)) * n0).sum(1), (np.cross(f1, f2) * n0).sum(1)
+    return (n0 * n0).sum(1), ((np.cross(e1, f2) + np.cross(f1, e2)) * n0).sum(1), (np.cross(f1, f2) * n0).sum(1)
+
+
+def _reference_fold_limit(x: np.ndarray, y: np.ndarray, triangles: np.ndarray, start: float) -> float:
+    """fold_limit in numpy, every triangle's roots at once (the compiled loop's reference)."""
+    a, b, c = _fold_quadratics(x, y, triangles)
     disc = b * b - 4 * a * c
     with np.errstate(divide="ignore", invalid="ignore"):
         root = np.sqrt(np.maximum(disc, 0.0))
@@ -155,10 +160,7 @@ def _reference_failing(x: np.ndarray, y: np.ndarray, s: float, triangles: np.nda
     e = x[edges[:, 1]] - x[edges[:, 0]]
     g = e + s * (d[edges[:, 1]] - d[edges[:, 0]])
     long_edges = (g * g).sum(1) > MAX_EDGE_RATIO**2 * (e * e).sum(1)
-    xt, dt = x[triangles], d[triangles]
-    e1, e2, f1, f2 = xt[:, 1] - xt[:, 0], xt[:, 2] - xt[:, 0], dt[:, 1] - dt[:, 0], dt[:, 2] - dt[:, 0]
-    n = np.cross(e1, e2)
-    a, b, c = (n * n).sum(1), ((np.cross(e1, f2) + np.cross(f1, e2)) * n).sum(1), (np.cross(f1, f2) * n).sum(1)
+    a, b, c = _fold_quadratics(x, y, triangles)
     vertex = (c > 0) & (-b > 0) & (-b < 2 * c * s) & (4 * a * c - b * b <= 0)
     folds = (a > 0) & ((a + s * (b + s * c) <= 0) | vertex)
     out = np.zeros(len(x), bool)
